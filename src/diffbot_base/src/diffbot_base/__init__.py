@@ -1,0 +1,1 @@
+"""diffbot_base: kinematics, wheel odometry and the hardware link of the diffbot robot."""

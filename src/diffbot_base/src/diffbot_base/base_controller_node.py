@@ -1,0 +1,107 @@
+"""ROS adapter for :mod:`diffbot_base.odometry`: the ``base_controller`` node (SPEC §4).
+
+Subscribes ``rpm`` (geometry_msgs/Vector3Stamped: x left rpm, y right rpm, z loop dt [s]) and
+``gyro`` (geometry_msgs/Vector3, z yaw rate [rad/s]); publishes ``odom`` (nav_msgs/Odometry) at
+``~publish_rate`` and, with ``~publish_tf``, the transform ``odom_frame -> base_frame``.
+"""
+from __future__ import annotations
+
+import threading
+
+import rospy
+import tf2_ros
+from geometry_msgs.msg import TransformStamped, Vector3, Vector3Stamped
+from nav_msgs.msg import Odometry
+
+from .conversions import diagonal_covariance, yaw_to_quaternion
+from .odometry import InvalidInput, OdometryConfig, WheelOdometry
+from .params import config_from_params
+
+
+class BaseControllerNode:
+    def __init__(self) -> None:
+        try:
+            config, unknown = config_from_params(OdometryConfig, rospy.get_param("~", {}))
+        except ValueError as err:
+            rospy.logfatal("base_controller: %s", err)
+            raise SystemExit(2)
+        for key in unknown:
+            rospy.logwarn("base_controller: unknown parameter '~%s' ignored", key)
+        self.config = config
+        self.odometry = WheelOdometry(config)
+        self.lock = threading.Lock()
+        self.last_stamp = rospy.Time(0)       # stamp of the newest accepted rpm message
+        self.published_stamp = rospy.Time(0)  # stamp of the last odom published
+        self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=50)
+        self.tf_broadcaster = tf2_ros.TransformBroadcaster() if config.publish_tf else None
+        rospy.Subscriber("rpm", Vector3Stamped, self.on_rpm, queue_size=50)
+        rospy.Subscriber("gyro", Vector3, self.on_gyro, queue_size=50)
+        rospy.loginfo("base_controller: %s", config)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / config.publish_rate), self.publish)
+
+    def on_rpm(self, msg: Vector3Stamped) -> None:
+        now = rospy.Time.now()
+        with self.lock:
+            try:
+                self.odometry.update(msg.vector.x, msg.vector.y, msg.vector.z, now.to_sec())
+            except InvalidInput as err:
+                rospy.logwarn_throttle(2.0, "base_controller: rpm: %s", err)
+                return
+            self.last_stamp = msg.header.stamp if not msg.header.stamp.is_zero() else now
+
+    def on_gyro(self, msg: Vector3) -> None:
+        try:
+            self.odometry.set_gyro(msg.z)
+        except InvalidInput as err:
+            rospy.logwarn_throttle(2.0, "base_controller: gyro: %s", err)
+
+    def publish(self, _event=None) -> None:
+        now = rospy.Time.now()
+        if now + rospy.Duration(1.0) < self.published_stamp:
+            rospy.logwarn("base_controller: time jumped back by %.1f s (bag loop or sim reset); "
+                          "restarting the stamps", (self.published_stamp - now).to_sec())
+            self.published_stamp = self.last_stamp = rospy.Time(0)
+            self.odometry.last_update_time = None
+        with self.lock:
+            state = self.odometry.state
+            stale = self.odometry.is_stale(now.to_sec())
+            v, omega = self.odometry.twist(now.to_sec())
+            covariance = diagonal_covariance(self.odometry.covariance_diagonal())
+            x, y, yaw = state.x, state.y, state.yaw
+            # a fresh measurement is stamped with its own time; otherwise the pose is held at 'now'
+            stamp = self.last_stamp if self.last_stamp > self.published_stamp else now
+        if stale and self.odometry.last_update_time is not None:
+            rospy.logwarn_throttle(5.0, "base_controller: no valid rpm for more than %.2f s; "
+                                   "publishing zero twist", self.config.rpm_timeout)
+        if stamp <= self.published_stamp:
+            return  # clock did not advance (sim time paused): nothing new to say
+        self.published_stamp = stamp
+        quaternion = yaw_to_quaternion(yaw)
+
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = self.config.odom_frame
+        odom.child_frame_id = self.config.base_frame
+        odom.pose.pose.position.x = x
+        odom.pose.pose.position.y = y
+        odom.pose.pose.orientation = quaternion
+        odom.pose.covariance = covariance
+        odom.twist.twist.linear.x = v
+        odom.twist.twist.angular.z = omega
+        odom.twist.covariance = covariance
+        self.odom_pub.publish(odom)
+
+        if self.tf_broadcaster is not None:
+            t = TransformStamped()
+            t.header = odom.header
+            t.child_frame_id = self.config.base_frame
+            t.transform.translation.x = x
+            t.transform.translation.y = y
+            t.transform.rotation = quaternion
+            self.tf_broadcaster.sendTransform(t)
+
+
+def main() -> None:
+    rospy.init_node("base_controller")
+    BaseControllerNode()
+    rospy.spin()

@@ -1,0 +1,25 @@
+"""Conversions between ROS messages and the plain values of the diffbot_base library."""
+from __future__ import annotations
+
+import math
+from typing import List, Sequence
+
+from geometry_msgs.msg import Quaternion
+
+
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    """Quaternion of a rotation by yaw [rad] about z."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def quaternion_to_yaw(q: Quaternion) -> float:
+    """Yaw [rad] in [-pi, pi] of a quaternion (roll and pitch ignored)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def diagonal_covariance(diagonal: Sequence[float]) -> List[float]:
+    """Row-major 6x6 covariance (x, y, z, roll, pitch, yaw) with the given diagonal."""
+    cov = [0.0] * 36
+    for i, value in enumerate(diagonal):
+        cov[7 * i] = float(value)
+    return cov

@@ -1,0 +1,152 @@
+"""Wheel odometry of the diffbot base (SPEC §4), with the thesis defects corrected.
+
+Pure Python + numpy, no ROS: ``base_controller_node`` feeds it the ``rpm`` messages of the
+firmware (left rpm, right rpm, loop dt) and the gyro's yaw rate, and publishes what it returns.
+
+Corrections to the thesis program (SPEC §4):
+- the heading comes from the wheels when ``use_imu`` is false (the thesis blended it with a gyro
+  heading of zero, so with its defaults the heading never changed); with ``use_imu`` true it is
+  ``alpha·dθ_wheels + (1 − alpha)·dθ_gyro``;
+- the pose follows the exact arc (no lateral term of the wrong sign);
+- the twist carries rates (m/s, rad/s), not increments;
+- each ``rpm`` message is integrated once, over its own dt (the thesis re-integrated the last
+  message at every publish tick).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+from .kinematics import DiffDriveGeometry, integrate_arc, rpm_to_speed
+
+# Diagonals (x, y, z, roll, pitch, yaw) of the pose and twist covariances, thesis values.
+COVARIANCE_AT_REST = (1e-9, 1e-3, 1e6, 1e6, 1e6, 1e-9)
+COVARIANCE_MOVING = (1e-3, 1e-3, 1e6, 1e6, 1e6, 1e3)
+
+
+@dataclass(frozen=True)
+class OdometryConfig:
+    """Private parameters of ``base_controller`` (names of the thesis program and INTERFACES.md)."""
+
+    publish_rate: float = 10.0            # odom / tf publication rate [Hz], > 0
+    publish_tf: bool = True               # broadcast odom -> base_frame
+    linear_scale_positive: float = 1.0    # factor on forward travel, > 0
+    linear_scale_negative: float = 1.0    # factor on backward travel, > 0
+    angular_scale_positive: float = 1.0   # factor on counter-clockwise turns, > 0
+    angular_scale_negative: float = 1.0   # factor on clockwise turns, > 0
+    angular_scale_accel: float = 1.0      # declared by the thesis but never used there; accepted, no effect
+    alpha: float = 0.0                    # weight of the wheel heading vs the gyro heading [0, 1] (use_imu)
+    use_imu: bool = False                 # blend the gyro's yaw rate into the heading
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
+    wheel_diameter: float = 0.1           # [m], > 0
+    track_width: float = 0.23             # [m], > 0
+    max_rpm: float = 120.0                # wheel speed limit [rpm]; inputs beyond 2x are rejected
+    rpm_timeout: float = 0.5              # no rpm for this long [s] -> zero twist and a warning
+    max_dt: float = 1.0                   # an rpm message's dt must lie in (0, max_dt] [s]
+
+    def __post_init__(self) -> None:
+        positive = ("publish_rate", "linear_scale_positive", "linear_scale_negative",
+                    "angular_scale_positive", "angular_scale_negative", "wheel_diameter",
+                    "track_width", "max_rpm", "rpm_timeout", "max_dt")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ValueError(f"parameter 'alpha' must lie in [0, 1], got {self.alpha!r}")
+        for name in ("odom_frame", "base_frame"):
+            if not getattr(self, name).strip("/"):
+                raise ValueError(f"parameter '{name}' must be a frame id, got {getattr(self, name)!r}")
+        # tf2 frame ids carry no leading slash (old launch files and the thesis write '/odom')
+        object.__setattr__(self, "odom_frame", self.odom_frame.strip("/"))
+        object.__setattr__(self, "base_frame", self.base_frame.strip("/"))
+
+    @property
+    def geometry(self) -> DiffDriveGeometry:
+        return DiffDriveGeometry(wheel_diameter=self.wheel_diameter, track_width=self.track_width,
+                                 max_rpm=self.max_rpm)
+
+
+class InvalidInput(ValueError):
+    """An input message that the odometry refuses (the pose is left unchanged)."""
+
+
+@dataclass
+class OdometryState:
+    """What the node publishes: pose in the odom frame, twist in the base frame."""
+
+    x: float = 0.0        # [m]
+    y: float = 0.0        # [m]
+    yaw: float = 0.0      # [rad], in [-pi, pi)
+    v: float = 0.0        # forward speed [m/s]
+    omega: float = 0.0    # yaw rate [rad/s]
+    moving: bool = False  # the last accepted rpm was not (0, 0)
+
+
+class WheelOdometry:
+    """Integrates ``rpm`` measurements into a pose; times are float seconds of one clock."""
+
+    def __init__(self, config: OdometryConfig = OdometryConfig()) -> None:
+        self.config = config
+        self.state = OdometryState()
+        self.gyro_z = 0.0
+        self.last_update_time: Optional[float] = None
+        self._scale_lin = rpm_to_speed(1.0, config.geometry)  # m/s per rpm
+
+    def set_gyro(self, yaw_rate: float) -> None:
+        """Latest gyro yaw rate [rad/s] (used only with ``use_imu``)."""
+        if not math.isfinite(yaw_rate):
+            raise InvalidInput(f"gyro yaw rate is not finite ({yaw_rate!r}); ignored")
+        self.gyro_z = float(yaw_rate)
+
+    def check(self, rpm_left: float, rpm_right: float, dt: float) -> None:
+        """Raise InvalidInput if an rpm measurement is unusable."""
+        limit = 2.0 * self.config.max_rpm
+        for name, value in (("left rpm", rpm_left), ("right rpm", rpm_right)):
+            if not math.isfinite(value):
+                raise InvalidInput(f"{name} is not finite ({value!r}); message ignored")
+            if abs(value) > limit:
+                raise InvalidInput(f"{name} {value:.1f} exceeds 2 x max_rpm ({limit:.0f}); message ignored")
+        if not (math.isfinite(dt) and 0.0 < dt <= self.config.max_dt):
+            raise InvalidInput(f"dt {dt!r} s outside (0, {self.config.max_dt}] s; message ignored")
+
+    def update(self, rpm_left: float, rpm_right: float, dt: float, now: float) -> OdometryState:
+        """Integrate one measurement: wheel speeds [rpm] held for dt [s], received at ``now`` [s]."""
+        self.check(rpm_left, rpm_right, dt)
+        cfg = self.config
+        v_left = rpm_left * self._scale_lin
+        v_right = rpm_right * self._scale_lin
+        ds = 0.5 * (v_left + v_right) * dt
+        dyaw = (v_right - v_left) * dt / cfg.track_width
+        if cfg.use_imu:
+            dyaw = cfg.alpha * dyaw + (1.0 - cfg.alpha) * self.gyro_z * dt
+        ds *= cfg.linear_scale_positive if ds > 0 else cfg.linear_scale_negative
+        dyaw *= cfg.angular_scale_positive if dyaw > 0 else cfg.angular_scale_negative
+        s = self.state
+        s.x, s.y, s.yaw = integrate_arc(s.x, s.y, s.yaw, ds, dyaw)
+        s.v = ds / dt
+        s.omega = dyaw / dt
+        s.moving = not (rpm_left == 0.0 and rpm_right == 0.0)
+        self.last_update_time = now
+        return s
+
+    def is_stale(self, now: float) -> bool:
+        """True when no measurement was accepted for longer than ``rpm_timeout`` (or ever)."""
+        return self.last_update_time is None or now - self.last_update_time > self.config.rpm_timeout
+
+    def twist(self, now: float) -> Tuple[float, float]:
+        """(v, omega) to publish: the last measured rates, or zero when the input is stale."""
+        if self.is_stale(now):
+            return 0.0, 0.0
+        return self.state.v, self.state.omega
+
+    def covariance_diagonal(self) -> Tuple[float, ...]:
+        """Thesis covariance diagonal: tight at rest, loose while moving (or never measured)."""
+        at_rest = self.last_update_time is not None and not self.state.moving
+        return COVARIANCE_AT_REST if at_rest else COVARIANCE_MOVING
+
+    def reset(self) -> None:
+        """Back to the origin, at rest, no measurement yet."""
+        self.state = OdometryState()
+        self.last_update_time = None
