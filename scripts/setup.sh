@@ -8,21 +8,9 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 
-# Debian packages (build, ROS 1 runtime and test tools, numerics, firmware toolchain).
-DEB_PACKAGES=(
-  build-essential cmake git
-  catkin python3-catkin-pkg python3-empy python3-rospkg
-  python3-rospy python3-rosbag python3-roslaunch python3-rostest python3-rosunit python3-rosmaster
-  python3-rosgraph python3-rosnode python3-rostopic python3-rosservice python3-rosparam python3-rosmsg
-  rosout rosbash
-  python3-tf2-ros python3-tf2-msgs python3-actionlib python3-actionlib-msgs
-  python3-std-msgs python3-std-srvs python3-geometry-msgs python3-nav-msgs python3-sensor-msgs
-  python3-visualization-msgs python3-diagnostic-msgs python3-map-msgs python3-move-base-msgs
-  python3-rosgraph-msgs
-  python3-numpy python3-scipy python3-yaml python3-serial python3-pil python3-matplotlib
-  python3-pytest python3-venv
-  librostest-dev
-)
+# Debian packages, one name per line in scripts/packages.d/*.txt ('#' starts a comment):
+# one file per subsystem, so each adds what it needs without touching the others.
+mapfile -t DEB_PACKAGES < <(cat scripts/packages.d/*.txt | sed 's/#.*//' | tr -s ' \t' '\n' | sed '/^$/d' | sort -u)
 missing=()
 for p in "${DEB_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
@@ -31,8 +19,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   echo "[setup] installing Debian packages: ${missing[*]}"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
   export DEBIAN_FRONTEND=noninteractive
-  $SUDO apt-get update -qq
-  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  { $SUDO apt-get update -qq && \
+    $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"; } >"$ROOT/apt.log" 2>&1 || {
+    tail -30 "$ROOT/apt.log"; echo "[setup] apt-get failed (full log: apt.log)"; exit 1; }
 else
   echo "[setup] Debian packages: all present"
 fi

@@ -6,5 +6,9 @@ catkin_package()
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  add_rostest(odometry_demo.test)
+  # every *.test here is one end-to-end rostest suite
+  file(GLOB ROSTESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*.test)
+  foreach(t ${ROSTESTS})
+    add_rostest(${t})
+  endforeach()
 endif()

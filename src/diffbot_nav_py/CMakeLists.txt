@@ -4,3 +4,20 @@ project(diffbot_nav_py)
 find_package(catkin REQUIRED)
 catkin_python_setup()
 catkin_package()
+
+# every file in nodes/ is a ROS node entry point (two lines: import, main())
+file(GLOB NODE_PROGRAMS LIST_DIRECTORIES false CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
+file(GLOB SCRIPT_PROGRAMS LIST_DIRECTORIES false CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scripts/*)
+if(NODE_PROGRAMS OR SCRIPT_PROGRAMS)
+  catkin_install_python(PROGRAMS ${NODE_PROGRAMS} ${SCRIPT_PROGRAMS}
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endif()
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  # every test/*.test is one rostest suite
+  file(GLOB ROSTESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/test/*.test)
+  foreach(t ${ROSTESTS})
+    add_rostest(${t})
+  endforeach()
+endif()

@@ -1,0 +1,1 @@
+"""Adaptive Monte Carlo localisation (the amcl replacement): library, no rospy."""

@@ -1,0 +1,1 @@
+"""Layered costmaps (the costmap_2d replacement): library, no rospy."""

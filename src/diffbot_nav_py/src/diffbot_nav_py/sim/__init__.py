@@ -1,0 +1,1 @@
+"""Simulated world, robot and sensors: library, no rospy."""
