@@ -1,0 +1,605 @@
+"""base_local_planner's TrajectoryPlanner / TrajectoryPlannerROS (rollout and DWA), vectorised.
+
+No ROS. Every (vx, vy, vθ) sample is forward-simulated at once as one numpy array of shape
+(samples, steps), footprint outlines are looked up in the local costmap for all poses together,
+and the scores follow upstream: pdist·(path distance at the end point) + gdist·(goal distance at
+the end point) + occdist·(max footprint/cell cost along the way), path and goal distances coming
+from 4-connected wavefronts on the local grid (MapGrid) — run on scipy's csgraph.
+Selection reproduces upstream's order and tie-breaking (forward samples, then in-place rotations
+chosen by the goal distance heading_lookahead ahead, then escape backwards), including the
+oscillation flags (stuck_left/right, oscillation_reset_dist) and escape mode.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import List, Optional, Tuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order
+
+from ..costmap.costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
+from ..costmap.footprint import outline_points
+
+
+def wrap(a):
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class TrajectoryPlannerConfig:
+    """``~TrajectoryPlannerROS/`` parameters, runtime defaults (the .cfg values, applied upstream)."""
+
+    acc_lim_x: float = 2.5                 # m/s²
+    acc_lim_y: float = 2.5                 # m/s²
+    acc_lim_theta: float = 3.2             # rad/s²
+    max_vel_x: float = 0.55                # m/s
+    min_vel_x: float = 0.0                 # m/s
+    max_vel_y: float = 0.0                 # accepted (TrajectoryPlanner strafes only via y_vels)
+    min_vel_y: float = 0.0
+    max_vel_theta: float = 1.0             # rad/s
+    min_vel_theta: float = -1.0            # rad/s
+    min_in_place_vel_theta: float = 0.4    # rad/s
+    escape_vel: float = -0.1               # m/s, backing up when nothing is legal
+    holonomic_robot: bool = True           # must be false for a differential drive
+    y_vels: str = "-0.3,-0.1,0.1,0.3"      # strafe samples (holonomic only)
+    yaw_goal_tolerance: float = 0.05       # rad
+    xy_goal_tolerance: float = 0.10        # m
+    latch_xy_goal_tolerance: bool = False
+    sim_time: float = 1.7                  # s
+    sim_granularity: float = 0.025         # m between simulated poses
+    angular_sim_granularity: float = 0.025  # rad between simulated poses
+    vx_samples: int = 20
+    vtheta_samples: int = 20
+    controller_frequency: float = 20.0     # Hz (also looked up in move_base's namespace)
+    meter_scoring: bool = False
+    pdist_scale: float = 0.6               # path_distance_bias
+    gdist_scale: float = 0.8               # goal_distance_bias
+    occdist_scale: float = 0.01
+    heading_lookahead: float = 0.325       # m
+    heading_scoring: bool = False
+    heading_scoring_timestep: float = 0.1  # s
+    dwa: bool = False
+    simple_attractor: bool = False
+    oscillation_reset_dist: float = 0.05   # m
+    escape_reset_dist: float = 0.10        # m
+    escape_reset_theta: float = math.pi / 2  # rad
+    prune_plan: bool = True
+    trans_stopped_velocity: float = 0.01   # m/s ("stopped" at the goal)
+    rot_stopped_velocity: float = 0.01     # rad/s
+    publish_cost_grid_pc: bool = False     # accepted; the cost cloud is not published
+
+    def __post_init__(self) -> None:
+        if self.vx_samples < 1 or self.vtheta_samples < 1:
+            raise ValueError("vx_samples and vtheta_samples must be >= 1")
+        if self.sim_time <= 0 or self.sim_granularity <= 0 or self.angular_sim_granularity <= 0:
+            raise ValueError("sim_time, sim_granularity and angular_sim_granularity must be > 0")
+        if self.max_vel_x < self.min_vel_x:
+            raise ValueError(f"max_vel_x {self.max_vel_x} < min_vel_x {self.min_vel_x}")
+        if self.max_vel_theta < self.min_vel_theta:
+            raise ValueError(f"max_vel_theta {self.max_vel_theta} < min_vel_theta {self.min_vel_theta}")
+        for name in ("acc_lim_x", "acc_lim_theta", "controller_frequency"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+    @property
+    def strafe_samples(self) -> List[float]:
+        try:
+            return [float(v) for v in self.y_vels.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"y_vels must be comma-separated numbers, got {self.y_vels!r}")
+
+
+@dataclass
+class Rollouts:
+    """All simulated trajectories of one cycle."""
+
+    samples: np.ndarray      # (K, 3) sampled vx, vy, vθ
+    poses: np.ndarray        # (K, S, 3) x, y, yaw; steps beyond a sample's own count repeat its last
+    steps: np.ndarray        # (K,) simulated steps per sample
+    cost: np.ndarray         # (K,) >= 0 legal; -1 footprint hit / off map; -2 no path from there
+
+
+@dataclass
+class Command:
+    ok: bool
+    vx: float = 0.0
+    vy: float = 0.0
+    vtheta: float = 0.0
+    local_plan: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    message: str = ""
+
+
+class MapGrid:
+    """Path / goal distance wavefronts over the local costmap (base_local_planner MapGrid)."""
+
+    def __init__(self) -> None:
+        self.shape: Optional[Tuple[int, int]] = None
+
+    @staticmethod
+    def _edges(blocked: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(N, 4) neighbour indices (self where off the grid or blocked) of the 4-connected grid."""
+        h, w = blocked.shape
+        n = h * w
+        idx = np.arange(n).reshape(h, w)
+        nbs = []
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            r = np.arange(h)[:, None] + dr
+            c = np.arange(w)[None, :] + dc
+            ok = np.broadcast_to((r >= 0) & (r < h) & (c >= 0) & (c < w), (h, w))
+            nb = np.clip(r, 0, h - 1) * w + np.clip(c, 0, w - 1)
+            nbs.append(np.where(ok, nb, idx).ravel())
+        nb = np.stack(nbs, 1)
+        nb = np.where(blocked.ravel()[nb], np.arange(n)[:, None], nb)
+        return nb.astype(np.int32), idx
+
+    @staticmethod
+    def hop_distance(nb: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """Breadth-first hop counts from the nearest source (inf where not reached).
+
+        scipy's C breadth-first search from a virtual node linked to every source gives the BFS
+        tree; depths come from pointer jumping over the predecessors (log2(depth) numpy passes).
+        """
+        n = nb.shape[0]
+        sources = np.unique(sources).astype(np.int32)
+        indices = np.concatenate([nb.ravel(), sources])
+        indptr = np.concatenate([np.arange(0, 4 * n + 1, 4), [4 * n + sources.size]]).astype(np.int32)
+        g = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
+        order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
+        anc = np.where(pred >= 0, pred, np.arange(n + 1))
+        depth = (pred >= 0).astype(np.int64)
+        while True:
+            nxt = anc[anc]
+            if np.array_equal(nxt, anc):
+                break
+            depth = depth + depth[anc]
+            anc = nxt
+        reached = np.zeros(n + 1, dtype=bool)
+        reached[order] = True
+        return np.where(reached, depth - 1, np.inf)[:n]
+
+    def compute(self, costmap: Costmap2D, targets: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(path distance, goal distance) grids [cells] for plan cells ``targets`` (M, 2) (row, col).
+
+        4-connected wavefronts that do not enter obstacle cells (lethal, inscribed, unknown), as
+        upstream's MapGrid; obstacle cells get obstacle_costs = cells, cells not reached
+        unreachable = cells + 1 (upstream's values); the local goal is the last target.
+        """
+        data = costmap.data
+        h, w = data.shape
+        n = h * w
+        blocked = (data == LETHAL_OBSTACLE) | (data == INSCRIBED_INFLATED_OBSTACLE) | (data == NO_INFORMATION)
+        nb, _ = self._edges(blocked)
+        flat = targets[:, 0] * w + targets[:, 1]
+        unreached = np.where(blocked.ravel(), float(n), n + 1.0)
+        out = []
+        for sources in (flat, flat[-1:]):
+            dist = self.hop_distance(nb, sources)
+            out.append(np.where(np.isfinite(dist), dist, unreached).reshape(h, w))
+        return out[0], out[1]
+
+
+def densify(plan_xy: np.ndarray, resolution: float) -> np.ndarray:
+    """Insert points so that consecutive plan points are at most one resolution apart."""
+    if len(plan_xy) < 2:
+        return plan_xy
+    seg = np.diff(plan_xy, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / resolution).astype(int))
+    t = np.concatenate([np.arange(k) / k for k in n])
+    base = np.repeat(plan_xy[:-1], n, axis=0)
+    step = np.repeat(seg, n, axis=0)
+    return np.vstack([base + t[:, None] * step, plan_xy[-1:]])
+
+
+class TrajectoryPlanner:
+    """base_local_planner::TrajectoryPlanner: sample, simulate, score, choose."""
+
+    def __init__(self, config: TrajectoryPlannerConfig, footprint: np.ndarray,
+                 inscribed_radius: float, circumscribed_radius: float) -> None:
+        self.config = config
+        self.footprint = np.asarray(footprint, dtype=float)
+        self.inscribed_radius = inscribed_radius
+        self.circumscribed_radius = circumscribed_radius
+        self.map_grid = MapGrid()
+        self.path_dist: Optional[np.ndarray] = None
+        self.goal_dist: Optional[np.ndarray] = None
+        self.final_goal: Optional[Tuple[float, float]] = None
+        self.reset_oscillation()
+        self.escaping = False
+        self.escape_pose = (0.0, 0.0, 0.0)
+        self.prev_xy = (0.0, 0.0)
+
+    def reset_oscillation(self) -> None:
+        self.stuck_left = self.stuck_right = False
+        self.rotating_left = self.rotating_right = False
+        self.strafe_left = self.strafe_right = False
+        self.stuck_left_strafe = self.stuck_right_strafe = False
+
+    # map grids --------------------------------------------------------------------------------
+    def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray) -> bool:
+        """Set the (local-frame) plan; compute the path/goal wavefronts. False if no plan cell is in the map."""
+        self.final_goal = (float(plan_xy[-1, 0]), float(plan_xy[-1, 1])) if len(plan_xy) else None
+        dense = densify(np.asarray(plan_xy, dtype=float)[:, :2], costmap.resolution)
+        col, row, inside = costmap.world_to_map(dense[:, 0], dense[:, 1])
+        known = inside & (costmap.data[row, col] != NO_INFORMATION)
+        if not known.any():
+            self.path_dist = self.goal_dist = None
+            return False
+        first = int(np.argmax(known))
+        stop = np.flatnonzero(~known[first:])
+        last = first + (int(stop[0]) if stop.size else len(known) - first)
+        cells = np.column_stack([row[first:last], col[first:last]])
+        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells)
+        return True
+
+    # simulation -------------------------------------------------------------------------------
+    def num_steps(self, samples: np.ndarray) -> np.ndarray:
+        c = self.config
+        dist = np.hypot(samples[:, 0], samples[:, 1]) * c.sim_time
+        ang = np.abs(samples[:, 2]) * c.sim_time
+        n = (np.maximum(dist / c.sim_granularity, ang / c.angular_sim_granularity) + 0.5).astype(int)
+        return np.maximum(n, 1)
+
+    def simulate(self, pose, vel, samples: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Poses (K, S, 3) evaluated at each step (upstream's order: check, then accelerate, move)."""
+        c = self.config
+        samples = np.asarray(samples, dtype=float).reshape(-1, 3)
+        steps = self.num_steps(samples)
+        S = int(steps.max())
+        dt = c.sim_time / steps
+        K = len(samples)
+        acc = np.array([c.acc_lim_x, c.acc_lim_y, c.acc_lim_theta])
+        poses = np.empty((K, S, 3))
+        x = np.full(K, float(pose[0]))
+        y = np.full(K, float(pose[1]))
+        th = np.full(K, float(pose[2]))
+        v = np.tile(np.asarray(vel, dtype=float), (K, 1))
+        for i in range(S):                      # loop over time steps, vectorised over samples
+            poses[:, i, 0], poses[:, i, 1], poses[:, i, 2] = x, y, th
+            active = i < steps
+            dv = samples - v
+            lim = acc[None, :] * dt[:, None]
+            v = np.where(np.abs(dv) < lim, samples, v + np.sign(dv) * lim)
+            nx = x + (v[:, 0] * np.cos(th) + v[:, 1] * np.cos(math.pi / 2 + th)) * dt
+            ny = y + (v[:, 0] * np.sin(th) + v[:, 1] * np.sin(math.pi / 2 + th)) * dt
+            nth = th + v[:, 2] * dt
+            x = np.where(active, nx, x)
+            y = np.where(active, ny, y)
+            th = np.where(active, nth, th)
+        return poses, steps, dt
+
+    def score(self, costmap: Costmap2D, poses: np.ndarray, steps: np.ndarray, dt: np.ndarray) -> np.ndarray:
+        """Upstream's trajectory cost for each rollout (-1 collision / off map, -2 no path)."""
+        c = self.config
+        K, S, _ = poses.shape
+        valid_step = np.arange(S)[None, :] < steps[:, None]
+        x, y, th = poses[..., 0], poses[..., 1], poses[..., 2]
+        info = costmap.info
+        h, w = info.height, info.width
+        flat_data = costmap.data.ravel()
+        inv = 1.0 / info.resolution
+        gx = (x - info.origin_x) * inv
+        gy = (y - info.origin_y) * inv
+        ci = np.floor(gx).astype(np.int64)
+        ri = np.floor(gy).astype(np.int64)
+        inside = (ci >= 0) & (ci < w) & (ri >= 0) & (ri < h)
+        col = np.clip(ci, 0, w - 1)
+        row = np.clip(ri, 0, h - 1)
+        centre = flat_data[row * w + col].astype(float)
+        # footprint outline cost: max over outline points, -1 on lethal or unknown (or off the map)
+        if len(self.footprint) >= 3:
+            # float32 cell units; +1 then truncation = floor for everything >= -1 (the rest is off
+            # the map either way)
+            outline = (outline_points(self.footprint, info.resolution) * inv).astype(np.float32)
+            cos = np.cos(th).astype(np.float32)[..., None]
+            sin = np.sin(th).astype(np.float32)[..., None]
+            fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
+            fy = (gy.astype(np.float32) + 1.0)[..., None] + sin * outline[:, 0] + cos * outline[:, 1]
+            oc = fx.astype(np.int32) - 1
+            orr = fy.astype(np.int32) - 1
+            oin = (oc >= 0) & (oc < w) & (orr >= 0) & (orr < h) & (fx >= 0) & (fy >= 0)
+            ocost = np.where(oin, flat_data[np.where(oin, orr * w + oc, 0)], NO_INFORMATION)
+            hit = ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
+            fcost = ocost.max(-1).astype(float)
+        else:
+            hit = (centre >= INSCRIBED_INFLATED_OBSTACLE)
+            fcost = centre
+        bad = (~inside | hit) & valid_step
+        occ = np.where(valid_step, np.maximum(fcost, centre), 0.0).max(1)
+        n_cells = costmap.data.size
+        impossible = float(n_cells)
+        if self.path_dist is None:
+            return np.full(K, -2.0)
+        pd = self.path_dist[row, col]
+        gd = self.goal_dist[row, col]
+        last = steps - 1
+        k = np.arange(K)
+        if c.simple_attractor and self.final_goal is not None:
+            gx, gy = self.final_goal
+            goal_d = (x[k, last] - gx) ** 2 + (y[k, last] - gy) ** 2
+            path_d = np.zeros(K)
+            no_path = np.zeros(K, dtype=bool)
+            heading = np.zeros(K)
+        else:
+            if c.heading_scoring:
+                t = np.arange(S)[None, :] * dt[:, None]
+                use = (t >= c.heading_scoring_timestep) & (t < c.heading_scoring_timestep + dt[:, None]) & valid_step
+                pick = np.where(use.any(1), np.argmax(use, 1), -1)
+                has = pick >= 0
+                pick = np.where(has, pick, 0)
+                path_d = np.where(has, pd[k, pick], 0.0)
+                goal_d = np.where(has, gd[k, pick], 0.0)
+                heading = np.where(has, self._heading_diff(costmap, x[k, pick], y[k, pick], th[k, pick]), 0.0)
+                checked = use
+            else:
+                path_d, goal_d = pd[k, last], gd[k, last]
+                heading = np.zeros(K)
+                checked = valid_step
+            no_path = (((pd >= impossible) | (gd >= impossible)) & checked).any(1)
+        scale = costmap.resolution if c.meter_scoring else 1.0
+        cost = (c.pdist_scale * scale * path_d + c.gdist_scale * scale * goal_d + c.occdist_scale * occ
+                + (0.3 * heading if c.heading_scoring else 0.0))
+        # the first failing step decides which failure upstream reports
+        first_bad = np.where(bad.any(1), np.argmax(bad, 1), S)
+        if not c.simple_attractor:
+            nopath_steps = ((pd >= impossible) | (gd >= impossible)) & checked
+            first_np = np.where(nopath_steps.any(1), np.argmax(nopath_steps, 1), S)
+        else:
+            first_np = np.full(K, S)
+        cost = np.where(first_np < S, -2.0, cost)
+        cost = np.where(first_bad <= first_np, np.where(first_bad < S, -1.0, cost), cost)
+        return cost
+
+    def _heading_diff(self, costmap, x, y, th):
+        """Angle between the heading and the direction to the farthest plan cell in view (approx.)."""
+        if self.final_goal is None:
+            return np.zeros_like(x)
+        gx, gy = self.final_goal
+        return np.abs(wrap(np.arctan2(gy - y, gx - x) - th))
+
+    def rollouts(self, costmap: Costmap2D, pose, vel, samples: np.ndarray) -> Rollouts:
+        poses, steps, dt = self.simulate(pose, vel, samples)
+        cost = self.score(costmap, poses, steps, dt)
+        return Rollouts(np.asarray(samples, float).reshape(-1, 3), poses, steps, cost)
+
+    # selection --------------------------------------------------------------------------------
+    def velocity_window(self, pose, vel) -> Tuple[float, float, float, float]:
+        c = self.config
+        period = 1.0 / c.controller_frequency if c.dwa else c.sim_time
+        max_vx = c.max_vel_x
+        if self.final_goal is not None:
+            max_vx = min(max_vx, math.hypot(self.final_goal[0] - pose[0], self.final_goal[1] - pose[1]) / c.sim_time)
+        max_vx = max(min(max_vx, vel[0] + c.acc_lim_x * period), c.min_vel_x)
+        min_vx = max(c.min_vel_x, vel[0] - c.acc_lim_x * period)
+        max_vth = min(c.max_vel_theta, vel[2] + c.acc_lim_theta * period)
+        min_vth = max(c.min_vel_theta, vel[2] - c.acc_lim_theta * period)
+        return min_vx, max_vx, min_vth, max_vth
+
+    def find_best(self, costmap: Costmap2D, pose, vel) -> Tuple[np.ndarray, float, Optional[Rollouts], int]:
+        """(best sample (vx, vy, vθ), its cost, the rollouts, index); cost < 0 when nothing is legal."""
+        c = self.config
+        x, y, th = pose
+        min_vx, max_vx, min_vth, max_vth = self.velocity_window(pose, vel)
+        nvx, nth = c.vx_samples, c.vtheta_samples
+        dvx = (max_vx - min_vx) / (nvx - 1) if nvx > 1 else 0.0
+        dvth = (max_vth - min_vth) / (nth - 1) if nth > 1 else 0.0
+        vxs = min_vx + dvx * np.arange(nvx)
+        samples = []
+        if not self.escaping:
+            ths = min_vth + dvth * np.arange(nth - 1)
+            for vx in vxs:                       # upstream order: straight first, then the arcs
+                samples.append((vx, 0.0, 0.0))
+                samples.extend((vx, 0.0, t) for t in ths)
+        n_fwd = len(samples)
+        strafe = c.strafe_samples if c.holonomic_robot and not self.escaping else []
+        samples.extend((0.0, vy, 0.0) for vy in strafe)
+        n_str = len(samples)
+        raw_th = min_vth + dvth * np.arange(nth)
+        limited = np.where(raw_th > 0, np.maximum(raw_th, c.min_in_place_vel_theta),
+                           np.minimum(raw_th, -c.min_in_place_vel_theta))
+        samples.extend((0.0, 0.0, t) for t in limited)
+        n_rot = len(samples)
+        samples.append((c.escape_vel, 0.0, 0.0))
+        samples = np.asarray(samples, dtype=float)
+        ro = self.rollouts(costmap, pose, vel, samples)
+        cost = ro.cost
+        best, best_cost = -1, -1.0
+        if n_fwd:
+            legal = cost[:n_fwd] >= 0
+            if legal.any():
+                best = int(np.argmin(np.where(legal, cost[:n_fwd], np.inf)))
+                best_cost = float(cost[best])
+        for k in range(n_fwd, n_str):            # strafing (holonomic only), upstream's rules
+            vy = samples[k, 1]
+            if cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0):
+                if (vy > 0 and not self.stuck_left_strafe) or (vy < 0 and not self.stuck_right_strafe):
+                    best, best_cost = k, float(cost[k])
+        heading_dist = math.inf
+        for i, k in enumerate(range(n_str, n_rot)):   # in-place rotations toward open space
+            raw = raw_th[i]
+            if not (cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0 or samples[best, 1] != 0.0)
+                    and (raw > dvth or raw < -dvth)):
+                continue
+            ex, ey, eth = ro.poses[k, ro.steps[k] - 1]
+            ax, ay = ex + c.heading_lookahead * math.cos(eth), ey + c.heading_lookahead * math.sin(eth)
+            ac, ar, ain = costmap.world_to_map(ax, ay)
+            if not bool(ain) or self.goal_dist is None:
+                continue
+            ahead = float(self.goal_dist[ar, ac])
+            if ahead < heading_dist:
+                if raw < 0 and not self.stuck_left:
+                    best, best_cost, heading_dist = k, float(cost[k]), ahead
+                elif raw > 0 and not self.stuck_right:
+                    best, best_cost, heading_dist = k, float(cost[k]), ahead
+        if best >= 0 and best_cost >= 0:
+            s = samples[best]
+            if not s[0] > 0:
+                if s[2] < 0:
+                    if self.rotating_right:
+                        self.stuck_right = True
+                    self.rotating_left = True
+                elif s[2] > 0:
+                    if self.rotating_left:
+                        self.stuck_left = True
+                    self.rotating_right = True
+                elif s[1] > 0:
+                    if self.strafe_right:
+                        self.stuck_right_strafe = True
+                    self.strafe_left = True
+                elif s[1] < 0:
+                    if self.strafe_left:
+                        self.stuck_left_strafe = True
+                    self.strafe_right = True
+                self.prev_xy = (x, y)
+            self._reset_flags(x, y, th)
+            return s, best_cost, ro, best
+        # nothing legal: back up slowly (escape)
+        k = len(samples) - 1
+        self._reset_flags(x, y, th, escape_check=False)
+        if not self.escaping and cost[k] > -2.0:
+            self.escape_pose = (x, y, th)
+            self.escaping = True
+        if (math.hypot(x - self.escape_pose[0], y - self.escape_pose[1]) > c.escape_reset_dist
+                or abs(float(wrap(self.escape_pose[2] - th))) > c.escape_reset_theta):
+            self.escaping = False
+        # upstream backs up even into an obstacle (cost -1 -> 1); we refuse to drive into one
+        return samples[k], float(cost[k]), ro, k
+
+    def _reset_flags(self, x, y, th, escape_check: bool = True) -> None:
+        c = self.config
+        if math.hypot(x - self.prev_xy[0], y - self.prev_xy[1]) > c.oscillation_reset_dist:
+            self.reset_oscillation()
+        if escape_check and (math.hypot(x - self.escape_pose[0], y - self.escape_pose[1]) > c.escape_reset_dist
+                             or abs(float(wrap(self.escape_pose[2] - th))) > c.escape_reset_theta):
+            self.escaping = False
+
+    def check_trajectory(self, costmap: Costmap2D, pose, vel, sample) -> bool:
+        ro = self.rollouts(costmap, pose, vel, np.asarray(sample, float).reshape(1, 3))
+        return bool(ro.cost[0] >= 0)
+
+
+class LocalPlanner:
+    """TrajectoryPlannerROS: plan handling, goal tolerances, stopping and rotating at the goal."""
+
+    def __init__(self, config: TrajectoryPlannerConfig, footprint: np.ndarray,
+                 inscribed_radius: float, circumscribed_radius: float) -> None:
+        self.config = config
+        self.planner = TrajectoryPlanner(config, footprint, inscribed_radius, circumscribed_radius)
+        self.plan: np.ndarray = np.zeros((0, 3))
+        self.xy_latch = False
+        self.rotating_to_goal = False
+        self.reached_goal = False
+
+    def set_plan(self, plan: np.ndarray) -> None:
+        """A new global plan (N, 3) in the global frame: resets the goal latch (as upstream)."""
+        self.plan = np.asarray(plan, dtype=float).reshape(-1, 3).copy()
+        self.xy_latch = False
+        self.rotating_to_goal = False
+        self.reached_goal = False
+        self.planner.reset_oscillation()
+
+    def is_goal_reached(self) -> bool:
+        return self.reached_goal
+
+    def local_window(self, plan_local: np.ndarray, pose, costmap: Costmap2D) -> Tuple[np.ndarray, int]:
+        """(the part of the plan within the local window, index of its first point) as transformGlobalPlan."""
+        info = costmap.info
+        thr = max(info.size_x, info.size_y) / 2.0
+        d = np.hypot(plan_local[:, 0] - pose[0], plan_local[:, 1] - pose[1])
+        start = int(np.argmax(d < thr)) if (d < thr).any() else len(d)
+        stop = start
+        while stop < len(d) and d[stop] < thr:
+            stop += 1
+        return plan_local[start:stop], start
+
+    def prune(self, plan_local: np.ndarray, pose) -> int:
+        """Index of the first plan point within 1 m of the robot (points before it are passed)."""
+        d2 = (plan_local[:, 0] - pose[0]) ** 2 + (plan_local[:, 1] - pose[1]) ** 2
+        near = np.flatnonzero(d2 < 1.0)
+        return int(near[0]) if near.size else 0
+
+    def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local) -> Command:
+        """One control step. ``pose`` (x, y, yaw) and ``vel`` (vx, vy, vθ; from odom) in the local
+        costmap frame; ``global_to_local`` (tx, ty, yaw) maps plan coordinates into it."""
+        c = self.config
+        if len(self.plan) == 0:
+            return Command(False, message="no plan")
+        tx, ty, tyaw = global_to_local
+        cs, sn = math.cos(tyaw), math.sin(tyaw)
+        px, py = self.plan[:, 0], self.plan[:, 1]
+        local = np.column_stack([tx + cs * px - sn * py, ty + sn * px + cs * py, wrap(self.plan[:, 2] + tyaw)])
+        if c.prune_plan:
+            first = self.prune(local, pose)
+            if first > 0:
+                self.plan = self.plan[first:]
+                local = local[first:]
+        window, _ = self.local_window(local, pose, costmap)
+        if len(window) == 0:
+            return Command(False, message="the global plan is not within the local costmap")
+        goal = local[-1]
+        goal_dist = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        if self.xy_latch or goal_dist <= c.xy_goal_tolerance:
+            if c.latch_xy_goal_tolerance:
+                self.xy_latch = True
+            angle = float(wrap(goal[2] - pose[2]))
+            if abs(angle) <= c.yaw_goal_tolerance:
+                self.rotating_to_goal = False
+                self.xy_latch = False
+                self.reached_goal = True
+                return Command(True, message="goal reached")
+            self.planner.update_plan(costmap, window)
+            stopped = abs(vel[2]) <= c.rot_stopped_velocity and math.hypot(vel[0], vel[1]) <= c.trans_stopped_velocity
+            if not self.rotating_to_goal and not stopped:
+                return self.stop_with_acc_limits(costmap, pose, vel)
+            self.rotating_to_goal = True
+            return self.rotate_to_goal(costmap, pose, vel, goal[2])
+        if not self.planner.update_plan(costmap, window):
+            return Command(False, message="None of the points of the global plan were in the local costmap")
+        sample, cost, ro, k = self.planner.find_best(costmap, pose, vel)
+        if cost < 0:
+            return Command(False, message="no legal trajectory (every rollout collides or has no path)")
+        traj = ro.poses[k, :ro.steps[k]]
+        return Command(True, float(sample[0]), float(sample[1]), float(sample[2]), traj)
+
+    def stop_with_acc_limits(self, costmap, pose, vel) -> Command:
+        c = self.config
+        period = 1.0 / c.controller_frequency
+        vx = math.copysign(max(0.0, abs(vel[0]) - c.acc_lim_x * period), vel[0])
+        vy = math.copysign(max(0.0, abs(vel[1]) - c.acc_lim_y * period), vel[1])
+        vth = math.copysign(max(0.0, abs(vel[2]) - c.acc_lim_theta * period), vel[2])
+        if self.planner.check_trajectory(costmap, pose, vel, (vx, vy, vth)):
+            return Command(True, vx, vy, vth, message="stopping at the goal")
+        return Command(False, message="cannot stop without collision")
+
+    def rotate_to_goal(self, costmap, pose, vel, goal_yaw) -> Command:
+        c = self.config
+        period = 1.0 / c.controller_frequency
+        diff = float(wrap(goal_yaw - pose[2]))
+        if diff > 0:
+            v = min(c.max_vel_theta, max(c.min_in_place_vel_theta, diff))
+        else:
+            v = max(c.min_vel_theta, min(-c.min_in_place_vel_theta, diff))
+        max_acc = abs(vel[2]) + c.acc_lim_theta * period
+        min_acc = abs(vel[2]) - c.acc_lim_theta * period
+        v = math.copysign(min(max(abs(v), min_acc), max_acc), v)
+        v = math.copysign(min(math.sqrt(2 * c.acc_lim_theta * abs(diff)), abs(v)), v)
+        v = min(c.max_vel_theta, max(c.min_in_place_vel_theta, v)) if v > 0 else \
+            max(c.min_vel_theta, min(-c.min_in_place_vel_theta, v))
+        if self.planner.check_trajectory(costmap, pose, vel, (0.0, 0.0, v)):
+            return Command(True, 0.0, 0.0, v, message="rotating to the goal")
+        return Command(False, message="cannot rotate in place to the goal orientation (collision)")
+
+
+def limit_acceleration(previous: Tuple[float, float, float], command: Tuple[float, float, float],
+                       config: TrajectoryPlannerConfig, dt: float) -> Tuple[float, float, float]:
+    """Clamp a command to the velocity limits and to acc_lim_* · dt from the previous command."""
+    c = config
+    vx = min(max(command[0], min(c.min_vel_x, c.escape_vel)), c.max_vel_x)
+    vy = command[1] if c.holonomic_robot else 0.0
+    vth = min(max(command[2], c.min_vel_theta), c.max_vel_theta)
+    out = []
+    for v, p, a in ((vx, previous[0], c.acc_lim_x), (vy, previous[1], c.acc_lim_y),
+                    (vth, previous[2], c.acc_lim_theta)):
+        out.append(min(max(v, p - a * dt), p + a * dt))
+    return out[0], out[1], out[2]
