@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from ..costmap.costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
-from ..costmap.footprint import outline_points
+from ..costmap.collision import footprint_cost
 
 
 def wrap(a):
@@ -287,24 +287,7 @@ class TrajectoryPlanner:
         col = np.clip(ci, 0, w - 1)
         row = np.clip(ri, 0, h - 1)
         centre = flat_data[row * w + col].astype(float)
-        # footprint outline cost: max over outline points, -1 on lethal or unknown (or off the map)
-        if len(self.footprint) >= 3:
-            # float32 cell units; +1 then truncation = floor for everything >= -1 (the rest is off
-            # the map either way)
-            outline = (outline_points(self.footprint, info.resolution) * inv).astype(np.float32)
-            cos = np.cos(th).astype(np.float32)[..., None]
-            sin = np.sin(th).astype(np.float32)[..., None]
-            fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
-            fy = (gy.astype(np.float32) + 1.0)[..., None] + sin * outline[:, 0] + cos * outline[:, 1]
-            oc = fx.astype(np.int32) - 1
-            orr = fy.astype(np.int32) - 1
-            oin = (oc >= 0) & (oc < w) & (orr >= 0) & (orr < h) & (fx >= 0) & (fy >= 0)
-            ocost = np.where(oin, flat_data[np.where(oin, orr * w + oc, 0)], NO_INFORMATION)
-            hit = ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
-            fcost = ocost.max(-1).astype(float)
-        else:
-            hit = (centre >= INSCRIBED_INFLATED_OBSTACLE)
-            fcost = centre
+        fcost, hit = footprint_cost(costmap, self.footprint, x, y, th)
         bad = (~inside | hit) & valid_step
         occ = np.where(valid_step, np.maximum(fcost, centre), 0.0).max(1)
         n_cells = costmap.data.size
