@@ -1,0 +1,460 @@
+"""ROS adapter of :mod:`diffbot_nav_py.planning.move_base`: the ``move_base`` node.
+
+Action ``move_base`` (move_base_msgs/MoveBaseAction), ``move_base_simple/goal``; publishes
+``cmd_vel``, ``~current_goal``, ``~recovery_status``, ``~NavfnROS/plan`` (+ ``~NavfnROS/potential``
+with visualize_potential), ``~TrajectoryPlannerROS/global_plan`` and ``local_plan``; services
+``~make_plan``, ``~NavfnROS/make_plan`` (nav_msgs/GetPlan) and ``~clear_costmaps``
+(std_srvs/Empty); costmaps under ``~global_costmap/`` and ``~local_costmap/``. The robot's
+velocity comes from the ``odom`` topic.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from typing import Optional, Tuple
+
+import actionlib
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import PoseStamped, Twist
+from move_base_msgs.msg import MoveBaseAction, MoveBaseActionGoal, MoveBaseFeedback, RecoveryStatus
+from nav_msgs.msg import Odometry, Path
+from nav_msgs.srv import GetPlan, GetPlanResponse
+from std_srvs.srv import Empty, EmptyResponse
+
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.params import config_from_params
+
+from ..conversions import strip_frame
+from ..costmap.costmap2d import FREE_SPACE
+from ..planning.move_base import CycleInput, MoveBase, MoveBaseConfig
+from ..planning.navfn import NavfnConfig, NavfnPlanner
+from ..planning.recovery import (CLEAR_TYPE, ROTATE_TYPE, ClearCostmapConfig, ClearCostmapRecovery,
+                                 RotateConfig, RotateRecovery)
+from ..planning.trajectory import LocalPlanner, TrajectoryPlannerConfig, limit_acceleration
+from .costmap_2d_ros import TF_ERRORS, Costmap2DROS, transform_to_pose2d
+
+SUBSPACES = ("global_costmap", "local_costmap", "NavfnROS", "GlobalPlanner", "TrajectoryPlannerROS",
+             "DWAPlannerROS", "recovery_behaviors", "conservative_reset", "aggressive_reset",
+             "rotate_recovery", "aggressive_reset", "controller_frequency")
+
+
+def _config(cls, params, name, ignore=(), **extra):
+    try:
+        p = dict(params or {})
+        p.update(extra)
+        cfg, unknown = config_from_params(cls, p, ignore=ignore)
+    except (ValueError, TypeError) as err:
+        rospy.logfatal("move_base: %s: %s", name, err)
+        raise SystemExit(2)
+    for key in unknown:
+        rospy.logwarn("move_base: unknown parameter '~%s%s' ignored", name + "/" if name else "", key)
+    return cfg
+
+
+def quaternion_valid(q) -> bool:
+    """move_base's isQuaternionValid: finite, non-zero, and a pure rotation about z."""
+    vals = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in vals):
+        return False
+    n2 = sum(v * v for v in vals)
+    if n2 < 1e-6:
+        return False
+    n = math.sqrt(n2)
+    x, y, z, w = (v / n for v in vals)
+    # rotated z axis: third column of the rotation matrix
+    zx, zy, zz = 2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)
+    return abs(zz - 1.0) <= 1e-3
+
+
+class MoveBaseNode:
+    def __init__(self) -> None:
+        params = rospy.get_param("~", {})
+        ignore = tuple(set(params) & (set(SUBSPACES) | {k for k, v in params.items() if isinstance(v, dict)}))
+        self.config = _config(MoveBaseConfig, params, "", ignore=tuple(k for k in ignore if k != "controller_frequency"))
+        self.tf = tf2_ros.Buffer(rospy.Duration(10.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf)
+        self.global_costmap = Costmap2DROS("global_costmap", self.tf)
+        self.local_costmap = Costmap2DROS("local_costmap", self.tf)
+
+        gp_ns = "GlobalPlanner" if self.config.base_global_planner.startswith("global_planner") else "NavfnROS"
+        self.gp_ns = gp_ns
+        navfn_params = {k: v for k, v in rospy.get_param("~" + gp_ns, {}).items() if k in NavfnConfig.__dataclass_fields__}
+        self.navfn = NavfnPlanner(_config(NavfnConfig, navfn_params, gp_ns))
+        lp_ns = "DWAPlannerROS" if self.config.base_local_planner.startswith("dwa") else "TrajectoryPlannerROS"
+        lp_params = dict(rospy.get_param("~" + lp_ns, {}))
+        lp_params.setdefault("controller_frequency", self.config.controller_frequency)
+        if lp_ns == "DWAPlannerROS":
+            lp_params.setdefault("dwa", True)
+        lp_known = {k: v for k, v in lp_params.items() if k in TrajectoryPlannerConfig.__dataclass_fields__}
+        for key in sorted(set(lp_params) - set(lp_known)):
+            rospy.logwarn("move_base: unknown parameter '~%s/%s' ignored", lp_ns, key)
+        self.lp_config = _config(TrajectoryPlannerConfig, lp_known, lp_ns)
+        if self.lp_config.holonomic_robot:
+            rospy.logwarn("move_base: %s/holonomic_robot is true (the default): strafing samples are "
+                          "used; set it false for a differential drive", lp_ns)
+        lcm = self.local_costmap.costmap
+        self.local_planner = LocalPlanner(self.lp_config, lcm.footprint, lcm.inscribed_radius,
+                                          lcm.circumscribed_radius)
+        circumscribed = float(rospy.get_param("~local_costmap/circumscribed_radius", 0.46))
+        clearing_radius = self.config.clearing_radius if self.config.clearing_radius >= 0 else circumscribed
+        self.clearing_radius = clearing_radius
+        recoveries = self.load_recoveries(lp_params, circumscribed)
+        self.move_base = MoveBase(self.config, self.navfn, self.local_planner, recoveries, clearing_radius)
+        self.lock = threading.RLock()
+        self.odom: Optional[Tuple[float, float, float]] = None
+        self.odom_time = -math.inf
+        self.last_cmd = (0.0, 0.0, 0.0)
+        self.goal_msg: Optional[PoseStamped] = None
+        self.costmaps_running = True
+
+        self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.current_goal_pub = rospy.Publisher("~current_goal", PoseStamped, queue_size=1)
+        self.recovery_pub = rospy.Publisher("~recovery_status", RecoveryStatus, queue_size=1)
+        self.plan_pub = rospy.Publisher("~%s/plan" % gp_ns, Path, queue_size=1)
+        self.potential_pub = None
+        if self.navfn.config.visualize_potential:
+            from sensor_msgs.msg import PointCloud2
+            self.potential_pub = rospy.Publisher("~%s/potential" % gp_ns, PointCloud2, queue_size=1)
+        self.lp_global_pub = rospy.Publisher("~%s/global_plan" % lp_ns, Path, queue_size=1)
+        self.lp_local_pub = rospy.Publisher("~%s/local_plan" % lp_ns, Path, queue_size=1)
+        self.action_goal_pub = rospy.Publisher("move_base/goal", MoveBaseActionGoal, queue_size=1)
+        rospy.Subscriber("odom", Odometry, self.on_odom, queue_size=5)
+        rospy.Subscriber("move_base_simple/goal", PoseStamped, self.on_simple_goal, queue_size=1)
+        rospy.Service("~make_plan", GetPlan, self.on_make_plan)
+        rospy.Service("~%s/make_plan" % gp_ns, GetPlan, self.on_make_plan)
+        rospy.Service("~clear_costmaps", Empty, self.on_clear_costmaps)
+
+        self.server = actionlib.SimpleActionServer("move_base", MoveBaseAction, auto_start=False)
+        self.server.register_goal_callback(self.on_goal)
+        self.server.register_preempt_callback(self.on_preempt)
+        self.server.start()
+        if self.config.shutdown_costmaps:
+            self.stop_costmaps()
+        rospy.loginfo("move_base: %s", self.config)
+        rospy.loginfo("move_base: %s: %s", gp_ns, self.navfn.config)
+        rospy.loginfo("move_base: %s: %s", lp_ns, self.lp_config)
+        rospy.loginfo("move_base: recovery behaviors: %s", [(r.name, r.type) for r in recoveries])
+        self.thread = threading.Thread(target=self.control_loop, daemon=True)
+        self.thread.start()
+
+    # set-up -------------------------------------------------------------------------------------
+    def load_recoveries(self, lp_params, circumscribed):
+        def rotate_config(name):
+            p = dict(rospy.get_param("~" + name, {}))
+            src = {"acc_lim_theta": lp_params.get("acc_lim_theta", lp_params.get("acc_lim_th", 3.2)),
+                   "max_vel_theta": lp_params.get("max_vel_theta", lp_params.get("max_rotational_vel", 1.0)),
+                   "min_in_place_vel_theta": lp_params.get("min_in_place_vel_theta",
+                                                           lp_params.get("min_in_place_rotational_vel", 0.4)),
+                   "yaw_goal_tolerance": lp_params.get("yaw_goal_tolerance", 0.10)}
+            src.update({k: v for k, v in p.items() if k in ("sim_granularity", "frequency")})
+            return _config(RotateConfig, src, name)
+
+        def clear_config(name, reset_distance=None):
+            p = dict(rospy.get_param("~" + name, {}))
+            if reset_distance is not None:
+                p.setdefault("reset_distance", reset_distance)
+            if "layer_names" in p and not isinstance(p["layer_names"], (list, tuple)):
+                p["layer_names"] = [p["layer_names"]]
+            names = tuple(p.pop("layer_names", ("obstacles",)))
+            cfg = _config(ClearCostmapConfig, p, name)
+            return ClearCostmapConfig(cfg.reset_distance, cfg.invert_area_to_clear, cfg.force_updating,
+                                      cfg.affected_maps, names)
+
+        spec = rospy.get_param("~recovery_behaviors", None)
+        out = []
+        if spec is not None:
+            if not isinstance(spec, list):
+                rospy.logerr("move_base: recovery_behaviors must be a list of {name, type}; using the default list")
+                spec = None
+            else:
+                for entry in spec:
+                    if not isinstance(entry, dict) or "name" not in entry or "type" not in entry:
+                        rospy.logerr("move_base: recovery_behaviors entry %r needs name and type; "
+                                     "using the default list", entry)
+                        out, spec = [], None
+                        break
+                    kind = str(entry["type"]).replace("::", "/")
+                    if kind == CLEAR_TYPE:
+                        out.append(ClearCostmapRecovery(entry["name"], clear_config(entry["name"])))
+                    elif kind == ROTATE_TYPE:
+                        out.append(RotateRecovery(entry["name"], rotate_config(entry["name"])))
+                    else:
+                        rospy.logerr("move_base: recovery behavior type %r is not available (%s, %s); "
+                                     "using the default list", entry["type"], CLEAR_TYPE, ROTATE_TYPE)
+                        out, spec = [], None
+                        break
+        if spec is None:
+            out = [ClearCostmapRecovery("conservative_reset",
+                                        clear_config("conservative_reset", self.config.conservative_reset_dist))]
+            rotate = RotateRecovery("rotate_recovery", rotate_config("rotate_recovery"))
+            if self.config.clearing_rotation_allowed:
+                out.append(rotate)
+            out.append(ClearCostmapRecovery("aggressive_reset",
+                                            clear_config("aggressive_reset", 4.0 * circumscribed)))
+            if self.config.clearing_rotation_allowed:
+                out.append(rotate)
+        return out
+
+    # callbacks ----------------------------------------------------------------------------------
+    def on_odom(self, msg: Odometry) -> None:
+        t = msg.twist.twist
+        vals = (t.linear.x, t.linear.y, t.angular.z)
+        if not all(math.isfinite(v) for v in vals):
+            rospy.logwarn_throttle(5.0, "move_base: odom with a non-finite twist ignored")
+            return
+        with self.lock:
+            self.odom = vals
+            self.odom_time = rospy.Time.now().to_sec()
+
+    def on_simple_goal(self, msg: PoseStamped) -> None:
+        rospy.logdebug("move_base: wrapping the simple goal into an action goal")
+        action_goal = MoveBaseActionGoal()
+        action_goal.header.stamp = rospy.Time.now()
+        action_goal.goal.target_pose = msg
+        self.action_goal_pub.publish(action_goal)
+
+    def goal_to_global(self, pose: PoseStamped) -> Optional[Tuple[float, float, float]]:
+        frame = strip_frame(pose.header.frame_id) or self.global_costmap.config.global_frame
+        x, y = pose.pose.position.x, pose.pose.position.y
+        yaw = quaternion_to_yaw(pose.pose.orientation)
+        gframe = self.global_costmap.config.global_frame
+        if frame == gframe:
+            return x, y, yaw
+        try:
+            t = self.tf.lookup_transform(gframe, frame, rospy.Time(0), rospy.Duration(0.5))
+        except TF_ERRORS as err:
+            rospy.logwarn("move_base: failed to transform the goal from %s into %s: %s", frame, gframe, err)
+            return None
+        tx, ty, tyaw = transform_to_pose2d(t)
+        c, s = math.cos(tyaw), math.sin(tyaw)
+        return tx + c * x - s * y, ty + s * x + c * y, yaw + tyaw
+
+    def on_goal(self) -> None:
+        goal = self.server.accept_new_goal()
+        pose = goal.target_pose
+        if not quaternion_valid(pose.pose.orientation):
+            self.server.set_aborted(text="Aborting on goal because it was sent with an invalid quaternion")
+            rospy.logerr("move_base: goal with an invalid quaternion rejected")
+            self.stop_robot()
+            return
+        g = self.goal_to_global(pose)
+        if g is None or not all(math.isfinite(v) for v in g):
+            self.server.set_aborted(text="Aborting: the goal cannot be transformed into the global frame "
+                                    f"'{self.global_costmap.config.global_frame}'")
+            self.stop_robot()
+            return
+        if self.config.shutdown_costmaps and not self.costmaps_running:
+            self.start_costmaps()
+        with self.lock:
+            self.move_base.set_goal(g, rospy.Time.now().to_sec())
+        msg = PoseStamped()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = self.global_costmap.config.global_frame
+        msg.pose.position.x, msg.pose.position.y = g[0], g[1]
+        msg.pose.orientation = yaw_to_quaternion(g[2])
+        self.current_goal_pub.publish(msg)
+        rospy.loginfo("move_base: new goal (%.2f, %.2f, %.2f) in %s", g[0], g[1], g[2], msg.header.frame_id)
+
+    def on_preempt(self) -> None:
+        with self.lock:
+            self.move_base.cancel()
+        self.stop_robot()
+        if self.server.is_active():
+            self.server.set_preempted()
+        rospy.loginfo("move_base: goal cancelled; stopping")
+        if self.config.shutdown_costmaps:
+            self.stop_costmaps()
+
+    def on_make_plan(self, req) -> GetPlanResponse:
+        resp = GetPlanResponse()
+        resp.plan.header.frame_id = self.global_costmap.config.global_frame
+        resp.plan.header.stamp = rospy.Time.now()
+        if self.move_base.active:
+            rospy.logerr("move_base must be in an inactive state to make a plan for an external user")
+            return resp
+        if req.start.header.frame_id:
+            start = self.goal_to_global(req.start)
+        else:
+            start = self.global_costmap.get_robot_pose()
+        goal = self.goal_to_global(req.goal)
+        if start is None or goal is None:
+            rospy.logerr("move_base: make_plan: start or goal cannot be put in the global frame")
+            return resp
+        with self.global_costmap.lock:
+            cm = self.global_costmap.costmap
+            saved = None
+            if self.config.make_plan_clear_costmap:
+                saved = cm.master.data.copy()
+                mask = cm.master.window_mask(start[0], start[1], 2 * self.clearing_radius, 2 * self.clearing_radius)
+                cm.master.data[mask] = FREE_SPACE
+            result = self.move_base.make_plan(cm, start[:2], goal, max(req.tolerance, 0.0))
+            if saved is not None:
+                cm.master.data[...] = saved
+        if not result.ok:
+            rospy.logwarn("move_base: make_plan: %s", result.message)
+            return resp
+        path = result.path
+        if self.config.make_plan_add_unreachable_goal and math.hypot(path[-1, 0] - goal[0], path[-1, 1] - goal[1]) > 1e-9:
+            path = np.vstack([path, goal])
+        resp.plan = self.path_msg(path, resp.plan.header.frame_id)
+        return resp
+
+    def on_clear_costmaps(self, _req) -> EmptyResponse:
+        self.global_costmap.reset()
+        self.local_costmap.reset()
+        rospy.loginfo("move_base: costmaps cleared")
+        return EmptyResponse()
+
+    # helpers ------------------------------------------------------------------------------------
+    def path_msg(self, path: np.ndarray, frame: str) -> Path:
+        msg = Path()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = frame
+        identity = yaw_to_quaternion(0.0)
+        for i, (x, y, yaw) in enumerate(path):
+            p = PoseStamped()
+            p.header = msg.header
+            p.pose.position.x, p.pose.position.y = float(x), float(y)
+            p.pose.orientation = yaw_to_quaternion(float(yaw)) if i == len(path) - 1 else identity
+            msg.poses.append(p)
+        return msg
+
+    def publish_potential(self, pot: np.ndarray) -> None:
+        from sensor_msgs import point_cloud2
+        from sensor_msgs.msg import PointField
+        info = self.global_costmap.costmap.master.info
+        rows, cols = np.nonzero(np.isfinite(pot))
+        x, y = info.cell_to_world(cols, rows)
+        fields = [PointField("x", 0, PointField.FLOAT32, 1), PointField("y", 4, PointField.FLOAT32, 1),
+                  PointField("z", 8, PointField.FLOAT32, 1), PointField("pot", 12, PointField.FLOAT32, 1)]
+        header = Path().header
+        header.stamp = rospy.Time.now()
+        header.frame_id = self.global_costmap.config.global_frame
+        pts = np.column_stack([x, y, np.zeros(len(x)), pot[rows, cols]]).astype(np.float32)
+        self.potential_pub.publish(point_cloud2.create_cloud(header, fields, pts.tolist()))
+
+    def stop_robot(self) -> None:
+        self.last_cmd = (0.0, 0.0, 0.0)
+        self.cmd_pub.publish(Twist())
+
+    def publish_cmd(self, cmd) -> None:
+        if cmd == (0.0, 0.0, 0.0):
+            self.stop_robot()
+            return
+        cmd = limit_acceleration(self.last_cmd, cmd, self.lp_config, 1.0 / self.config.controller_frequency)
+        self.last_cmd = cmd
+        t = Twist()
+        t.linear.x, t.linear.y, t.angular.z = cmd
+        self.cmd_pub.publish(t)
+
+    def stop_costmaps(self) -> None:
+        self.global_costmap.stop()
+        self.local_costmap.stop()
+        self.costmaps_running = False
+
+    def start_costmaps(self) -> None:
+        self.global_costmap.start()
+        self.local_costmap.start()
+        self.costmaps_running = True
+
+    def global_to_local(self) -> Optional[Tuple[float, float, float]]:
+        g, l = self.global_costmap.config.global_frame, self.local_costmap.config.global_frame
+        if g == l:
+            return 0.0, 0.0, 0.0
+        try:
+            return transform_to_pose2d(self.tf.lookup_transform(l, g, rospy.Time(0), rospy.Duration(0.05)))
+        except TF_ERRORS as err:
+            rospy.logwarn_throttle(5.0, "move_base: no transform %s <- %s: %s", l, g, err)
+            return None
+
+    # the loop -----------------------------------------------------------------------------------
+    def control_loop(self) -> None:
+        rate = rospy.Rate(self.config.controller_frequency)
+        period = 1.0 / self.config.controller_frequency
+        while not rospy.is_shutdown():
+            start = rospy.Time.now()
+            try:
+                self.cycle()
+            except Exception as err:   # never die with the robot moving
+                rospy.logerr_throttle(2.0, "move_base: control cycle failed: %r; stopping", err)
+                self.stop_robot()
+            elapsed = (rospy.Time.now() - start).to_sec()
+            if elapsed > period and self.move_base.active:
+                rospy.logwarn_throttle(10.0, "Control loop missed its desired rate of %.4fHz... the loop "
+                                       "actually took %.4f seconds", self.config.controller_frequency, elapsed)
+            try:
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                break
+            except rospy.ROSTimeMovedBackwardsException:
+                pass
+
+    def cycle(self) -> None:
+        if not self.move_base.active:
+            return
+        now = rospy.Time.now().to_sec()
+        gpose = self.global_costmap.get_robot_pose()
+        lpose = self.local_costmap.get_robot_pose()
+        with self.lock:
+            vel = self.odom
+            if self.config.odom_timeout > 0 and now - self.odom_time > self.config.odom_timeout:
+                vel = None
+        g2l = self.global_to_local()
+        if g2l is None:
+            gpose = None
+        with self.global_costmap.lock, self.local_costmap.lock, self.lock:
+            if not self.move_base.active:
+                return
+            inp = CycleInput(now, gpose, lpose, vel, g2l, self.global_costmap.costmap,
+                             self.local_costmap.costmap, self.local_costmap.costmap.is_current(now))
+            out = self.move_base.cycle(inp)
+        for w in out.warnings:
+            rospy.logwarn_throttle(2.0, "move_base: %s", w)
+        for e in out.errors:
+            rospy.logerr("move_base: %s", e)
+        if out.new_plan is not None:
+            msg = self.path_msg(out.new_plan, self.global_costmap.config.global_frame)
+            self.plan_pub.publish(msg)
+            self.lp_global_pub.publish(msg)
+            if self.potential_pub is not None and self.navfn.last_potential is not None:
+                self.publish_potential(self.navfn.last_potential)
+        if out.local_plan is not None and len(out.local_plan):
+            self.lp_local_pub.publish(self.path_msg(out.local_plan, self.local_costmap.config.global_frame))
+        if out.recovery is not None:
+            idx, total, name = out.recovery
+            rospy.logwarn("move_base: running recovery behavior %d/%d: %s", idx + 1, total, name)
+            status = RecoveryStatus()
+            status.pose_stamped.header.stamp = rospy.Time.now()
+            status.pose_stamped.header.frame_id = self.global_costmap.config.global_frame
+            if gpose is not None:
+                status.pose_stamped.pose.position.x, status.pose_stamped.pose.position.y = gpose[0], gpose[1]
+                status.pose_stamped.pose.orientation = yaw_to_quaternion(gpose[2])
+            status.current_recovery_number = idx
+            status.total_number_of_recoveries = total
+            status.recovery_behavior_name = name
+            self.recovery_pub.publish(status)
+        if out.publish_cmd:
+            self.publish_cmd(out.cmd)
+        if out.outcome is not None and self.server.is_active():
+            if out.outcome == "succeeded":
+                rospy.loginfo("move_base: %s", out.text)
+                self.server.set_succeeded(text=out.text)
+            else:
+                self.server.set_aborted(text=out.text)
+            if self.config.shutdown_costmaps:
+                self.stop_costmaps()
+        elif self.server.is_active() and gpose is not None:
+            fb = MoveBaseFeedback()
+            fb.base_position.header.stamp = rospy.Time.now()
+            fb.base_position.header.frame_id = self.global_costmap.config.global_frame
+            fb.base_position.pose.position.x, fb.base_position.pose.position.y = gpose[0], gpose[1]
+            fb.base_position.pose.orientation = yaw_to_quaternion(gpose[2])
+            self.server.publish_feedback(fb)
+
+
+def main() -> None:
+    rospy.init_node("move_base")
+    MoveBaseNode()
+    rospy.spin()
