@@ -1,0 +1,257 @@
+"""planning: navfn Dijkstra/A* against a reference search, trajectory rollouts, goal logic, recoveries."""
+import heapq
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from diffbot_nav_py.costmap.costmap2d import LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
+from diffbot_nav_py.costmap.footprint import footprint_radii, pad_footprint
+from diffbot_nav_py.grid import GridInfo
+from diffbot_nav_py.planning.navfn import (COST_OBS, DIRECTIONS, NavfnConfig, NavfnPlanner, navfn_costs,
+                                           search)
+from diffbot_nav_py.planning.recovery import RecoveryContext, RotateConfig, RotateRecovery
+from diffbot_nav_py.planning.trajectory import (LocalPlanner, MapGrid, TrajectoryPlanner,
+                                                TrajectoryPlannerConfig, limit_acceleration)
+
+FOOTPRINT = pad_footprint(np.array([[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]), 0.01)
+THESIS = TrajectoryPlannerConfig(
+    max_vel_x=0.15, min_vel_x=-0.15, max_vel_theta=0.25, min_vel_theta=-0.25, min_in_place_vel_theta=0.25,
+    escape_vel=-0.1, acc_lim_theta=0.2, acc_lim_x=1.0, acc_lim_y=0.0, yaw_goal_tolerance=0.2,
+    xy_goal_tolerance=0.2, sim_time=3.0, vx_samples=20, vtheta_samples=30, holonomic_robot=False,
+    meter_scoring=True, dwa=False, pdist_scale=1.0, gdist_scale=0.8, occdist_scale=0.01)
+
+
+def reference_dijkstra(costs, start, goal):
+    """Plain heap Dijkstra on the same 8-connected graph (test oracle, not fast)."""
+    h, w = costs.shape
+    dist = {start: 0.0}
+    heap = [(0.0, start)]
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if (r, c) == goal:
+            return d
+        if d > dist[(r, c)]:
+            continue
+        for dr, dc in DIRECTIONS:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < h and 0 <= nc < w) or costs[nr, nc] >= COST_OBS:
+                continue
+            if dr and dc and (costs[r + dr, c] >= COST_OBS or costs[r, c + dc] >= COST_OBS):
+                continue
+            nd = d + math.hypot(dr, dc) * costs[nr, nc]
+            if nd < dist.get((nr, nc), math.inf):
+                dist[(nr, nc)] = nd
+                heapq.heappush(heap, (nd, (nr, nc)))
+    return math.inf
+
+
+def random_costmap(seed, n=30):
+    rng = np.random.default_rng(seed)
+    cm = Costmap2D(GridInfo(0.1, n, n))
+    cm.data[...] = rng.integers(0, 200, size=(n, n))
+    cm.data[rng.random((n, n)) < 0.25] = LETHAL_OBSTACLE
+    cm.data[2, 2] = cm.data[n - 3, n - 3] = 0
+    return cm
+
+
+def test_navfn_cost_translation():
+    c = navfn_costs(np.array([[0, 0, 0, 0, 0], [0, 100, 252, 253, 0], [0, 254, 255, 0, 0],
+                              [0, 0, 0, 0, 0]], dtype=np.uint8), allow_unknown=True)
+    assert c[1, 1] == 130 and c[1, 2] == 251 and c[1, 3] == COST_OBS
+    assert c[2, 1] == COST_OBS and c[2, 2] == 253 and c[2, 3] == 50
+    assert (c[0] == COST_OBS).all() and (c[:, 0] == COST_OBS).all()   # the border is an obstacle
+    assert navfn_costs(np.full((3, 3), 255, np.uint8), allow_unknown=False)[1, 1] == COST_OBS
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dijkstra_is_optimal_and_astar_matches(seed):
+    cm = random_costmap(seed)
+    planner = NavfnPlanner()
+    costs = planner.planning_costs(cm, (2, 2))
+    goal = (27, 27)
+    expected = reference_dijkstra(costs, (2, 2), goal)
+    pot, _ = search(costs, (2, 2), goal, use_dijkstra=True)
+    pot_a, _ = search(costs, (2, 2), goal, use_dijkstra=False)
+    if math.isinf(expected):
+        assert math.isinf(pot[goal]) and math.isinf(pot_a[goal])
+    else:
+        assert pot[goal] == pytest.approx(expected, rel=1e-9)
+        assert pot_a[goal] == pytest.approx(expected, rel=1e-9)
+        result = planner.make_plan(cm, (0.25, 0.25), (2.75, 2.75, 0.5))
+        assert result.ok
+        assert result.cost == pytest.approx(expected, rel=1e-9)
+        # the path is connected, stays in passable cells and its cost is the potential
+        cols, rows, _ = cm.world_to_map(result.path[1:-1, 0], result.path[1:-1, 1])
+        assert (costs[rows, cols] < COST_OBS).all()
+        steps = np.abs(np.diff(np.column_stack([rows, cols]), axis=0))
+        assert steps.max() <= 1
+        assert result.path[-1].tolist() == [2.75, 2.75, 0.5]
+
+
+def test_plan_through_the_gap_of_a_wall():
+    cm = Costmap2D(GridInfo(0.05, 100, 100))
+    cm.data[50, :] = LETHAL_OBSTACLE
+    cm.data[50, 80:84] = 0
+    r = NavfnPlanner().make_plan(cm, (1.0, 1.0), (1.0, 4.0, 0.0))
+    assert r.ok
+    cols, rows, _ = cm.world_to_map(r.path[:, 0], r.path[:, 1])
+    crossing = cols[rows == 50]
+    assert crossing.size and (crossing >= 80).all() and (crossing < 84).all()
+    # straight-line optimality on an empty map: cost = distance in cells x 50
+    empty = Costmap2D(GridInfo(0.05, 100, 100))
+    r = NavfnPlanner(NavfnConfig(use_dijkstra=False)).make_plan(empty, (1.025, 1.025), (4.025, 1.025, 0.0))
+    assert r.cost == pytest.approx(60 * 50)
+
+
+def test_goal_in_wall_tolerance_and_unknown():
+    cm = Costmap2D(GridInfo(0.1, 50, 50))
+    cm.data[:, 30:33] = LETHAL_OBSTACLE
+    p = NavfnPlanner()
+    r = p.make_plan(cm, (1.0, 1.0), (3.15, 2.0, 0.0))
+    assert not r.ok and "no reachable cell" in r.message
+    assert p.goal_blocked(cm, 3.15, 2.0, 0.0)
+    r = p.make_plan(cm, (1.0, 1.0), (3.15, 2.0, 0.0), tolerance=0.3)
+    assert r.ok
+    assert r.path[-1, 0] == pytest.approx(2.95)            # nearest reachable point of the square
+    assert not p.goal_blocked(cm, 3.15, 2.0, 0.3)
+    r = p.make_plan(cm, (1.0, 1.0), (30.0, 2.0, 0.0))
+    assert not r.ok and "off the global costmap" in r.message
+    cm.data[:, 20:23] = NO_INFORMATION
+    assert NavfnPlanner().make_plan(cm, (1.0, 1.0), (2.5, 2.0, 0.0)).ok
+    assert not NavfnPlanner(NavfnConfig(allow_unknown=False)).make_plan(cm, (1.0, 1.0), (2.5, 2.0, 0.0)).ok
+
+
+def test_start_inside_inflation_can_leave():
+    cm = Costmap2D(GridInfo(0.05, 60, 60))
+    cm.data[:, 34:] = 253                                   # robot starts in the inscribed zone
+    cm.data[:, 40:] = LETHAL_OBSTACLE
+    p = NavfnPlanner()
+    assert not p.make_plan(cm, (1.8, 1.0), (0.5, 1.0, 0.0)).ok          # navfn: only its own cell
+    assert p.make_plan(cm, (1.8, 1.0), (0.5, 1.0, 0.0), clear_radius=0.135).ok
+
+
+def test_map_grid_wavefront_goes_around_obstacles():
+    cm = Costmap2D(GridInfo(1.0, 10, 10))
+    cm.data[5, 0:9] = LETHAL_OBSTACLE
+    path, goal = MapGrid().compute(cm, np.array([[0, 0], [0, 1], [0, 2]]))
+    assert goal[0, 3] == 1 and goal[0, 4] == 2 and goal[1, 2] == 1
+    assert path[1, 1] == 1 and path[2, 0] == 2
+    assert goal[5, 3] == 100                                 # obstacle cells: obstacle cost (cells)
+    assert goal[6, 2] == 7 + 6 + 7                           # around the wall's open end at column 9
+    assert goal[9, 9] == 7 + 9 and goal[4, 3] == 5
+
+
+def _empty_local(n=100, res=0.05):
+    # origin half a cell off so that the robot (0, 0) and the plan along y = 0 sit on cell centres
+    return Costmap2D(GridInfo(res, n, n, -n * res / 2 - res / 2, -n * res / 2 - res / 2))
+
+
+def test_straight_corridor_gives_forward_motion():
+    lp = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    cm.data[:, :] = 0
+    cm.data[int(0.4 / 0.05) + 50:, :] = LETHAL_OBSTACLE        # walls at y = +-0.4 m
+    cm.data[:50 - int(0.4 / 0.05), :] = LETHAL_OBSTACLE
+    plan = np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41), np.zeros(41)])
+    lp.set_plan(plan)
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.15, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok
+    assert cmd.vx == pytest.approx(0.15) and cmd.vtheta == pytest.approx(0.0)
+    assert len(cmd.local_plan) > 1 and cmd.local_plan[-1, 0] > 0.3
+
+
+def test_obstacle_ahead_is_not_driven_into():
+    tp = TrajectoryPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    cm.data[40:60, 58:62] = LETHAL_OBSTACLE                   # a block 0.4 m ahead across the path
+    plan = np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41)])
+    assert tp.update_plan(cm, plan)
+    best, cost, ro, k = tp.find_best(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cost >= 0
+    assert not (best[0] > 0.1 and abs(best[2]) < 0.05)      # not straight on at speed
+    straight = np.flatnonzero((ro.samples[:, 0] == ro.samples[:, 0].max()) & (ro.samples[:, 2] == 0))
+    assert (ro.cost[straight] == -1).all()                   # the straight rollout collides
+
+
+def test_rollouts_respect_velocity_and_acceleration_limits():
+    tp = TrajectoryPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    plan = np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41)])
+    tp.update_plan(cm, plan)
+    vel = (0.05, 0.0, 0.1)
+    best, cost, ro, k = tp.find_best(cm, (0.0, 0.0, 0.0), vel)
+    s = ro.samples
+    assert (s[:, 0] <= THESIS.max_vel_x + 1e-12).all() and (s[:, 0] >= THESIS.min_vel_x - 1e-12).all()
+    assert (np.abs(s[:, 2]) <= THESIS.max_vel_theta + 1e-12).all()
+    # simulated accelerations never exceed the limits
+    dt = THESIS.sim_time / ro.steps
+    for i in range(0, len(s), 37):
+        p = ro.poses[i, :ro.steps[i]]
+        if len(p) < 3:
+            continue
+        omega = np.diff(p[:, 2]) / dt[i]
+        assert np.all(np.abs(np.diff(np.concatenate([[vel[2]], omega]))) <= THESIS.acc_lim_theta * dt[i] + 1e-9)
+    # the command limiter keeps every published step within acc_lim · dt
+    out = limit_acceleration((0.0, 0.0, 0.0), (0.15, 0.0, 0.25), THESIS, 0.1)
+    assert_allclose(out, (0.1, 0.0, 0.02))
+    assert limit_acceleration((0.1, 0, 0.0), (0.5, 0, 0.0), THESIS, 1.0)[0] == pytest.approx(0.15)
+
+
+def test_goal_tolerance_rotate_then_reached():
+    lp = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    plan = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.0, math.pi / 2]])
+    lp.set_plan(plan)
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok and cmd.vx == 0.0 and cmd.vtheta == pytest.approx(0.25)   # within xy tolerance: rotate
+    assert not lp.is_goal_reached()
+    fresh = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    fresh.set_plan(plan)
+    cmd = fresh.compute_velocity_commands(cm, (0.0, 0.0, 0.3), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok and cmd.vtheta == 0.0 and 0 <= cmd.vx < 0.1                # arriving moving: stop first
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, math.pi / 2 - 0.1), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok and lp.is_goal_reached()
+
+
+def test_latch_xy_goal_tolerance():
+    cfg = TrajectoryPlannerConfig(**{**THESIS.__dict__, "latch_xy_goal_tolerance": True})
+    lp = LocalPlanner(cfg, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    lp.set_plan(np.array([[0.0, 0.0, 0.0], [0.1, 0.0, math.pi]]))
+    lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert lp.xy_latch
+    cmd = lp.compute_velocity_commands(cm, (-0.3, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.vx == 0.0 and abs(cmd.vtheta) > 0                          # still rotating in place
+
+
+def test_boxed_in_has_no_legal_trajectory():
+    lp = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    cm.data[:, :] = LETHAL_OBSTACLE
+    cm.data[45:56, 44:57] = 0                                 # a box just larger than the robot
+    lp.set_plan(np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41), np.zeros(41)]))
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert not cmd.ok
+
+
+def test_rotate_recovery_turns_once_and_stops_on_collision():
+    rec = RotateRecovery("rotate_recovery", RotateConfig(acc_lim_theta=1.0, max_vel_theta=1.0,
+                                                         min_in_place_vel_theta=0.4, yaw_goal_tolerance=0.1))
+    yaw, turned, dt = 0.3, 0.0, 0.05
+    ctx = RecoveryContext(local_pose=(0.0, 0.0, yaw), collides=lambda x, y, t: np.zeros(t.shape, bool))
+    rec.start(ctx)
+    for _ in range(1000):
+        step = rec.step(ctx)
+        if step.done:
+            break
+        assert 0.4 <= step.vtheta <= 1.0
+        yaw += step.vtheta * dt
+        turned += step.vtheta * dt
+        ctx.local_pose = (0.0, 0.0, yaw)
+    assert step.done and 2 * math.pi - 0.1 <= turned <= 2 * math.pi + 0.1
+    ctx = RecoveryContext(local_pose=(0.0, 0.0, 0.0), collides=lambda x, y, t: t > 1.0)
+    rec.start(ctx)
+    step = rec.step(ctx)
+    assert step.done and "collision" in step.message
