@@ -23,3 +23,7 @@ TrajectoryPlannerROS:
   gdist_scale: 0.8
   occdist_scale: 0.01
   publish_cost_grid_pc: true
+  # not in the thesis (our extension, default false): the local planner's path/goal wavefronts
+  # also avoid walls of the global costmap that the narrow Kinect has not seen yet, so the robot
+  # does not stall in front of a door when the local goal lies behind a wall corner
+  wavefront_global_obstacles: true

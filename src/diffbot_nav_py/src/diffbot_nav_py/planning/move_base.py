@@ -237,7 +237,8 @@ class MoveBase:
             self.recovery_trigger = OSCILLATION_R
             return out
         cmd = self.local_planner.compute_velocity_commands(
-            inp.local_costmap.master, inp.local_pose, inp.velocity, inp.global_to_local)
+            inp.local_costmap.master, inp.local_pose, inp.velocity, inp.global_to_local,
+            inp.global_costmap.master if inp.global_costmap is not None else None)
         if cmd.ok:
             self.last_valid_control = inp.now
             out.cmd = (cmd.vx, cmd.vy, cmd.vtheta)

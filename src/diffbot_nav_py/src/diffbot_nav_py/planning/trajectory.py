@@ -69,6 +69,9 @@ class TrajectoryPlannerConfig:
     trans_stopped_velocity: float = 0.01   # m/s ("stopped" at the goal)
     rot_stopped_velocity: float = 0.01     # rad/s
     publish_cost_grid_pc: bool = False     # accepted; the cost cloud is not published
+    # extra (not upstream): path/goal wavefronts also avoid the global costmap's obstacles, so that
+    # walls the sensor has not seen yet (a narrow Kinect) do not look passable to the local goal
+    wavefront_global_obstacles: bool = False
 
     def __post_init__(self) -> None:
         if self.vx_samples < 1 or self.vtheta_samples < 1:
@@ -159,7 +162,8 @@ class MapGrid:
         reached[order] = True
         return np.where(reached, depth - 1, np.inf)[:n]
 
-    def compute(self, costmap: Costmap2D, targets: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    def compute(self, costmap: Costmap2D, targets: np.ndarray,
+                extra_blocked: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
         """(path distance, goal distance) grids [cells] for plan cells ``targets`` (M, 2) (row, col).
 
         4-connected wavefronts that do not enter obstacle cells (lethal, inscribed, unknown), as
@@ -170,6 +174,8 @@ class MapGrid:
         h, w = data.shape
         n = h * w
         blocked = (data == LETHAL_OBSTACLE) | (data == INSCRIBED_INFLATED_OBSTACLE) | (data == NO_INFORMATION)
+        if extra_blocked is not None:
+            blocked = blocked | extra_blocked
         nb, _ = self._edges(blocked)
         flat = targets[:, 0] * w + targets[:, 1]
         unreached = np.where(blocked.ravel(), float(n), n + 1.0)
@@ -217,7 +223,8 @@ class TrajectoryPlanner:
         self.stuck_left_strafe = self.stuck_right_strafe = False
 
     # map grids --------------------------------------------------------------------------------
-    def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray) -> bool:
+    def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray,
+                    extra_blocked: Optional[np.ndarray] = None) -> bool:
         """Set the (local-frame) plan; compute the path/goal wavefronts. False if no plan cell is in the map."""
         self.final_goal = (float(plan_xy[-1, 0]), float(plan_xy[-1, 1])) if len(plan_xy) else None
         dense = densify(np.asarray(plan_xy, dtype=float)[:, :2], costmap.resolution)
@@ -230,7 +237,7 @@ class TrajectoryPlanner:
         stop = np.flatnonzero(~known[first:])
         last = first + (int(stop[0]) if stop.size else len(known) - first)
         cells = np.column_stack([row[first:last], col[first:last]])
-        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells)
+        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked)
         return True
 
     # simulation -------------------------------------------------------------------------------
@@ -321,7 +328,8 @@ class TrajectoryPlanner:
                 checked = valid_step
             no_path = (((pd >= impossible) | (gd >= impossible)) & checked).any(1)
         scale = costmap.resolution if c.meter_scoring else 1.0
-        cost = (c.pdist_scale * scale * path_d + c.gdist_scale * scale * goal_d + c.occdist_scale * occ
+        # TrajectoryPlannerROS multiplies all three biases by the resolution with meter_scoring
+        cost = (c.pdist_scale * scale * path_d + c.gdist_scale * scale * goal_d + c.occdist_scale * scale * occ
                 + (0.3 * heading if c.heading_scoring else 0.0))
         # the first failing step decides which failure upstream reports
         first_bad = np.where(bad.any(1), np.argmax(bad, 1), S)
@@ -494,7 +502,14 @@ class LocalPlanner:
         stop = start
         while stop < len(d) and d[stop] < thr:
             stop += 1
-        return plan_local[start:stop], start
+        # beyond upstream: also stop once the plan has run thr metres (arc length) past the point
+        # nearest the robot, so that a plan that turns back inside the window (through a door, round
+        # a wall the sensor has not seen) puts the local goal before the turn, not behind the wall
+        seg = np.hypot(*np.diff(plan_local[start:stop, :2], axis=0).T) if stop - start > 1 else np.zeros(0)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        nearest = int(np.argmin(d[start:stop])) if stop > start else 0
+        keep = int(np.searchsorted(arc, arc[nearest] + thr, side="right")) if stop > start else 0
+        return plan_local[start:start + max(keep, 1)], start
 
     def prune(self, plan_local: np.ndarray, pose) -> int:
         """Index of the first plan point within 1 m of the robot (points before it are passed)."""
@@ -502,7 +517,22 @@ class LocalPlanner:
         near = np.flatnonzero(d2 < 1.0)
         return int(near[0]) if near.size else 0
 
-    def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local) -> Command:
+    def global_blocked(self, costmap: Costmap2D, global_costmap: Optional[Costmap2D], global_to_local):
+        """Bool grid (local geometry): cells that are inscribed/lethal in the global costmap."""
+        if global_costmap is None or not self.config.wavefront_global_obstacles:
+            return None
+        info = costmap.info
+        cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
+        lx, ly = np.meshgrid(cx, cy)
+        tx, ty, tyaw = global_to_local           # local = T(global)  ->  global = T^-1(local)
+        c, s = math.cos(tyaw), math.sin(tyaw)
+        gx = c * (lx - tx) + s * (ly - ty)
+        gy = -s * (lx - tx) + c * (ly - ty)
+        cost = global_costmap.cost_at(gx, gy, outside=0)
+        return (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
+
+    def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local,
+                                  global_costmap: Optional[Costmap2D] = None) -> Command:
         """One control step. ``pose`` (x, y, yaw) and ``vel`` (vx, vy, vθ; from odom) in the local
         costmap frame; ``global_to_local`` (tx, ty, yaw) maps plan coordinates into it."""
         c = self.config
@@ -531,13 +561,14 @@ class LocalPlanner:
                 self.xy_latch = False
                 self.reached_goal = True
                 return Command(True, message="goal reached")
-            self.planner.update_plan(costmap, window)
+            self.planner.update_plan(costmap, window, self.global_blocked(costmap, global_costmap, global_to_local))
             stopped = abs(vel[2]) <= c.rot_stopped_velocity and math.hypot(vel[0], vel[1]) <= c.trans_stopped_velocity
             if not self.rotating_to_goal and not stopped:
                 return self.stop_with_acc_limits(costmap, pose, vel)
             self.rotating_to_goal = True
             return self.rotate_to_goal(costmap, pose, vel, goal[2])
-        if not self.planner.update_plan(costmap, window):
+        if not self.planner.update_plan(costmap, window,
+                                        self.global_blocked(costmap, global_costmap, global_to_local)):
             return Command(False, message="None of the points of the global plan were in the local costmap")
         sample, cost, ro, k = self.planner.find_best(costmap, pose, vel)
         if cost < 0:
