@@ -572,7 +572,10 @@ class LocalPlanner:
             return Command(False, message="None of the points of the global plan were in the local costmap")
         sample, cost, ro, k = self.planner.find_best(costmap, pose, vel)
         if cost < 0:
-            return Command(False, message="no legal trajectory (every rollout collides or has no path)")
+            n = len(ro.cost)
+            return Command(False, message=f"no legal trajectory at ({pose[0]:.2f}, {pose[1]:.2f}): "
+                           f"{int((ro.cost == -1).sum())} of {n} rollouts collide or leave the map, "
+                           f"{int((ro.cost == -2).sum())} have no path to the local goal")
         traj = ro.poses[k, :ro.steps[k]]
         return Command(True, float(sample[0]), float(sample[1]), float(sample[2]), traj)
 

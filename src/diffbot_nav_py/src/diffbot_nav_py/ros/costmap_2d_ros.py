@@ -60,7 +60,12 @@ class Costmap2DROS:
         self.costmap_pub = rospy.Publisher(ns + "/costmap", OccupancyGrid, queue_size=1, latch=True)
         self.footprint_pub = rospy.Publisher(ns + "/" + self.config.published_footprint_topic,
                                              PolygonStamped, queue_size=1)
-        rospy.Subscriber(ns + "/" + self.config.footprint_topic, Polygon, self.on_footprint, queue_size=1)
+        if self.config.footprint_topic != self.config.published_footprint_topic:
+            rospy.Subscriber(ns + "/" + self.config.footprint_topic, Polygon, self.on_footprint, queue_size=1)
+        else:   # upstream subscribes a Polygon on the name it publishes a PolygonStamped on; rospy cannot
+            rospy.logdebug("move_base: %s: footprint_topic equals published_footprint_topic: the footprint "
+                           "is not subscribed (set footprint_topic to another name to change it at run time)",
+                           name)
         self.subs = []
         for layer in self.costmap.layers_of("static"):
             self.subs.append(rospy.Subscriber(layer.config.map_topic, OccupancyGrid,
