@@ -12,7 +12,7 @@ from .footprint import outline_points
 def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tuple[np.ndarray, np.ndarray]:
     """(cost, collides) for poses (x, y, yaw) of any (same) shape, as base_local_planner's
     CostmapModel: the footprint **outline** is laid into the grid; a pose collides when an outline
-    cell is lethal or unknown or off the map (a footprint of < 3 points: the centre cell, where
+    cell (outline sampled every cell, like upstream's line rasterisation) is lethal, unknown or off the map (a footprint of < 3 points: the centre cell, where
     inscribed also collides). ``cost`` is the highest outline cost (the centre cost if < 3 points).
     """
     info = costmap.info

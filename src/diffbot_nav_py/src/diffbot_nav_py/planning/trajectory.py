@@ -21,6 +21,7 @@ from scipy.sparse.csgraph import breadth_first_order
 
 from ..costmap.costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from ..costmap.collision import footprint_cost
+from ..costmap.footprint import place, polygon_cells
 
 
 def wrap(a):
@@ -294,7 +295,11 @@ class TrajectoryPlanner:
         col = np.clip(ci, 0, w - 1)
         row = np.clip(ri, 0, h - 1)
         centre = flat_data[row * w + col].astype(float)
-        fcost, hit = footprint_cost(costmap, self.footprint, x, y, th)
+        # only the steps each rollout really simulates (rollouts have different step counts)
+        fcost = np.zeros((K, S))
+        hit = np.zeros((K, S), dtype=bool)
+        fcost[valid_step], hit[valid_step] = footprint_cost(costmap, self.footprint, x[valid_step],
+                                                            y[valid_step], th[valid_step])
         bad = (~inside | hit) & valid_step
         occ = np.where(valid_step, np.maximum(fcost, centre), 0.0).max(1)
         n_cells = costmap.data.size
@@ -538,6 +543,7 @@ class LocalPlanner:
         c = self.config
         if len(self.plan) == 0:
             return Command(False, message="no plan")
+        costmap = self.clear_own_footprint(costmap, pose)
         tx, ty, tyaw = global_to_local
         cs, sn = math.cos(tyaw), math.sin(tyaw)
         px, py = self.plan[:, 0], self.plan[:, 1]
@@ -578,6 +584,24 @@ class LocalPlanner:
                            f"{int((ro.cost == -2).sum())} have no path to the local goal")
         traj = ro.poses[k, :ro.steps[k]]
         return Command(True, float(sample[0]), float(sample[1]), float(sample[2]), traj)
+
+    def clear_own_footprint(self, costmap: Costmap2D, pose) -> Costmap2D:
+        """A copy of the costmap where lethal cells under the robot's footprint *now* count as
+        inscribed: the obstacle layer clears the footprint at the pose of its last update, and a
+        robot that moved since (or stands flush against an obstacle) must still be allowed to
+        move away; moves into the obstacle still hit the lethal cells beyond the footprint."""
+        fp = place(self.planner.footprint, pose[0], pose[1], pose[2]) if len(self.planner.footprint) >= 3 else None
+        if fp is None:
+            return costmap
+        cols, rows = polygon_cells(costmap.info, fp)
+        under = costmap.data[rows, cols]
+        if not np.any((under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)):
+            return costmap
+        out = Costmap2D(costmap.info, costmap.default_value)
+        out.data = costmap.data.copy()
+        hit = (under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)
+        out.data[rows[hit], cols[hit]] = INSCRIBED_INFLATED_OBSTACLE
+        return out
 
     def stop_with_acc_limits(self, costmap, pose, vel) -> Command:
         c = self.config
