@@ -88,4 +88,4 @@ class MapServerTest(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    rostest.rosrun("diffbot_nav_py", "map_server", MapServerTest)
+    rostest.rosrun("diffbot_nav_py", "map_server_test", MapServerTest)
