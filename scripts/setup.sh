@@ -8,6 +8,12 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 
+# roslaunch resolves 'localhost'; a bare chroot or container without /etc/hosts cannot
+if ! getent hosts localhost >/dev/null; then
+  echo "[setup] 'localhost' does not resolve (no /etc/hosts entry?): ROS cannot start; add '127.0.0.1 localhost'"
+  exit 1
+fi
+
 # Debian packages, one name per line in scripts/packages.d/*.txt ('#' starts a comment):
 # one file per subsystem, so each adds what it needs without touching the others.
 mapfile -t DEB_PACKAGES < <(cat scripts/packages.d/*.txt | sed 's/#.*//' | tr -s ' \t' '\n' | sed '/^$/d' | sort -u)

@@ -1,0 +1,1 @@
+"""Safety layer between the planner and the base: collision monitor and velocity smoother (no rospy)."""
