@@ -51,3 +51,17 @@ def msg_to_occupancy_map(msg: OccupancyGrid) -> OccupancyMap:
     if data.size != info.width * info.height:
         raise ValueError(f"OccupancyGrid has {data.size} cells for {info.width} x {info.height}")
     return OccupancyMap(data.reshape(info.shape), info)
+
+
+def transform_to_matrix(transform) -> np.ndarray:
+    """4x4 homogeneous matrix of a geometry_msgs/Transform (full 3-D: handles upside-down lasers)."""
+    q = transform.rotation
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = x * x + y * y + z * z + w * w
+    s = 2.0 / n if n > 0 else 0.0
+    m = np.eye(4)
+    m[:3, :3] = [[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
+                 [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
+                 [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]]
+    m[:3, 3] = [transform.translation.x, transform.translation.y, transform.translation.z]
+    return m

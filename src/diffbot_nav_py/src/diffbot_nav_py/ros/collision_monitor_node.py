@@ -1,0 +1,119 @@
+"""``collision_monitor``: checks every command against the latest raw scan (see safety/collision_monitor.py).
+
+Sub ``cmd_vel_in`` (geometry_msgs/Twist) and ``scan`` (sensor_msgs/LaserScan); pub ``cmd_vel_out``
+(the command that is safe to send), ``~state`` (std_msgs/String, latched: free, slowdown, approach,
+stop, no_data) and the zones ``~polygon_stop`` and ``~polygon_slowdown`` (geometry_msgs/PolygonStamped
+in ``~base_frame_id``) for RViz. Parameters: the fields of CollisionMonitorConfig (``~footprint`` as
+a list or as costmap_2d's string form).
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import rospy
+import tf2_ros
+import yaml
+from geometry_msgs.msg import Point32, PolygonStamped, Twist
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
+
+from diffbot_base.params import config_from_params
+
+from ..conversions import strip_frame, transform_to_matrix
+from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig, STOP, NO_DATA, scan_to_points
+
+
+class CollisionMonitorNode:
+    def __init__(self) -> None:
+        params = rospy.get_param("~", {})
+        if isinstance(params.get("footprint"), str):
+            params["footprint"] = yaml.safe_load(params["footprint"])
+        try:
+            config, unknown = config_from_params(CollisionMonitorConfig, params)
+        except (ValueError, yaml.YAMLError) as err:
+            rospy.logfatal("collision_monitor: %s", err)
+            raise SystemExit(2)
+        for key in unknown:
+            rospy.logwarn("collision_monitor: unknown parameter '~%s' ignored", key)
+        self.config = config
+        self.monitor = CollisionMonitor(config)
+        self.lock = threading.Lock()
+        self.last_cmd = None          # (v, omega, receipt time)
+        self.last_out = (0.0, 0.0)
+        self.state = None
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.cmd_pub = rospy.Publisher("cmd_vel_out", Twist, queue_size=1)
+        self.state_pub = rospy.Publisher("~state", String, queue_size=1, latch=True)
+        self.zone_pubs = {name: rospy.Publisher("~polygon_" + name, PolygonStamped, queue_size=1, latch=True)
+                          for name in ("stop", "slowdown")}
+        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1)
+        rospy.Subscriber("cmd_vel_in", Twist, self.on_cmd, queue_size=1)
+        rospy.Timer(rospy.Duration(1.0), self.publish_zones)
+        self.publish_zones()
+        self.set_state(NO_DATA)
+        rospy.loginfo("collision_monitor: %s", config)
+
+    def on_scan(self, scan: LaserScan) -> None:
+        frame = strip_frame(scan.header.frame_id)
+        try:
+            t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
+                                                rospy.Duration(self.config.transform_tolerance))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+            rospy.logwarn_throttle(2.0, "collision_monitor: no transform %s -> %s (%s); scan ignored",
+                                   frame, self.config.base_frame_id, err)
+            return
+        local = scan_to_points(np.asarray(scan.ranges), scan.angle_min, scan.angle_increment,
+                               scan.range_min, scan.range_max)
+        m = transform_to_matrix(t.transform)
+        pts3 = np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ m.T
+        now = rospy.Time.now().to_sec()
+        with self.lock:
+            self.monitor.update_points(pts3[:, :2], now)
+            recent = self.last_cmd is not None and now - self.last_cmd[2] <= self.config.cmd_vel_timeout
+            if recent:
+                # a command already passed may have become unsafe: correct it at once
+                self.evaluate(self.last_cmd[0], self.last_cmd[1], now, only_if_changed=True)
+
+    def on_cmd(self, cmd: Twist) -> None:
+        now = rospy.Time.now().to_sec()
+        with self.lock:
+            self.last_cmd = (cmd.linear.x, cmd.angular.z, now)
+            self.evaluate(cmd.linear.x, cmd.angular.z, now)
+
+    def evaluate(self, v: float, omega: float, now: float, only_if_changed: bool = False) -> None:
+        verdict = self.monitor.check(v, omega, now)
+        self.set_state(verdict.state)
+        out = (verdict.v, verdict.omega)
+        if only_if_changed and np.allclose(out, self.last_out):
+            return
+        self.last_out = out
+        msg = Twist()
+        msg.linear.x, msg.angular.z = out
+        self.cmd_pub.publish(msg)
+
+    def set_state(self, state: str) -> None:
+        if state == self.state:
+            return
+        if state in (STOP, NO_DATA):
+            rospy.logwarn("collision_monitor: %s (%s)", state.upper(),
+                          "no recent scan" if state == NO_DATA else "obstacle in the stop zone or contact imminent")
+        else:
+            rospy.loginfo("collision_monitor: %s", state)
+        self.state = state
+        self.state_pub.publish(String(state))
+
+    def publish_zones(self, _event=None) -> None:
+        for name, zone in (("stop", self.monitor.stop_zone), ("slowdown", self.monitor.slowdown_zone)):
+            msg = PolygonStamped()
+            msg.header.frame_id = self.config.base_frame_id
+            msg.header.stamp = rospy.Time.now()
+            msg.polygon.points = [Point32(float(x), float(y), 0.0) for x, y in zone]
+            self.zone_pubs[name].publish(msg)
+
+
+def main() -> None:
+    rospy.init_node("collision_monitor")
+    CollisionMonitorNode()
+    rospy.spin()

@@ -1,0 +1,184 @@
+"""Collision monitor: an independent safety check of each velocity command on raw range points.
+
+Pure numpy, no ROS, no map and no localisation: the points are the latest scan in the robot's
+base frame, so the check acts even when the costmaps are stale. Zones are polygons derived from
+the footprint (after Nav2's collision_monitor):
+
+- **stop**: the footprint padded by ``stop_margin``. With ``min_points`` or more points inside it
+  the command is replaced by zero — unless the command moves the robot away from those points
+  (clearance grows over one simulation step and no collision is predicted), so it can back out.
+- **slowdown**: the footprint padded by ``slowdown_margin``; points inside scale the command by
+  ``slowdown_ratio``.
+- **approach**: the footprint is moved along the commanded arc for ``time_before_collision``
+  seconds in steps of ``simulation_time_step``; if it would touch a point after t_c seconds the
+  command is scaled by t_c / time_before_collision (the robot keeps that time in hand), and
+  stopped when t_c is within one step.
+Scaling keeps the ratio of v to omega, so the robot stays on the planned arc.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+
+from diffbot_base.kinematics import integrate_arc
+
+THESIS_FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
+
+FREE, SLOWDOWN, APPROACH, STOP, NO_DATA = "free", "slowdown", "approach", "stop", "no_data"
+
+
+def pad_polygon(polygon: np.ndarray, padding: float) -> np.ndarray:
+    """costmap_2d's padFootprint: each vertex moved outwards by ``padding`` along both axes."""
+    polygon = np.asarray(polygon, dtype=float)
+    return polygon + np.sign(polygon) * padding
+
+
+def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Bool (..., N) mask of 2-D points (..., N, 2) inside a simple polygon (M, 2) (even-odd rule)."""
+    points = np.asarray(points, dtype=float)
+    px, py = points[..., 0, None], points[..., 1, None]          # (..., N, 1)
+    x1, y1 = polygon[:, 0], polygon[:, 1]                          # (M,)
+    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
+    crosses = (y1 > py) != (y2 > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = x1 + (py - y1) * (x2 - x1) / (y2 - y1)
+    return (crosses & (px < x_at)).sum(axis=-1) % 2 == 1
+
+
+def distance_to_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Distance (N,) from points (N, 2) to a polygon's area: 0 inside, else to the nearest edge."""
+    points = np.asarray(points, dtype=float)
+    a = polygon[None, :, :]
+    b = np.roll(polygon, -1, axis=0)[None, :, :]
+    p = points[:, None, :]
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+    nearest = a + t[..., None] * ab
+    dist = np.sqrt(((p - nearest) ** 2).sum(-1)).min(axis=1)
+    return np.where(points_in_polygon(points, polygon), 0.0, dist)
+
+
+@dataclass(frozen=True)
+class CollisionMonitorConfig:
+    footprint: List[List[float]] = field(default_factory=lambda: [list(p) for p in THESIS_FOOTPRINT])  # [m]
+    stop_margin: float = 0.05             # stop zone = footprint padded by this [m]
+    slowdown_margin: float = 0.25         # slowdown zone = footprint padded by this [m]
+    slowdown_ratio: float = 0.4           # speed factor in the slowdown zone (0, 1]
+    time_before_collision: float = 1.5    # approach horizon [s]; 0 disables the approach check
+    simulation_time_step: float = 0.1     # approach simulation step [s]
+    min_points: int = 2                   # points needed in a zone to act (noise rejection)
+    source_timeout: float = 0.5           # scan older than this -> stop [s]
+    cmd_vel_timeout: float = 0.5          # a command older than this is not re-checked on new scans [s]
+    base_frame_id: str = "base_link"
+    transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
+
+    def __post_init__(self) -> None:
+        fp = self.footprint
+        if not (isinstance(fp, (list, tuple)) and len(fp) >= 3 and
+                all(isinstance(p, (list, tuple)) and len(p) == 2 for p in fp)):
+            raise ValueError(f"parameter 'footprint' must be a list of >= 3 [x, y] points, got {fp!r}")
+        for name in ("stop_margin", "slowdown_margin", "time_before_collision"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"parameter '{name}' must be >= 0")
+        if self.slowdown_margin < self.stop_margin:
+            raise ValueError("parameter 'slowdown_margin' must be >= 'stop_margin'")
+        if not 0 < self.slowdown_ratio <= 1:
+            raise ValueError("parameter 'slowdown_ratio' must lie in (0, 1]")
+        for name in ("simulation_time_step", "source_timeout", "cmd_vel_timeout"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameter '{name}' must be > 0")
+        if self.min_points < 1:
+            raise ValueError("parameter 'min_points' must be >= 1")
+        object.__setattr__(self, "base_frame_id", self.base_frame_id.lstrip("/"))
+
+
+@dataclass
+class Verdict:
+    state: str          # free | slowdown | approach | stop | no_data
+    scale: float        # factor applied to (v, omega)
+    v: float
+    omega: float
+    time_to_collision: float = float("inf")   # [s] along the command, inf if none within the horizon
+
+
+class CollisionMonitor:
+    """``update_points`` with each scan, ``check`` each command."""
+
+    def __init__(self, config: CollisionMonitorConfig = CollisionMonitorConfig()) -> None:
+        self.config = config
+        self.footprint = np.asarray(config.footprint, dtype=float)
+        self.stop_zone = pad_polygon(self.footprint, config.stop_margin)
+        self.slowdown_zone = pad_polygon(self.footprint, config.slowdown_margin)
+        self.points = np.zeros((0, 2))
+        self.points_time: float | None = None
+        steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
+        self._times = config.simulation_time_step * np.arange(1, steps + 1)
+
+    def update_points(self, points: np.ndarray, stamp: float) -> None:
+        """Obstacle points (N, 2) [m] in the base frame, measured at ``stamp`` [s]; non-finite rows dropped."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.points = points[np.isfinite(points).all(axis=1)]
+        self.points_time = stamp
+
+    def _points_in_moved(self, v: float, omega: float, times: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+        """(T, N) mask: point n inside ``polygon`` carried by the robot after times[t] of (v, omega)."""
+        x, y, yaw = integrate_arc(0.0, 0.0, 0.0, v * times, omega * times)
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        dx = self.points[None, :, 0] - np.asarray(x)[:, None]
+        dy = self.points[None, :, 1] - np.asarray(y)[:, None]
+        local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
+        return points_in_polygon(local, polygon)
+
+    def time_to_collision(self, v: float, omega: float) -> float:
+        """Seconds until the footprint moving at (v, omega) touches a point; inf beyond the horizon."""
+        if self._times.size == 0 or self.points.shape[0] == 0 or (v == 0 and omega == 0):
+            return float("inf")
+        hits = self._points_in_moved(v, omega, self._times, self.footprint).sum(axis=1) >= self.config.min_points
+        first = np.flatnonzero(hits)
+        return float(self._times[first[0]]) if first.size else float("inf")
+
+    def _moving_away(self, v: float, omega: float, inside: np.ndarray) -> bool:
+        if v == 0 and omega == 0:
+            return False
+        pts = self.points[inside]
+        before = distance_to_polygon(pts, self.footprint).min()
+        x, y, yaw = integrate_arc(0.0, 0.0, 0.0, v * self.config.simulation_time_step,
+                                  omega * self.config.simulation_time_step)
+        c, s = np.cos(yaw), np.sin(yaw)
+        d = pts - np.array([x, y])
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        return distance_to_polygon(local, self.footprint).min() > before + 1e-6
+
+    def check(self, v: float, omega: float, now: float) -> Verdict:
+        """The command (v [m/s], omega [rad/s]) that may be sent at time ``now`` [s], and why."""
+        cfg = self.config
+        if not (np.isfinite(v) and np.isfinite(omega)):
+            return Verdict(STOP, 0.0, 0.0, 0.0)
+        if self.points_time is None or now - self.points_time > cfg.source_timeout:
+            return Verdict(NO_DATA, 0.0, 0.0, 0.0)
+        if self.points.shape[0] == 0:
+            return Verdict(FREE, 1.0, v, omega)
+        ttc = self.time_to_collision(v, omega)
+        in_stop = points_in_polygon(self.points, self.stop_zone)
+        if in_stop.sum() >= cfg.min_points and not (ttc == float("inf") and self._moving_away(v, omega, in_stop)):
+            return Verdict(STOP, 0.0, 0.0, 0.0, ttc)
+        state, scale = FREE, 1.0
+        if points_in_polygon(self.points, self.slowdown_zone).sum() >= cfg.min_points:
+            state, scale = SLOWDOWN, cfg.slowdown_ratio
+        if ttc < float("inf"):
+            approach = 0.0 if ttc <= cfg.simulation_time_step else ttc / cfg.time_before_collision
+            if approach < scale:
+                state, scale = (STOP if approach == 0.0 else APPROACH), approach
+        return Verdict(state, scale, v * scale, omega * scale, ttc)
+
+
+def scan_to_points(ranges: np.ndarray, angle_min: float, angle_increment: float, range_min: float,
+                   range_max: float) -> np.ndarray:
+    """(N, 2) points [m] in the laser frame of the valid beams (finite, within [range_min, range_max])."""
+    ranges = np.asarray(ranges, dtype=float)
+    angles = angle_min + angle_increment * np.arange(ranges.size)
+    valid = np.isfinite(ranges) & (ranges >= range_min) & (ranges <= range_max)
+    r, a = ranges[valid], angles[valid]
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
