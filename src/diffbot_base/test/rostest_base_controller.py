@@ -11,6 +11,7 @@ import unittest
 import rospy
 import rostest
 import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3, Vector3Stamped
 from nav_msgs.msg import Odometry
 
@@ -54,11 +55,24 @@ class BaseControllerTest(unittest.TestCase):
         cls.rpm_pub = rospy.Publisher("rpm", Vector3Stamped, queue_size=100)
         cls.gyro_pub = rospy.Publisher("gyro", Vector3, queue_size=10)
         rospy.Subscriber("odom", Odometry, cls.on_odom, queue_size=100)
+        cls.diagnostics = []
+        rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: cls.diagnostics.extend(m.status))
+        cls.gyro_value = None
+        threading.Thread(target=cls.gyro_loop, daemon=True).start()
         cls.tf_buffer = tf2_ros.Buffer()
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         deadline = rospy.Time.now() + rospy.Duration(20.0)
         while (cls.rpm_pub.get_num_connections() == 0 or not cls.odoms) and rospy.Time.now() < deadline:
             rospy.sleep(0.05)
+
+    @classmethod
+    def gyro_loop(cls):
+        """A gyro at 50 Hz once a value is set (use_imu needs a live gyro)."""
+        rate = rospy.Rate(50)
+        while not rospy.is_shutdown():
+            if cls.gyro_value is not None:
+                cls.gyro_pub.publish(Vector3(0.0, 0.0, cls.gyro_value))
+            rate.sleep()
 
     @classmethod
     def on_odom(cls, msg):
@@ -85,7 +99,7 @@ class BaseControllerTest(unittest.TestCase):
             self.rpm_pub.publish(msg)
             rospy.sleep(0.02)
 
-    def drive(self, rpm_left, rpm_right, n, expected, v=None, omega=None):
+    def drive(self, rpm_left, rpm_right, n, expected, v=None, omega=None, slipping=False):
         """Send n messages and wait for odom to reach `expected`; check twist and tf there."""
         with self.lock:
             start = len(self.odoms)
@@ -105,8 +119,8 @@ class BaseControllerTest(unittest.TestCase):
             self.assertAlmostEqual(match.twist.twist.angular.z, omega, delta=TOL)
         self.assertEqual(match.header.frame_id, "odom")
         self.assertEqual(match.child_frame_id, "base_link")
-        # moving covariance (thesis): x 1e-3, yaw 1e3
-        self.assertEqual(match.pose.covariance[0], 1e-3)
+        # moving covariance (thesis): x 1e-3, yaw 1e3; x and y x1000 while a wheel slips
+        self.assertAlmostEqual(match.pose.covariance[0], 1.0 if slipping else 1e-3, delta=1e-12)
         self.assertEqual(match.pose.covariance[35], 1e3)
         self.assertEqual(match.twist.covariance[35], 1e3)
         # tf carries the same pose as odom
@@ -176,18 +190,21 @@ class BaseControllerTest(unittest.TestCase):
     def scenario_imu(self):
         alpha = rospy.get_param("~alpha")
         gyro = 0.2
-        for _ in range(20):                      # make sure the node holds the gyro value
-            self.gyro_pub.publish(Vector3(0.0, 0.0, gyro))
-            rospy.sleep(0.05)
+        BaseControllerTest.gyro_value = gyro
+        rospy.sleep(1.0)                         # make sure the node holds the gyro value
         pose = self.pose_of(self.latest())
         # wheels straight, gyro turning: heading changes only through the gyro share
         ds = 0.1 * math.pi
         dyaw = (1 - alpha) * gyro * 1.0
         pose = self.drive(60.0, 60.0, 10, after_arc(pose, ds, dyaw), v=ds, omega=dyaw)
-        # wheels spin at 1 rad/s, gyro 0.2 rad/s
+        # wheels spin at 1 rad/s, gyro 0.2 rad/s: blended heading, and a slip (0.8 rad/s > 0.3)
         rim = 0.5 * L
         dyaw = alpha * 1.0 + (1 - alpha) * gyro
-        self.drive(-rpm_for(rim), rpm_for(rim), 10, after_arc(pose, 0.0, dyaw), omega=dyaw)
+        self.drive(-rpm_for(rim), rpm_for(rim), 10, after_arc(pose, 0.0, dyaw), omega=dyaw, slipping=True)
+        rospy.sleep(1.5)
+        warnings = [s for s in self.diagnostics if s.name == "base_controller: odometry"
+                    and s.level == DiagnosticStatus.WARN and s.message == "wheel slip"]
+        self.assertTrue(warnings, "no wheel-slip diagnostic")
 
     def scenario_scales(self):
         pose = self.pose_of(self.latest())

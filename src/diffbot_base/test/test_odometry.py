@@ -12,8 +12,10 @@ from diffbot_base.params import config_from_params
 L = 0.23
 
 
-def run(odom, rpm_left, rpm_right, n, dt=0.1, t0=0.0):
+def run(odom, rpm_left, rpm_right, n, dt=0.1, t0=0.0, gyro=None):
     for i in range(n):
+        if gyro is not None:
+            odom.set_gyro(gyro, t0 + i * dt)
         odom.update(rpm_left, rpm_right, dt, t0 + i * dt)
     return odom.state
 
@@ -56,23 +58,20 @@ def test_spin_clockwise_sign():
 def test_imu_blend():
     cfg = OdometryConfig(use_imu=True, alpha=0.25)
     odom = WheelOdometry(cfg)
-    odom.set_gyro(0.4)
-    s = run(odom, 60.0, 60.0, 10)   # wheels say straight, gyro says 0.4 rad/s
+    s = run(odom, 60.0, 60.0, 10, gyro=0.4)   # wheels say straight, gyro says 0.4 rad/s
     dyaw = 0.75 * 0.4 * 1.0
     ds = 0.1 * math.pi
     R = ds / dyaw
     assert_allclose([s.x, s.y, s.yaw], [R * math.sin(dyaw), R * (1 - math.cos(dyaw)), dyaw], atol=1e-12)
     # without use_imu the gyro is ignored and the heading comes from the wheels
     odom = WheelOdometry(OdometryConfig(use_imu=False, alpha=0.25))
-    odom.set_gyro(0.4)
-    s = run(odom, 60.0, 60.0, 10)
+    s = run(odom, 60.0, 60.0, 10, gyro=0.4)
     assert_allclose(s.yaw, 0.0)
 
 
 def test_alpha_one_is_wheels_only():
     odom = WheelOdometry(OdometryConfig(use_imu=True, alpha=1.0))
-    odom.set_gyro(5.0)
-    s = run(odom, -10.0, 10.0, 3)
+    s = run(odom, -10.0, 10.0, 3, gyro=5.0)
     assert_allclose(s.yaw, 3 * 0.1 * 2 * (10 / 60 * math.pi * 0.1) / L)
 
 
@@ -140,3 +139,39 @@ def test_config_from_params():
         config_from_params(OdometryConfig, {"publish_rate": 0})
     with pytest.raises(ValueError, match="track_width"):
         config_from_params(OdometryConfig, {"track_width": "wide"})
+
+
+def test_gyro_silence_falls_back_to_wheels():
+    odom = WheelOdometry(OdometryConfig(use_imu=True, alpha=0.0))
+    odom.set_gyro(0.0, 0.0)
+    s = run(odom, -10.0, 10.0, 10, t0=1.0)     # gyro last heard 1 s ago: stale
+    assert_allclose(s.yaw, 10 * 0.1 * 2 * (10 / 60 * math.pi * 0.1) / L)
+
+
+def test_gyro_bias_learned_at_rest_and_removed():
+    odom = WheelOdometry(OdometryConfig(use_imu=True, alpha=0.0, gyro_bias_gain=0.1))
+    run(odom, 0.0, 0.0, 200, gyro=0.05)          # standing still, the gyro reads its bias
+    assert_allclose(odom.gyro_bias, 0.05, rtol=1e-6)
+    yaw0 = odom.state.yaw
+    s = run(odom, 60.0, 60.0, 10, t0=20.0, gyro=0.05)   # driving straight: no drift from the bias
+    assert_allclose(s.yaw, yaw0, atol=1e-7)
+
+
+def test_slip_detected_and_covariance_inflated():
+    cfg = OdometryConfig(use_imu=True, alpha=0.0, slip_threshold=0.3, slip_covariance_scale=1000.0)
+    odom = WheelOdometry(cfg)
+    rim = 0.5 * L
+    # wheels turn at 1 rad/s and the gyro agrees: no slip
+    s = run(odom, -speed_to_rpm(rim), speed_to_rpm(rim), 5, gyro=1.0)
+    assert not s.slipping and odom.covariance_diagonal() == COVARIANCE_MOVING
+    # the wheels spin at 1 rad/s but the body turns at 0.2 rad/s: slip; the heading follows the gyro
+    yaw0 = s.yaw
+    s = run(odom, -speed_to_rpm(rim), speed_to_rpm(rim), 10, t0=0.5, gyro=0.2)
+    assert s.slipping and s.slip_rate == pytest.approx(0.8)
+    assert_allclose(s.yaw, yaw0 + 0.2 * 1.0, atol=1e-12)
+    cov = odom.covariance_diagonal()
+    assert cov[0] == pytest.approx(1.0) and cov[1] == pytest.approx(1.0) and cov[5] == COVARIANCE_MOVING[5]
+    # without use_imu there is nothing to compare with
+    odom = WheelOdometry(OdometryConfig(use_imu=False))
+    s = run(odom, -speed_to_rpm(rim), speed_to_rpm(rim), 5, gyro=0.2)
+    assert not s.slipping

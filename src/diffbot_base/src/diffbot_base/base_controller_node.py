@@ -10,6 +10,7 @@ import threading
 
 import rospy
 import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped, Vector3, Vector3Stamped
 from nav_msgs.msg import Odometry
 
@@ -33,11 +34,14 @@ class BaseControllerNode:
         self.last_stamp = rospy.Time(0)       # stamp of the newest accepted rpm message
         self.published_stamp = rospy.Time(0)  # stamp of the last odom published
         self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=50)
+        self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self.slipping = False
         self.tf_broadcaster = tf2_ros.TransformBroadcaster() if config.publish_tf else None
         rospy.Subscriber("rpm", Vector3Stamped, self.on_rpm, queue_size=50)
         rospy.Subscriber("gyro", Vector3, self.on_gyro, queue_size=50)
         rospy.loginfo("base_controller: %s", config)
         self.timer = rospy.Timer(rospy.Duration(1.0 / config.publish_rate), self.publish)
+        self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
 
     def on_rpm(self, msg: Vector3Stamped) -> None:
         now = rospy.Time.now()
@@ -48,12 +52,46 @@ class BaseControllerNode:
                 rospy.logwarn_throttle(2.0, "base_controller: rpm: %s", err)
                 return
             self.last_stamp = msg.header.stamp if not msg.header.stamp.is_zero() else now
+            slipping = self.odometry.state.slipping
+            slip_rate = self.odometry.state.slip_rate
+        if self.config.use_imu and not self.odometry.gyro_fresh(now.to_sec()):
+            rospy.logwarn_throttle(5.0, "base_controller: use_imu is set but no gyro for %.1f s; "
+                                   "heading from the wheels alone", self.config.gyro_timeout)
+        if slipping != self.slipping:
+            self.slipping = slipping
+            if slipping:
+                rospy.logwarn("base_controller: wheel slip: wheels and gyro disagree by %.2f rad/s; "
+                              "odometry covariance inflated", slip_rate)
+            else:
+                rospy.loginfo("base_controller: wheels and gyro agree again")
+            self.publish_diagnostics()
 
     def on_gyro(self, msg: Vector3) -> None:
         try:
-            self.odometry.set_gyro(msg.z)
+            with self.lock:
+                self.odometry.set_gyro(msg.z, rospy.Time.now().to_sec())
         except InvalidInput as err:
             rospy.logwarn_throttle(2.0, "base_controller: gyro: %s", err)
+
+    def publish_diagnostics(self, _event=None) -> None:
+        with self.lock:
+            state = self.odometry.state
+            bias = self.odometry.gyro_bias
+            now = rospy.Time.now()
+            stale = self.odometry.is_stale(now.to_sec())
+        status = DiagnosticStatus(name="base_controller: odometry", hardware_id="diffbot_base")
+        if state.slipping:
+            status.level, status.message = DiagnosticStatus.WARN, "wheel slip"
+        elif stale:
+            status.level, status.message = DiagnosticStatus.WARN, "no rpm from the base"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "ok"
+        status.values = [KeyValue("slip_rate", "%.3f" % state.slip_rate), KeyValue("gyro_bias", "%.4f" % bias),
+                         KeyValue("use_imu", str(self.config.use_imu))]
+        array = DiagnosticArray()
+        array.header.stamp = now
+        array.status = [status]
+        self.diag_pub.publish(array)
 
     def publish(self, _event=None) -> None:
         now = rospy.Time.now()

@@ -11,6 +11,11 @@ Corrections to the thesis program (SPEC §4):
 - the twist carries rates (m/s, rad/s), not increments;
 - each ``rpm`` message is integrated once, over its own dt (the thesis re-integrated the last
   message at every publish tick).
+
+Beyond the thesis (its future work: IMU fusion), with ``use_imu``: a complementary filter on the
+heading (the alpha blend) with the gyro bias tracked while the wheels stand still, a fallback to
+the wheels when the gyro goes silent, and slip detection — wheels and gyro disagreeing on the yaw
+rate by more than ``slip_threshold`` — which inflates the published x/y covariance.
 """
 from __future__ import annotations
 
@@ -45,6 +50,10 @@ class OdometryConfig:
     max_rpm: float = 120.0                # wheel speed limit [rpm]; inputs beyond 2x are rejected
     rpm_timeout: float = 0.5              # no rpm for this long [s] -> zero twist and a warning
     max_dt: float = 1.0                   # an rpm message's dt must lie in (0, max_dt] [s]
+    gyro_timeout: float = 0.5             # use_imu: no gyro for this long -> heading from the wheels [s]
+    gyro_bias_gain: float = 0.02          # use_imu: low-pass gain of the gyro bias estimate at rest [0, 1]
+    slip_threshold: float = 0.3           # use_imu: |wheel yaw rate - gyro yaw rate| beyond this is slip [rad/s]
+    slip_covariance_scale: float = 1000.0  # factor on the x/y covariance while slipping (>= 1)
 
     def __post_init__(self) -> None:
         positive = ("publish_rate", "linear_scale_positive", "linear_scale_negative",
@@ -55,6 +64,13 @@ class OdometryConfig:
                 raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.alpha <= 1.0:
             raise ValueError(f"parameter 'alpha' must lie in [0, 1], got {self.alpha!r}")
+        if not 0.0 <= self.gyro_bias_gain <= 1.0:
+            raise ValueError(f"parameter 'gyro_bias_gain' must lie in [0, 1], got {self.gyro_bias_gain!r}")
+        for name in ("gyro_timeout", "slip_threshold"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
+        if not self.slip_covariance_scale >= 1.0:
+            raise ValueError(f"parameter 'slip_covariance_scale' must be >= 1, got {self.slip_covariance_scale!r}")
         for name in ("odom_frame", "base_frame"):
             if not getattr(self, name).strip("/"):
                 raise ValueError(f"parameter '{name}' must be a frame id, got {getattr(self, name)!r}")
@@ -82,6 +98,8 @@ class OdometryState:
     v: float = 0.0        # forward speed [m/s]
     omega: float = 0.0    # yaw rate [rad/s]
     moving: bool = False  # the last accepted rpm was not (0, 0)
+    slipping: bool = False   # use_imu: wheels and gyro disagreed beyond slip_threshold on the last update
+    slip_rate: float = 0.0   # |wheel yaw rate - gyro yaw rate| on the last update [rad/s]
 
 
 class WheelOdometry:
@@ -91,14 +109,21 @@ class WheelOdometry:
         self.config = config
         self.state = OdometryState()
         self.gyro_z = 0.0
+        self.gyro_time: Optional[float] = None
+        self.gyro_bias = 0.0
         self.last_update_time: Optional[float] = None
         self._scale_lin = rpm_to_speed(1.0, config.geometry)  # m/s per rpm
 
-    def set_gyro(self, yaw_rate: float) -> None:
-        """Latest gyro yaw rate [rad/s] (used only with ``use_imu``)."""
+    def set_gyro(self, yaw_rate: float, now: float = 0.0) -> None:
+        """Latest gyro yaw rate [rad/s] received at ``now`` [s] (used only with ``use_imu``)."""
         if not math.isfinite(yaw_rate):
             raise InvalidInput(f"gyro yaw rate is not finite ({yaw_rate!r}); ignored")
         self.gyro_z = float(yaw_rate)
+        self.gyro_time = now
+
+    def gyro_fresh(self, now: float) -> bool:
+        """True when a gyro reading arrived within ``gyro_timeout``."""
+        return self.gyro_time is not None and now - self.gyro_time <= self.config.gyro_timeout
 
     def check(self, rpm_left: float, rpm_right: float, dt: float) -> None:
         """Raise InvalidInput if an rpm measurement is unusable."""
@@ -119,11 +144,19 @@ class WheelOdometry:
         v_right = rpm_right * self._scale_lin
         ds = 0.5 * (v_left + v_right) * dt
         dyaw = (v_right - v_left) * dt / cfg.track_width
-        if cfg.use_imu:
-            dyaw = cfg.alpha * dyaw + (1.0 - cfg.alpha) * self.gyro_z * dt
+        s = self.state
+        s.slipping, s.slip_rate = False, 0.0
+        if cfg.use_imu and self.gyro_fresh(now):
+            if rpm_left == 0.0 and rpm_right == 0.0:
+                # at rest the gyro reads its bias: track it slowly
+                self.gyro_bias += cfg.gyro_bias_gain * (self.gyro_z - self.gyro_bias)
+            gyro_rate = self.gyro_z - self.gyro_bias
+            # wheels and gyro disagree on the turn rate: a wheel slips (or the robot is pushed)
+            s.slip_rate = abs(dyaw / dt - gyro_rate)
+            s.slipping = s.slip_rate > cfg.slip_threshold
+            dyaw = cfg.alpha * dyaw + (1.0 - cfg.alpha) * gyro_rate * dt
         ds *= cfg.linear_scale_positive if ds > 0 else cfg.linear_scale_negative
         dyaw *= cfg.angular_scale_positive if dyaw > 0 else cfg.angular_scale_negative
-        s = self.state
         s.x, s.y, s.yaw = integrate_arc(s.x, s.y, s.yaw, ds, dyaw)
         s.v = ds / dt
         s.omega = dyaw / dt
@@ -142,8 +175,12 @@ class WheelOdometry:
         return self.state.v, self.state.omega
 
     def covariance_diagonal(self) -> Tuple[float, ...]:
-        """Thesis covariance diagonal: tight at rest, loose while moving (or never measured)."""
+        """Thesis covariance diagonal: tight at rest, loose while moving (or never measured),
+        with x and y inflated by ``slip_covariance_scale`` while a wheel slips."""
         at_rest = self.last_update_time is not None and not self.state.moving
+        if self.state.slipping:
+            k = self.config.slip_covariance_scale
+            return (COVARIANCE_MOVING[0] * k, COVARIANCE_MOVING[1] * k) + COVARIANCE_MOVING[2:]
         return COVARIANCE_AT_REST if at_rest else COVARIANCE_MOVING
 
     def reset(self) -> None:
