@@ -16,19 +16,12 @@ from nav_msgs.msg import Odometry
 
 from .conversions import diagonal_covariance, yaw_to_quaternion
 from .odometry import InvalidInput, OdometryConfig, WheelOdometry
-from .params import config_from_params
+from .ros import load_config
 
 
 class BaseControllerNode:
     def __init__(self) -> None:
-        try:
-            config, unknown = config_from_params(OdometryConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("base_controller: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("base_controller: unknown parameter '~%s' ignored", key)
-        self.config = config
+        self.config = config = load_config(OdometryConfig, "base_controller")
         self.odometry = WheelOdometry(config)
         self.lock = threading.Lock()
         self.last_stamp = rospy.Time(0)       # stamp of the newest accepted rpm message
@@ -39,7 +32,6 @@ class BaseControllerNode:
         self.tf_broadcaster = tf2_ros.TransformBroadcaster() if config.publish_tf else None
         rospy.Subscriber("rpm", Vector3Stamped, self.on_rpm, queue_size=50)
         rospy.Subscriber("gyro", Vector3, self.on_gyro, queue_size=50)
-        rospy.loginfo("base_controller: %s", config)
         self.timer = rospy.Timer(rospy.Duration(1.0 / config.publish_rate), self.publish)
         self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
 

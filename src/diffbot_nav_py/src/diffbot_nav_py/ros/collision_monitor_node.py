@@ -18,7 +18,7 @@ from geometry_msgs.msg import Point32, PolygonStamped, Twist
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..conversions import strip_frame, transform_to_matrix
 from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig, STOP, NO_DATA, scan_to_points
@@ -26,17 +26,14 @@ from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig,
 
 class CollisionMonitorNode:
     def __init__(self) -> None:
-        params = rospy.get_param("~", {})
-        if isinstance(params.get("footprint"), str):
-            params["footprint"] = yaml.safe_load(params["footprint"])
-        try:
-            config, unknown = config_from_params(CollisionMonitorConfig, params)
-        except (ValueError, yaml.YAMLError) as err:
-            rospy.logfatal("collision_monitor: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("collision_monitor: unknown parameter '~%s' ignored", key)
-        self.config = config
+        footprint = rospy.get_param("~footprint", None)
+        if isinstance(footprint, str):      # costmap_2d's string form "[[x, y], ...]"
+            try:
+                rospy.set_param("~footprint", yaml.safe_load(footprint))
+            except yaml.YAMLError as err:
+                rospy.logfatal("collision_monitor: parameter 'footprint' does not parse: %s", err)
+                raise SystemExit(2)
+        self.config = config = load_config(CollisionMonitorConfig, "collision_monitor")
         self.monitor = CollisionMonitor(config)
         self.lock = threading.Lock()
         self.last_cmd = None          # (v, omega, receipt time)
@@ -53,7 +50,6 @@ class CollisionMonitorNode:
         rospy.Timer(rospy.Duration(1.0), self.publish_zones)
         self.publish_zones()
         self.set_state(NO_DATA)
-        rospy.loginfo("collision_monitor: %s", config)
 
     def on_scan(self, scan: LaserScan) -> None:
         frame = strip_frame(scan.header.frame_id)

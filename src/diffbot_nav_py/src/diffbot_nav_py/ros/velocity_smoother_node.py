@@ -11,20 +11,14 @@ import threading
 import rospy
 from geometry_msgs.msg import Twist
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..safety.velocity_smoother import VelocitySmoother, VelocitySmootherConfig
 
 
 class VelocitySmootherNode:
     def __init__(self) -> None:
-        try:
-            config, unknown = config_from_params(VelocitySmootherConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("velocity_smoother: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("velocity_smoother: unknown parameter '~%s' ignored", key)
+        config = load_config(VelocitySmootherConfig, "velocity_smoother")
         self.smoother = VelocitySmoother(config)
         self.lock = threading.Lock()
         self.last_step = None
@@ -32,7 +26,6 @@ class VelocitySmootherNode:
         self.pub = rospy.Publisher("cmd_vel_out", Twist, queue_size=1)
         rospy.Subscriber("cmd_vel_in", Twist, self.on_cmd, queue_size=1)
         rospy.Timer(rospy.Duration(1.0 / config.smoothing_frequency), self.step)
-        rospy.loginfo("velocity_smoother: %s", config)
 
     def on_cmd(self, msg: Twist) -> None:
         with self.lock:

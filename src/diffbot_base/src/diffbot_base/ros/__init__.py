@@ -1,0 +1,28 @@
+"""ROS-side helpers shared by every diffbot node (the only diffbot_base modules besides *_node.py
+and conversions.py that import rospy)."""
+from __future__ import annotations
+
+from typing import Tuple, Type, TypeVar
+
+import rospy
+
+from ..params import config_from_params
+
+T = TypeVar("T")
+
+
+def load_config(cls: Type[T], node: str, ignore: Tuple[str, ...] = ()) -> T:
+    """Read the node's private parameters once into ``cls`` (a config dataclass).
+
+    Unknown keys get a warning each (typos), the effective config is logged at start-up, and a
+    bad value is fatal with a message naming the parameter — the one thing a node may die of.
+    """
+    try:
+        config, unknown = config_from_params(cls, rospy.get_param("~", {}), ignore)
+    except ValueError as err:
+        rospy.logfatal("%s: %s", node, err)
+        raise SystemExit(2)
+    for key in unknown:
+        rospy.logwarn("%s: unknown parameter '~%s' ignored", node, key)
+    rospy.loginfo("%s: %s", node, config)
+    return config
