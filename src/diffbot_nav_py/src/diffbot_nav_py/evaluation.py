@@ -22,38 +22,72 @@ class MapScore:
     truth_cells: int   # occupied cells in the ground truth (inside the compared area)
 
 
-def resample_occupied(occupied: np.ndarray, info: GridInfo, target: GridInfo) -> np.ndarray:
-    """Bool grid on ``target`` that is true where a cell centre falls in an occupied cell of ``occupied``."""
-    cols, rows = np.meshgrid(np.arange(target.width), np.arange(target.height))
-    x, y = target.cell_to_world(cols, rows)
+def _transform(x, y, pose):
+    """Points (x, y) of a frame placed at ``pose`` = (x, y, yaw) in the parent frame -> parent frame."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return pose[0] + c * x - s * y, pose[1] + s * x + c * y
+
+
+def _inverse(pose):
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return (-(c * pose[0] + s * pose[1]), s * pose[0] - c * pose[1], -pose[2])
+
+
+def _distance_lookup(occupied: np.ndarray, info: GridInfo, x, y) -> np.ndarray:
+    """Distance [m] from world points to the nearest occupied cell of a grid (inf off the grid)."""
+    if not occupied.any():
+        return np.full(np.shape(x), np.inf)
+    edt = ndimage.distance_transform_edt(~occupied) * info.resolution
     c, r = info.world_to_cell(x, y)
     ok = info.in_bounds(c, r)
-    out = np.zeros(target.shape, dtype=bool)
-    out[ok] = occupied[r[ok], c[ok]]
+    out = np.full(np.shape(x), np.inf)
+    out[ok] = edt[r[ok], c[ok]]
     return out
 
 
 def map_precision_recall(map_occupied: np.ndarray, map_info: GridInfo, truth_occupied: np.ndarray,
                          truth_info: GridInfo, tolerance_cells: float = 2.0,
-                         observed: np.ndarray | None = None) -> MapScore:
+                         observed: np.ndarray | None = None,
+                         map_in_truth: Tuple[float, float, float] = (0.0, 0.0, 0.0)) -> MapScore:
     """Occupied-cell precision and recall within ``tolerance_cells`` (of the map's resolution).
 
-    The truth is resampled onto the map's grid (both must be in the same frame). ``observed``
-    (bool on the map's grid, e.g. the cells the map knows: not unknown) limits recall to the
-    true walls the robot could have seen; without it every true wall in the map's area counts.
+    ``map_in_truth`` is the pose (x, y, yaw) of the map's frame in the truth's frame (a SLAM map
+    starts where the robot started). ``observed`` (bool on the map's grid, e.g. the cells the map
+    knows: not unknown) limits recall to the true walls the robot could have seen: a true wall
+    counts when a known map cell lies within the tolerance of it. Without it every true wall in
+    the map's area counts.
     """
-    truth = resample_occupied(truth_occupied, truth_info, map_info)
+    tol = tolerance_cells * map_info.resolution
+    mr, mc = np.nonzero(map_occupied)
+    mx, my = map_info.cell_to_world(mc, mr)
+    tx_of_map, ty_of_map = _transform(mx, my, map_in_truth)
+    to_truth = _distance_lookup(truth_occupied, truth_info, tx_of_map, ty_of_map)
+    tr, tc = np.nonzero(truth_occupied)
+    tx, ty = truth_info.cell_to_world(tc, tr)
+    mx_of_truth, my_of_truth = _transform(tx, ty, _inverse(map_in_truth))
+    c, r = map_info.world_to_cell(mx_of_truth, my_of_truth)
+    considered = map_info.in_bounds(c, r)
     if observed is not None:
-        # a true wall counts when a known map cell lies within the tolerance of it
-        near_known = ndimage.distance_transform_edt(~observed) <= tolerance_cells
-        truth = truth & near_known
-    dist_to_truth = ndimage.distance_transform_edt(~truth) if truth.any() else np.full(truth.shape, np.inf)
-    dist_to_map = ndimage.distance_transform_edt(~map_occupied) if map_occupied.any() \
-        else np.full(truth.shape, np.inf)
-    n_map, n_truth = int(map_occupied.sum()), int(truth.sum())
-    precision = float((dist_to_truth[map_occupied] <= tolerance_cells).mean()) if n_map else 0.0
-    recall = float((dist_to_map[truth] <= tolerance_cells).mean()) if n_truth else 0.0
+        near_known = _distance_lookup(np.asarray(observed, bool), map_info, mx_of_truth, my_of_truth) <= tol
+        considered &= near_known
+    to_map = _distance_lookup(map_occupied, map_info, mx_of_truth[considered], my_of_truth[considered])
+    n_map, n_truth = int(mr.size), int(considered.sum())
+    precision = float((to_truth <= tol).mean()) if n_map else 0.0
+    recall = float((to_map <= tol).mean()) if n_truth else 0.0
     return MapScore(precision, recall, n_map, n_truth)
+
+
+def compose(a, b):
+    """Pose b (x, y, yaw), given in frame a, expressed in a's parent frame; arrays of poses (N, 3) too."""
+    b = np.asarray(b, float)
+    x, y = _transform(b[..., 0], b[..., 1], a)
+    yaw = (b[..., 2] + a[2] + np.pi) % (2 * np.pi) - np.pi
+    return np.stack([x, y, yaw], axis=-1)
+
+
+def invert(pose):
+    """Inverse of a 2-D pose (x, y, yaw)."""
+    return np.asarray(_inverse(pose), float)
 
 
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, query: np.ndarray) -> np.ndarray:
