@@ -1,0 +1,23 @@
+# The thesis experiments (SPEC §7) as the main job runs them (thesis_experiments).
+# Coordinates are in the world's frame (maps/<world>.yaml); the robot starts at (0, 0, 0).
+mapping:
+  # experiment 1a: a simple area, the elevator lobby (10 x 7 m, two pillars, a bench, a corridor stub)
+  lobby:
+    tour: [[3.0, -0.5], [6.5, -0.5], [7.0, 1.0], [9.5, 1.0], [7.0, 1.0], [7.0, 3.5], [3.5, 3.2],
+           [0.5, 3.2], [-1.0, 1.5], [0.0, 0.0]]
+    tour_timeout: 900
+  # experiment 1b: a cluttered room opening onto a corridor
+  room_corridor:
+    tour: [[2.7, 0.5], [2.5, -0.7], [2.5, -2.0], [2.5, -3.2], [7.0, -3.2], [12.5, -3.2], [7.0, -3.1],
+           [2.5, -3.2], [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [-0.6, 0.5], [0.0, 0.0]]
+    tour_timeout: 1200
+navigation:
+  # experiments 2 and 3 on the map saved by experiment 1b
+  room_corridor:
+    goals:
+      - {name: "room to corridor", x: 2.5, y: -3.2, yaw: 0.0}
+      - {name: "corridor end", x: 12.0, y: -3.2, yaw: 3.14159}
+    # experiment 3: on the way back a person steps onto the path 1.2 m ahead of the robot
+    obstacle_goal: {name: "back past a person", x: 4.0, y: -3.3, yaw: 3.14159}
+    goal_timeout: 400
+    converge_timeout: 120

@@ -1,0 +1,16 @@
+<!-- One navigation stage of the thesis experiments (run by thesis_experiments): the simulated
+     robot with map_server + amcl + move_base on the saved map (navigation.launch sim:=true), and
+     experiment_stage: global localisation, goals, the unknown obstacle; the launch ends with it. -->
+<launch>
+  <arg name="world"/>
+  <arg name="map" doc="the saved SLAM map (yaml)"/>
+  <arg name="stage_params"/>
+  <include file="$(find diffbot_bringup)/launch/navigation.launch">
+    <arg name="sim" value="true"/>
+    <arg name="world" value="$(arg world)"/>
+    <arg name="map" value="$(arg map)"/>
+  </include>
+  <node pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
+    <rosparam command="load" file="$(arg stage_params)"/>
+  </node>
+</launch>

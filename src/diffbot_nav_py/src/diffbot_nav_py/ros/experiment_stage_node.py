@@ -1,0 +1,360 @@
+"""``experiment_stage``: drives one stage of the thesis experiments inside a running simulation
+and records what the report needs (SPEC §7). Launched, required, by experiment_*.launch; the
+runner (``thesis_experiments``) starts one launch per stage and writes the report at the end.
+
+Private parameters:
+- ``~stage``: ``mapping`` (wait for the scripted operator's tour, save the map with map_saver) or
+  ``navigation`` (global localisation, drive until the cloud converges, the goals, the unknown
+  obstacle);
+- ``~output``: JSON file the recording is written to;
+- mapping: ``~map_name`` (map_saver -f), ``~tour_timeout`` [s];
+- navigation: ``~map_in_world`` [x, y, yaw] (the saved map's frame in the world: the SLAM map
+  starts where the robot started), ``~goals`` (list of {name, x, y, yaw} in the world),
+  ``~obstacle_goal`` ({name, x, y, yaw}, or empty), ``~obstacle_ahead`` [m] (1.2),
+  ``~obstacle_radius`` [m] (0.2), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
+  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~plan_topic``.
+Times are ROS (simulated) seconds; all progress goes to the log.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import threading
+import time
+import xmlrpc.client
+
+import actionlib
+import numpy as np
+import rosgraph
+import rospy
+import tf2_ros
+from actionlib_msgs.msg import GoalStatus
+from geometry_msgs.msg import PoseArray, Twist
+from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import Bool
+from std_srvs.srv import Empty
+from visualization_msgs.msg import Marker
+
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+
+from ..evaluation import compose, invert, path_length
+
+STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
+                GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
+
+
+def cloud_spread(particles: np.ndarray):
+    """(std of x and y combined [m], circular std of yaw [rad]) of a particle cloud (N, 3)."""
+    if len(particles) == 0:
+        return float("inf"), float("inf")
+    pos = float(np.sqrt(particles[:, 0].var() + particles[:, 1].var()))
+    r = np.hypot(np.cos(particles[:, 2]).mean(), np.sin(particles[:, 2]).mean())
+    yaw = float(np.sqrt(-2.0 * np.log(max(r, 1e-12))))
+    return pos, yaw
+
+
+def node_cpu_seconds() -> dict:
+    """CPU seconds (user + system) used so far by every node registered with the master."""
+    master = rosgraph.Master("/experiment_stage")
+    out = {}
+    try:
+        nodes = set()
+        for group in master.getSystemState():
+            for _, names in group:
+                nodes.update(names)
+    except Exception:          # the master is going away: nothing to measure
+        return out
+    tick = os.sysconf("SC_CLK_TCK")
+    for name in sorted(nodes):
+        try:
+            uri = master.lookupNode(name)
+            _, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/experiment_stage")
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            out[name] = (int(fields[11]) + int(fields[12])) / tick
+        except Exception:
+            continue
+    return out
+
+
+class ExperimentStage:
+    def __init__(self) -> None:
+        self.stage = rospy.get_param("~stage")
+        self.output = rospy.get_param("~output")
+        self.lock = threading.Lock()
+        self.truth, self.odom, self.estimate = [], [], []
+        self.collisions = 0
+        self._colliding = False
+        self.clouds = []                 # (t, particles)
+        self.latest_cloud = None
+        self.latest_plan = None
+        self.result = {"stage": self.stage, "notes": []}
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, callback_args=self.truth, queue_size=50)
+        rospy.Subscriber("odom", Odometry, self.on_pose, callback_args=self.odom, queue_size=50)
+        rospy.Subscriber("sim/collision", Bool, self.on_collision, queue_size=10)
+        rospy.Subscriber("particlecloud", PoseArray, self.on_cloud, queue_size=1)
+        rospy.Subscriber(rospy.get_param("~plan_topic", "move_base/NavfnROS/plan"), Path, self.on_plan, queue_size=1)
+        self.wall_start = time.time()
+        rospy.Timer(rospy.Duration(0.1), self.sample_estimate)
+
+    # recording -----------------------------------------------------------------------------
+    def on_pose(self, msg: Odometry, rows: list) -> None:
+        p = msg.pose.pose
+        with self.lock:
+            rows.append((msg.header.stamp.to_sec() or rospy.get_time(), p.position.x, p.position.y,
+                         quaternion_to_yaw(p.orientation)))
+
+    def on_collision(self, msg: Bool) -> None:
+        if msg.data and not self._colliding:
+            self.collisions += 1
+            rospy.logwarn("experiment: COLLISION #%d with the world", self.collisions)
+        self._colliding = msg.data
+
+    def on_cloud(self, msg: PoseArray) -> None:
+        pts = np.array([(p.position.x, p.position.y, quaternion_to_yaw(p.orientation)) for p in msg.poses])
+        self.latest_cloud = (msg.header.stamp.to_sec() or rospy.get_time(), pts.reshape(-1, 3))
+
+    def on_plan(self, msg: Path) -> None:
+        self.latest_plan = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses]).reshape(-1, 2)
+
+    def sample_estimate(self, _event=None) -> None:
+        try:
+            t = self.tf_buffer.lookup_transform("map", "base_link", rospy.Time(0))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+            return
+        with self.lock:
+            stamp = t.header.stamp.to_sec()
+            if self.estimate and self.estimate[-1][0] >= stamp:
+                return
+            self.estimate.append((stamp, t.transform.translation.x, t.transform.translation.y,
+                                  quaternion_to_yaw(t.transform.rotation)))
+
+    def truth_now(self):
+        with self.lock:
+            return self.truth[-1][1:] if self.truth else None
+
+    def wait_for(self, what: str, predicate, timeout: float, period: float = 0.5, progress=None) -> bool:
+        deadline = rospy.get_time() + timeout
+        last_log = rospy.get_time()
+        while not rospy.is_shutdown() and rospy.get_time() < deadline:
+            if predicate():
+                return True
+            if progress is not None and rospy.get_time() - last_log >= 10.0:
+                rospy.loginfo("experiment: %s", progress())
+                last_log = rospy.get_time()
+            rospy.sleep(period)
+        if not rospy.is_shutdown():
+            rospy.logwarn("experiment: gave up waiting for %s after %.0f s", what, timeout)
+        return False
+
+    def travelled(self) -> float:
+        with self.lock:
+            rows = np.array(self.truth)
+        return path_length(rows[:, 1:]) if len(rows) else 0.0
+
+    # stages ----------------------------------------------------------------------------------
+    def run_mapping(self) -> None:
+        done = {}
+        rospy.Subscriber("scripted_operator/done", Bool, lambda m: done.update(value=m.data))
+        t0 = rospy.get_time()
+        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
+        rospy.loginfo("experiment: mapping — the scripted operator drives the tour")
+        finished = self.wait_for("the operator's tour", lambda: done.get("value") is True,
+                                 float(rospy.get_param("~tour_timeout", 900.0)), progress=lambda: (
+                                     f"mapping: {rospy.get_time() - t0:.0f} s, {self.travelled():.1f} m driven, "
+                                     f"{self.collisions} collisions"))
+        if not finished:
+            self.result["notes"].append("the tour did not finish in time; the map was saved where it stood")
+        rospy.sleep(2.0)   # let the SLAM node take the last scans into the map
+        name = rospy.get_param("~map_name")
+        rospy.loginfo("experiment: saving the map with map_saver -f %s", name)
+        proc = subprocess.run(["rosrun", "diffbot_nav_py", "map_saver", "-f", name], timeout=120,
+                              capture_output=True, text=True)
+        self.result["map_saver_rc"] = proc.returncode
+        if proc.returncode != 0:
+            rospy.logerr("experiment: map_saver failed: %s", proc.stderr[-500:])
+        self.result["map_yaml"] = name + ".yaml"
+        self.result["duration"] = rospy.get_time() - t0
+
+    @staticmethod
+    def goal_message(goal: dict, map_in_world) -> MoveBaseGoal:
+        """The move_base goal, in the saved map's frame, of a goal given in the world."""
+        gx, gy, gyaw = compose(invert(map_in_world), [goal["x"], goal["y"], goal["yaw"]])
+        msg = MoveBaseGoal()
+        msg.target_pose.header.frame_id = "map"
+        msg.target_pose.header.stamp = rospy.Time.now()
+        msg.target_pose.pose.position.x, msg.target_pose.pose.position.y = float(gx), float(gy)
+        msg.target_pose.pose.orientation = yaw_to_quaternion(float(gyaw))
+        return msg
+
+    def run_goal(self, client, goal: dict, map_in_world, during=None) -> dict:
+        timeout = float(rospy.get_param("~goal_timeout", 400.0))
+        with self.lock:
+            start_index = len(self.truth)
+        collisions0 = self.collisions
+        t0 = rospy.get_time()
+        rospy.loginfo("experiment: goal '%s' at (%.2f, %.2f, %.0f deg) in the world", goal["name"], goal["x"],
+                      goal["y"], math.degrees(goal["yaw"]))
+        self.latest_plan = None
+        client.send_goal(self.goal_message(goal, map_in_world))
+        extra = {}
+        finished = False
+        while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
+            if client.wait_for_result(rospy.Duration(0.5)):
+                finished = True
+                break
+            if during is not None:
+                extra.update(during() or {})
+            truth = self.truth_now()
+            if truth is not None:
+                rospy.loginfo_throttle(10.0, "experiment: goal '%s': %.0f s, %.2f m to go", goal["name"],
+                                       rospy.get_time() - t0, math.hypot(truth[0] - goal["x"], truth[1] - goal["y"]))
+        if not finished:
+            client.cancel_goal()
+            status = "timeout"
+        else:
+            status = STATUS_NAMES.get(client.get_state(), "state %d" % client.get_state())
+        with self.lock:
+            rows = np.array(self.truth[start_index:]).reshape(-1, 4)
+        end = rows[-1, 1:] if len(rows) else (float("nan"),) * 3
+        outcome = {"name": goal["name"], "goal": [goal["x"], goal["y"], goal["yaw"]], "status": status,
+                   "duration": rospy.get_time() - t0, "path_length": path_length(rows[:, 1:]) if len(rows) else 0.0,
+                   "final_error": float(math.hypot(end[0] - goal["x"], end[1] - goal["y"])),
+                   "collisions": self.collisions - collisions0, "note": ""}
+        outcome.update(extra)
+        rospy.loginfo("experiment: goal '%s': %s after %.1f s, %.2f m driven, %.2f m from the goal",
+                      goal["name"], status, outcome["duration"], outcome["path_length"], outcome["final_error"])
+        return outcome
+
+    def converge(self, cmd_pub) -> None:
+        rospy.wait_for_service("global_localization", 60.0)
+        rospy.ServiceProxy("global_localization", Empty)()
+        t0 = rospy.get_time()
+        rospy.loginfo("experiment: global_localization called; turning in place until the cloud converges")
+        rospy.sleep(1.0)
+        if self.latest_cloud is not None:
+            self.clouds.append(self.latest_cloud)
+        timeout = float(rospy.get_param("~converge_timeout", 120.0))
+        converged_at = None
+        twist = Twist()
+        twist.angular.z = float(rospy.get_param("~converge_turn_rate", 0.3))
+        next_snapshot = t0 + 5.0
+        while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
+            cmd_pub.publish(twist)
+            rospy.sleep(0.2)
+            cloud = self.latest_cloud
+            if cloud is None:
+                continue
+            pos, yaw = cloud_spread(cloud[1])
+            if rospy.get_time() >= next_snapshot and len(self.clouds) < 3:
+                self.clouds.append(cloud)
+                next_snapshot += 10.0
+            if pos < 0.25 and yaw < 0.25:
+                converged_at = rospy.get_time() - t0
+                break
+            rospy.loginfo_throttle(5.0, "experiment: localising: %d particles, spread %.2f m / %.0f deg",
+                                   len(cloud[1]), pos, math.degrees(yaw))
+        cmd_pub.publish(Twist())
+        if self.latest_cloud is not None:
+            self.clouds.append(self.latest_cloud)
+        self.result["convergence_time"] = converged_at
+        if converged_at is None:
+            rospy.logwarn("experiment: the cloud did not converge within %.0f s", timeout)
+        else:
+            rospy.loginfo("experiment: converged after %.1f s", converged_at)
+        rospy.sleep(1.0)
+
+    def run_navigation(self) -> None:
+        map_in_world = [float(v) for v in rospy.get_param("~map_in_world", [0.0, 0.0, 0.0])]
+        self.result["map_in_world"] = map_in_world
+        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
+        cmd_pub = rospy.Publisher(rospy.get_param("~cmd_vel_topic", "cmd_vel"), Twist, queue_size=1)
+        client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        if not client.wait_for_server(rospy.Duration(120.0)):
+            rospy.logerr("experiment: no move_base action server")
+            self.result["notes"].append("move_base never came up")
+            return
+        self.converge(cmd_pub)
+        goals = []
+        for goal in rospy.get_param("~goals", []):
+            goals.append(self.run_goal(client, goal, map_in_world))
+        obstacle_goal = rospy.get_param("~obstacle_goal", {})
+        if obstacle_goal:
+            goals.append(self.run_obstacle(client, obstacle_goal, map_in_world))
+        self.result["goals"] = goals
+
+    def run_obstacle(self, client, goal: dict, map_in_world) -> dict:
+        """Experiment 3: once a plan exists, a person steps onto it ~1.2 m ahead of the robot."""
+        ahead = float(rospy.get_param("~obstacle_ahead", 1.2))
+        radius = float(rospy.get_param("~obstacle_radius", 0.2))
+        pub = rospy.Publisher("sim/obstacle", Marker, queue_size=1, latch=True)
+        placed = {}
+
+        def place():
+            if placed or self.latest_plan is None or len(self.latest_plan) < 2:
+                return None
+            plan = compose(map_in_world, np.column_stack([self.latest_plan, np.zeros(len(self.latest_plan))]))
+            truth = self.truth_now()
+            start = int(np.argmin(np.hypot(plan[:, 0] - truth[0], plan[:, 1] - truth[1])))
+            seg = np.hypot(np.diff(plan[start:, 0]), np.diff(plan[start:, 1]))
+            along = np.concatenate([[0.0], np.cumsum(seg)])
+            if along[-1] < ahead + 0.8:
+                return None               # too close to the goal for the experiment: wait for more plan
+            i = start + int(np.searchsorted(along, ahead))
+            x, y = float(plan[i, 0]), float(plan[i, 1])
+            m = Marker()
+            m.header.frame_id = "map"
+            m.header.stamp = rospy.Time.now()
+            m.ns, m.id, m.type, m.action = "person", 0, Marker.CYLINDER, Marker.ADD
+            m.pose.position.x, m.pose.position.y = x, y
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = 2 * radius
+            m.scale.z = 1.7
+            pub.publish(m)
+            placed.update(x=x, y=y)
+            rospy.loginfo("experiment: a person steps onto the path at (%.2f, %.2f), %.1f m ahead of the robot",
+                          x, y, ahead)
+            return {"obstacle": [x, y, radius]}
+
+        outcome = self.run_goal(client, goal, map_in_world, during=place)
+        if placed:
+            with self.lock:
+                rows = np.array(self.truth).reshape(-1, 4)
+            clearance = float(np.hypot(rows[:, 1] - placed["x"], rows[:, 2] - placed["y"]).min()) - radius
+            outcome["note"] = f"obstacle placed; closest approach {clearance:.2f} m from its edge"
+            outcome["obstacle_clearance"] = clearance
+        else:
+            outcome["note"] = "no plan seen: obstacle not placed"
+        return outcome
+
+    def finish(self) -> None:
+        cpu = node_cpu_seconds()
+        with self.lock:
+            self.result.update(truth=self.truth, odom=self.odom, estimate=self.estimate, collisions=self.collisions,
+                               clouds=[(t, c.tolist()) for t, c in self.clouds],
+                               cpu={k: (v, time.time() - self.wall_start) for k, v in cpu.items()})
+        os.makedirs(os.path.dirname(os.path.abspath(self.output)), exist_ok=True)
+        with open(self.output, "w") as f:
+            json.dump(self.result, f)
+        rospy.loginfo("experiment: %s stage recorded in %s", self.stage, self.output)
+
+
+def main() -> None:
+    rospy.init_node("experiment_stage")
+    stage = ExperimentStage()
+    try:
+        if stage.stage == "mapping":
+            stage.run_mapping()
+        elif stage.stage == "navigation":
+            stage.run_navigation()
+        else:
+            rospy.logerr("experiment_stage: unknown ~stage '%s'", stage.stage)
+    except rospy.ROSInterruptException:
+        pass
+    finally:
+        stage.finish()
