@@ -32,8 +32,8 @@ class BaseControllerNode:
         self.tf_broadcaster = tf2_ros.TransformBroadcaster() if config.publish_tf else None
         rospy.Subscriber("rpm", Vector3Stamped, self.on_rpm, queue_size=50)
         rospy.Subscriber("gyro", Vector3, self.on_gyro, queue_size=50)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / config.publish_rate), self.publish)
-        self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / config.publish_rate), self.publish, reset=True)
+        self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics, reset=True)
 
     def on_rpm(self, msg: Vector3Stamped) -> None:
         now = rospy.Time.now()

@@ -47,7 +47,7 @@ class CollisionMonitorNode:
                           for name in ("stop", "slowdown")}
         rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1)
         rospy.Subscriber("cmd_vel_in", Twist, self.on_cmd, queue_size=1)
-        rospy.Timer(rospy.Duration(1.0), self.publish_zones)
+        rospy.Timer(rospy.Duration(1.0), self.publish_zones, reset=True)
         self.publish_zones()
         self.set_state(NO_DATA)
 

@@ -100,7 +100,7 @@ class ExperimentStage:
         rospy.Subscriber("particlecloud", PoseArray, self.on_cloud, queue_size=1)
         rospy.Subscriber(rospy.get_param("~plan_topic", "move_base/NavfnROS/plan"), Path, self.on_plan, queue_size=1)
         self.wall_start = time.time()
-        rospy.Timer(rospy.Duration(0.1), self.sample_estimate)
+        rospy.Timer(rospy.Duration(0.1), self.sample_estimate, reset=True)
 
     # recording -----------------------------------------------------------------------------
     def on_pose(self, msg: Odometry, rows: list) -> None:

@@ -28,12 +28,14 @@ class MapServerNode:
         self.frame_id = strip_frame(rospy.get_param("~frame_id", "map"))
         self.lock = threading.Lock()
         self.map_msg: Optional[OccupancyGrid] = None
+        self.load_error = ""
         self.map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
         self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
         self._wait_for_time()
         try:
             self.publish(self._load_from_args(args))
         except MapLoadError as err:
+            self.load_error = str(err)
             rospy.logerr("map_server: %s; no map is published until change_map loads one", err)
         rospy.Service("static_map", GetMap, self.on_static_map)
         rospy.Service("change_map", LoadMap, self.on_change_map)
@@ -75,7 +77,8 @@ class MapServerNode:
         with self.lock:
             msg = self.map_msg
         if msg is None:
-            raise rospy.ServiceException("map_server has no map loaded (see its log)")
+            rospy.logerr("map_server: static_map requested, but no map is loaded: %s", self.load_error)
+            raise rospy.ServiceException(f"map_server has no map loaded: {self.load_error}")
         rospy.loginfo("map_server: sending map")
         return GetMapResponse(map=msg)
 

@@ -25,7 +25,7 @@ class VelocitySmootherNode:
         self.resting = True
         self.pub = rospy.Publisher("cmd_vel_out", Twist, queue_size=1)
         rospy.Subscriber("cmd_vel_in", Twist, self.on_cmd, queue_size=1)
-        rospy.Timer(rospy.Duration(1.0 / config.smoothing_frequency), self.step)
+        rospy.Timer(rospy.Duration(1.0 / config.smoothing_frequency), self.step, reset=True)
 
     def on_cmd(self, msg: Twist) -> None:
         with self.lock:
