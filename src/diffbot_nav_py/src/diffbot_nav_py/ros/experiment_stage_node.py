@@ -3,9 +3,10 @@ and records what the report needs (SPEC §7). Launched, required, by experiment_
 runner (``thesis_experiments``) starts one launch per stage and writes the report at the end.
 
 Private parameters:
-- ``~stage``: ``mapping`` (wait for the scripted operator's tour, save the map with map_saver) or
+- ``~stage``: ``mapping`` (wait for the scripted operator's tour, save the map with map_saver),
   ``navigation`` (global localisation, drive until the cloud converges, the goals, the unknown
-  obstacle);
+  obstacle) or ``soak`` (random goals for ``~duration`` s on ``~world_map``, node CPU and memory
+  at start and end);
 - ``~output``: JSON file the recording is written to;
 - mapping: ``~map_name`` (map_saver -f), ``~tour_timeout`` [s];
 - navigation: ``~map_in_world`` [x, y, yaw] (the saved map's frame in the world: the SLAM map
@@ -56,8 +57,8 @@ def cloud_spread(particles: np.ndarray):
     return pos, yaw
 
 
-def node_cpu_seconds() -> dict:
-    """CPU seconds (user + system) used so far by every node registered with the master."""
+def node_stats() -> dict:
+    """{node: (CPU seconds used so far, resident memory [MiB])} of every node known to the master."""
     master = rosgraph.Master("/experiment_stage")
     out = {}
     try:
@@ -74,7 +75,9 @@ def node_cpu_seconds() -> dict:
             _, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/experiment_stage")
             with open(f"/proc/{pid}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
-            out[name] = (int(fields[11]) + int(fields[12])) / tick
+            rss_pages = int(fields[21])
+            out[name] = ((int(fields[11]) + int(fields[12])) / tick,
+                         rss_pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20)
         except Exception:
             continue
     return out
@@ -332,12 +335,43 @@ class ExperimentStage:
             outcome["note"] = "no plan seen: obstacle not placed"
         return outcome
 
+    def run_soak(self) -> None:
+        """Random goals in free space for ~duration [s] of simulated time (the soak benchmark)."""
+        from ..grid import distance_field
+        from ..mapio import load_map
+        world = load_map(rospy.get_param("~world_map"))
+        duration = float(rospy.get_param("~duration", 1800.0))
+        rng = np.random.default_rng(int(rospy.get_param("~seed", 1)))
+        clearance = distance_field(world.occupied | world.unknown, world.info.resolution)
+        rows, cols = np.nonzero(clearance >= float(rospy.get_param("~goal_clearance", 0.45)))
+        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
+        client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        if not client.wait_for_server(rospy.Duration(120.0)):
+            self.result["notes"].append("move_base never came up")
+            return
+        rospy.sleep(5.0)
+        self.result["stats_start"] = node_stats()
+        t0 = rospy.get_time()
+        goals = []
+        while not rospy.is_shutdown() and rospy.get_time() - t0 < duration:
+            i = rng.integers(len(rows))
+            x, y = world.info.cell_to_world(cols[i], rows[i])
+            goal = {"name": f"random {len(goals) + 1}", "x": float(x), "y": float(y),
+                    "yaw": float(rng.uniform(-math.pi, math.pi))}
+            goals.append(self.run_goal(client, goal, (0.0, 0.0, 0.0)))
+            rospy.loginfo("experiment: soak: %.0f of %.0f s, %d goals, %d reached, %d collisions",
+                          rospy.get_time() - t0, duration, len(goals),
+                          sum(g["status"] == "reached" for g in goals), self.collisions)
+        self.result["goals"] = goals
+        self.result["stats_end"] = node_stats()
+        self.result["duration"] = rospy.get_time() - t0
+
     def finish(self) -> None:
-        cpu = node_cpu_seconds()
+        stats = node_stats()
         with self.lock:
             self.result.update(truth=self.truth, odom=self.odom, estimate=self.estimate, collisions=self.collisions,
                                clouds=[(t, c.tolist()) for t, c in self.clouds],
-                               cpu={k: (v, time.time() - self.wall_start) for k, v in cpu.items()})
+                               cpu={k: (v[0], time.time() - self.wall_start) for k, v in stats.items()})
         os.makedirs(os.path.dirname(os.path.abspath(self.output)), exist_ok=True)
         with open(self.output, "w") as f:
             json.dump(self.result, f)
@@ -352,6 +386,8 @@ def main() -> None:
             stage.run_mapping()
         elif stage.stage == "navigation":
             stage.run_navigation()
+        elif stage.stage == "soak":
+            stage.run_soak()
         else:
             rospy.logerr("experiment_stage: unknown ~stage '%s'", stage.stage)
     except rospy.ROSInterruptException:

@@ -1,0 +1,70 @@
+#!/usr/bin/python3
+"""Soak benchmark (issue 9): random navigation goals on the simulated robot for N minutes.
+
+    source scripts/env.sh && /usr/bin/python3 bench/soak.py [--minutes 30] [--world office_loop]
+
+Runs experiment_navigation.launch with experiment_stage in its ``soak`` stage on the world's own
+map, then prints goals reached, collisions and each node's CPU and resident memory at the start
+and the end (memory must stay flat), and writes bench/soak_<world>.md. Not a CI test.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_nav_py", "src"))
+sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_base", "src"))
+
+import yaml  # noqa: E402
+
+from diffbot_nav_py.experiments.runner import run_stage  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--minutes", type=float, default=30.0)
+    parser.add_argument("--world", default="office_loop")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    work = tempfile.mkdtemp(prefix="diffbot_soak_")
+    out = os.path.join(work, "soak.json")
+    world_map = os.path.join(ROOT, "maps", f"{args.world}.yaml")
+    params = os.path.join(work, "stage.yaml")
+    with open(params, "w") as f:
+        yaml.safe_dump({"stage": "soak", "output": out, "world_map": world_map, "seed": args.seed,
+                        "duration": args.minutes * 60.0, "goal_timeout": 300.0}, f)
+    env = dict(os.environ, ROS_MASTER_URI="http://localhost:11421")
+    run_stage(f"soak: {args.minutes:.0f} min of random goals in '{args.world}'", "experiment_navigation.launch",
+              [f"world:={args.world}", f"map:={world_map}", f"stage_params:={params}"],
+              os.path.join(work, "soak.log"), args.minutes * 60.0 * 3 + 600.0, env)
+    if not os.path.exists(out):
+        print(f"soak: no recording (see {work}/soak.log)")
+        return 1
+    result = json.load(open(out))
+    goals = result.get("goals", [])
+    reached = sum(g["status"] == "reached" for g in goals)
+    start, end = result.get("stats_start", {}), result.get("stats_end", {})
+    lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})", "",
+             f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
+             f"--seed {args.seed}`", "",
+             f"Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
+             f"collisions {result.get('collisions', 0)}.", "",
+             "| node | CPU s (start → end) | RSS MiB start | RSS MiB end | growth |", "| --- | --- | --- | --- | --- |"]
+    for node in sorted(end):
+        c0, m0 = start.get(node, (float("nan"), float("nan")))
+        c1, m1 = end[node]
+        lines.append(f"| {node} | {c0:.0f} → {c1:.0f} | {m0:.1f} | {m1:.1f} | {m1 - m0:+.1f} |")
+    text = "\n".join(lines) + "\n"
+    print("\n" + text)
+    with open(os.path.join(HERE, f"soak_{args.world}.md"), "w") as f:
+        f.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
