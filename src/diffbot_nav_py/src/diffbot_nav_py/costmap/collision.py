@@ -34,9 +34,11 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
     sin = np.sin(yaw).astype(np.float32)[..., None]
     fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
     fy = (gy.astype(np.float32) + 1.0)[..., None] + sin * outline[:, 0] + cos * outline[:, 1]
-    oc = fx.astype(np.int32) - 1
-    orr = fy.astype(np.int32) - 1
-    oin = (oc >= 0) & (oc < w) & (orr >= 0) & (orr < h) & (fx >= 0) & (fy >= 0)
-    ocost = np.where(oin, flat[np.where(oin, orr * w + oc, 0)], NO_INFORMATION)
+    # gather from the grid framed by one row/column of NO_INFORMATION: coordinates clipped into
+    # the frame land on it when they are off the map (fx, fy < 0 truncate to 0 = the frame too)
+    padded = np.pad(costmap.data, 1, constant_values=NO_INFORMATION).ravel()
+    oc = np.clip(fx.astype(np.int32), 0, w + 1)
+    orr = np.clip(fy.astype(np.int32), 0, h + 1)
+    ocost = padded[orr * (w + 2) + oc]
     collides = ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
     return ocost.max(-1).astype(float), collides

@@ -121,22 +121,28 @@ class MapGrid:
     def __init__(self) -> None:
         self.shape: Optional[Tuple[int, int]] = None
 
-    @staticmethod
-    def _edges(blocked: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    _BASE: dict = {}
+
+    @classmethod
+    def _edges(cls, blocked: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(N, 4) neighbour indices (self where off the grid or blocked) of the 4-connected grid."""
         h, w = blocked.shape
         n = h * w
-        idx = np.arange(n).reshape(h, w)
-        nbs = []
-        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-            r = np.arange(h)[:, None] + dr
-            c = np.arange(w)[None, :] + dc
-            ok = np.broadcast_to((r >= 0) & (r < h) & (c >= 0) & (c < w), (h, w))
-            nb = np.clip(r, 0, h - 1) * w + np.clip(c, 0, w - 1)
-            nbs.append(np.where(ok, nb, idx).ravel())
-        nb = np.stack(nbs, 1)
-        nb = np.where(blocked.ravel()[nb], np.arange(n)[:, None], nb)
-        return nb.astype(np.int32), idx
+        if blocked.shape not in cls._BASE:
+            idx = np.arange(n).reshape(h, w)
+            nbs = []
+            for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                r = np.arange(h)[:, None] + dr
+                c = np.arange(w)[None, :] + dc
+                ok = np.broadcast_to((r >= 0) & (r < h) & (c >= 0) & (c < w), (h, w))
+                nb = np.clip(r, 0, h - 1) * w + np.clip(c, 0, w - 1)
+                nbs.append(np.where(ok, nb, idx).ravel())
+            if len(cls._BASE) > 4:
+                cls._BASE.clear()
+            cls._BASE[blocked.shape] = (np.stack(nbs, 1).astype(np.int32),
+                                        np.arange(n, dtype=np.int32)[:, None], idx)
+        base, self_idx, idx = cls._BASE[blocked.shape]
+        return np.where(blocked.ravel()[base], self_idx, base), idx
 
     @staticmethod
     def hop_distance(nb: np.ndarray, sources: np.ndarray) -> np.ndarray:

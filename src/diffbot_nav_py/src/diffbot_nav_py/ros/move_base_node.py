@@ -25,6 +25,7 @@ from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..conversions import strip_frame
 from ..costmap.costmap2d import FREE_SPACE
@@ -34,11 +35,6 @@ from ..planning.recovery import (CLEAR_TYPE, ROTATE_TYPE, ClearCostmapConfig, Cl
                                  RotateConfig, RotateRecovery)
 from ..planning.trajectory import LocalPlanner, TrajectoryPlannerConfig, limit_acceleration
 from .costmap_2d_ros import TF_ERRORS, Costmap2DROS, transform_to_pose2d
-
-SUBSPACES = ("global_costmap", "local_costmap", "NavfnROS", "GlobalPlanner", "TrajectoryPlannerROS",
-             "DWAPlannerROS", "recovery_behaviors", "conservative_reset", "aggressive_reset",
-             "rotate_recovery", "aggressive_reset", "controller_frequency")
-
 
 def _config(cls, params, name, ignore=(), **extra):
     try:
@@ -71,8 +67,9 @@ def quaternion_valid(q) -> bool:
 class MoveBaseNode:
     def __init__(self) -> None:
         params = rospy.get_param("~", {})
-        ignore = tuple(set(params) & (set(SUBSPACES) | {k for k, v in params.items() if isinstance(v, dict)}))
-        self.config = _config(MoveBaseConfig, params, "", ignore=tuple(k for k in ignore if k != "controller_frequency"))
+        # sub-namespaces (costmaps, planners, recoveries) are read by their own objects
+        ignore = tuple(k for k, v in params.items() if isinstance(v, dict)) + ("recovery_behaviors",)
+        self.config = load_config(MoveBaseConfig, "move_base", ignore=ignore)
         self.tf = tf2_ros.Buffer(rospy.Duration(10.0))
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         self.global_costmap = Costmap2DROS("global_costmap", self.tf)
@@ -132,7 +129,6 @@ class MoveBaseNode:
         self.server.start()
         if self.config.shutdown_costmaps:
             self.stop_costmaps()
-        rospy.loginfo("move_base: %s", self.config)
         rospy.loginfo("move_base: %s: %s", gp_ns, self.navfn.config)
         rospy.loginfo("move_base: %s: %s", lp_ns, self.lp_config)
         rospy.loginfo("move_base: recovery behaviors: %s", [(r.name, r.type) for r in recoveries])
