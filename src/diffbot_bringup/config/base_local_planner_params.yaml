@@ -27,3 +27,7 @@ TrajectoryPlannerROS:
   # also avoid walls of the global costmap that the narrow Kinect has not seen yet, so the robot
   # does not stall in front of a door when the local goal lies behind a wall corner
   wavefront_global_obstacles: true
+  # not in the thesis (our extension, default hops = upstream): goal distance = back to the plan
+  # and along it, so that following a curving or diagonal plan is progress (with thesis's
+  # pdist_scale 1.0 > gdist_scale 0.8 and 4-connected hops the robot can stand still on it)
+  goal_distance_metric: plan

@@ -255,3 +255,32 @@ def test_rotate_recovery_turns_once_and_stops_on_collision():
     rec.start(ctx)
     step = rec.step(ctx)
     assert step.done and "collision" in step.message
+
+
+def test_plan_goal_metric_rewards_following_a_diagonal_plan():
+    cm = Costmap2D(GridInfo(1.0, 12, 12))
+    cm.data[6, 0:5] = LETHAL_OBSTACLE
+    diagonal = np.array([[i, i] for i in range(10)])          # (row, col) along the diagonal
+    arc = np.concatenate([[0.0], np.cumsum(np.full(9, math.sqrt(2.0)))])
+    hops_path, hops_goal = MapGrid("hops").compute(cm, diagonal)
+    path, goal = MapGrid("plan").compute(cm, diagonal, arc=arc)
+    assert_allclose(path, hops_path)                         # the path map is upstream's
+    # along the plan the goal distance is the remaining plan length
+    assert_allclose(goal[diagonal[:, 0], diagonal[:, 1]], arc[-1] - arc)
+    # the sideways cell (2, 3) is 1 off the plan at (2, 2) or (3, 3): never better than moving along
+    assert goal[2, 3] in (pytest.approx(1 + arc[-1] - arc[2]), pytest.approx(1 + arc[-1] - arc[3]))
+    assert goal[3, 3] < goal[2, 3]
+    # cells behind the wall reach the plan round its end, never through it
+    assert goal[7, 0] > hops_goal[7, 0] - 20 and path[7, 0] == 6
+
+
+def test_barely_moving_samples_do_not_win():
+    cfg = TrajectoryPlannerConfig(**{**THESIS.__dict__, "goal_distance_metric": "plan"})
+    tp = TrajectoryPlanner(cfg, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    t = np.linspace(0, 2.0, 41)
+    plan = np.column_stack([t * math.cos(0.8), t * math.sin(0.8)])   # plan at 46 deg, robot faces 0
+    tp.update_plan(cm, plan)
+    best, cost, ro, k = tp.find_best(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cost >= 0
+    assert abs(best[0]) >= cfg.trans_stopped_velocity or abs(best[2]) >= cfg.min_in_place_vel_theta

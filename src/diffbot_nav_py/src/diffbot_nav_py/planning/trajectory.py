@@ -73,6 +73,9 @@ class TrajectoryPlannerConfig:
     # extra (not upstream): path/goal wavefronts also avoid the global costmap's obstacles, so that
     # walls the sensor has not seen yet (a narrow Kinect) do not look passable to the local goal
     wavefront_global_obstacles: bool = False
+    # extra (not upstream): "hops" (upstream's 4-connected distance to the local goal) or "plan"
+    # (back to the nearest plan cell, then along the plan)
+    goal_distance_metric: str = "hops"
 
     def __post_init__(self) -> None:
         if self.vx_samples < 1 or self.vtheta_samples < 1:
@@ -83,6 +86,8 @@ class TrajectoryPlannerConfig:
             raise ValueError(f"max_vel_x {self.max_vel_x} < min_vel_x {self.min_vel_x}")
         if self.max_vel_theta < self.min_vel_theta:
             raise ValueError(f"max_vel_theta {self.max_vel_theta} < min_vel_theta {self.min_vel_theta}")
+        if self.goal_distance_metric not in ("hops", "plan"):
+            raise ValueError(f"goal_distance_metric must be hops or plan, got {self.goal_distance_metric!r}")
         for name in ("acc_lim_x", "acc_lim_theta", "controller_frequency"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -118,8 +123,9 @@ class Command:
 class MapGrid:
     """Path / goal distance wavefronts over the local costmap (base_local_planner MapGrid)."""
 
-    def __init__(self) -> None:
+    def __init__(self, goal_metric: str = "hops") -> None:
         self.shape: Optional[Tuple[int, int]] = None
+        self.goal_metric = goal_metric
 
     _BASE: dict = {}
 
@@ -145,11 +151,12 @@ class MapGrid:
         return np.where(blocked.ravel()[base], self_idx, base), idx
 
     @staticmethod
-    def hop_distance(nb: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    def hop_distance(nb: np.ndarray, sources: np.ndarray, with_roots: bool = False):
         """Breadth-first hop counts from the nearest source (inf where not reached).
 
         scipy's C breadth-first search from a virtual node linked to every source gives the BFS
-        tree; depths come from pointer jumping over the predecessors (log2(depth) numpy passes).
+        tree; depths (and, with ``with_roots``, the source each cell descends from) come from
+        pointer jumping over the predecessors (log2(depth) numpy passes).
         """
         n = nb.shape[0]
         sources = np.unique(sources).astype(np.int32)
@@ -157,8 +164,9 @@ class MapGrid:
         indptr = np.concatenate([np.arange(0, 4 * n + 1, 4), [4 * n + sources.size]]).astype(np.int32)
         g = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
         order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
+        pred[sources] = sources                 # the sources are the roots (not the virtual node)
         anc = np.where(pred >= 0, pred, np.arange(n + 1))
-        depth = (pred >= 0).astype(np.int64)
+        depth = (anc != np.arange(n + 1)).astype(np.int64)
         while True:
             nxt = anc[anc]
             if np.array_equal(nxt, anc):
@@ -167,10 +175,12 @@ class MapGrid:
             anc = nxt
         reached = np.zeros(n + 1, dtype=bool)
         reached[order] = True
-        return np.where(reached, depth - 1, np.inf)[:n]
+        dist = np.where(reached, depth, np.inf)[:n]
+        return (dist, anc[:n]) if with_roots else dist
 
     def compute(self, costmap: Costmap2D, targets: np.ndarray,
-                extra_blocked: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
+                extra_blocked: Optional[np.ndarray] = None,
+                arc: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
         """(path distance, goal distance) grids [cells] for plan cells ``targets`` (M, 2) (row, col).
 
         4-connected wavefronts that do not enter obstacle cells (lethal, inscribed, unknown), as
@@ -186,11 +196,20 @@ class MapGrid:
         nb, _ = self._edges(blocked)
         flat = targets[:, 0] * w + targets[:, 1]
         unreached = np.where(blocked.ravel(), float(n), n + 1.0)
-        out = []
-        for sources in (flat, flat[-1:]):
-            dist = self.hop_distance(nb, sources)
-            out.append(np.where(np.isfinite(dist), dist, unreached).reshape(h, w))
-        return out[0], out[1]
+        path, roots = self.hop_distance(nb, flat, with_roots=True)
+        if self.goal_metric == "plan" and arc is not None:
+            # beyond upstream (4-connected hops to the local goal): hops back to the nearest plan
+            # cell + the plan's remaining length from there [cells]. Following a curving or diagonal
+            # plan is then progress (with hops it may not be, and thesis's pdist_scale 1.0 >
+            # gdist_scale 0.8 keeps the robot standing on the plan); it still never crosses obstacles
+            remaining = np.full(n, np.inf)
+            remaining_per_cell = arc[-1] - arc                       # per target, in cells
+            np.minimum.at(remaining, flat, remaining_per_cell)
+            goal = path + np.where(np.isfinite(path), remaining[np.clip(roots, 0, n - 1)], np.inf)
+        else:
+            goal = self.hop_distance(nb, flat[-1:])
+        return (np.where(np.isfinite(path), path, unreached).reshape(h, w),
+                np.where(np.isfinite(goal), goal, unreached).reshape(h, w))
 
 
 def densify(plan_xy: np.ndarray, resolution: float) -> np.ndarray:
@@ -214,7 +233,7 @@ class TrajectoryPlanner:
         self.footprint = np.asarray(footprint, dtype=float)
         self.inscribed_radius = inscribed_radius
         self.circumscribed_radius = circumscribed_radius
-        self.map_grid = MapGrid()
+        self.map_grid = MapGrid(config.goal_distance_metric)
         self.path_dist: Optional[np.ndarray] = None
         self.goal_dist: Optional[np.ndarray] = None
         self.final_goal: Optional[Tuple[float, float]] = None
@@ -244,7 +263,9 @@ class TrajectoryPlanner:
         stop = np.flatnonzero(~known[first:])
         last = first + (int(stop[0]) if stop.size else len(known) - first)
         cells = np.column_stack([row[first:last], col[first:last]])
-        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked)
+        pts = dense[first:last]
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) / costmap.resolution
+        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked, arc)
         return True
 
     # simulation -------------------------------------------------------------------------------
@@ -408,7 +429,11 @@ class TrajectoryPlanner:
         cost = ro.cost
         best, best_cost = -1, -1.0
         if n_fwd:
-            legal = cost[:n_fwd] >= 0
+            # beyond upstream: samples that barely move (|vx| below trans_stopped_velocity, e.g. the
+            # ±0.008 m/s that thesis's symmetric min/max_vel_x give) are no motion at all; letting them
+            # win keeps the robot standing on a curving path forever (standing still has path
+            # distance 0); without them the in-place rotations below can turn it toward the path
+            legal = (cost[:n_fwd] >= 0) & (np.abs(samples[:n_fwd, 0]) >= c.trans_stopped_velocity)
             if legal.any():
                 best = int(np.argmin(np.where(legal, cost[:n_fwd], np.inf)))
                 best_cost = float(cost[best])
