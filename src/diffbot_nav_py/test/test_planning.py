@@ -271,7 +271,8 @@ def test_plan_goal_metric_rewards_following_a_diagonal_plan():
     assert goal[2, 3] in (pytest.approx(1 + arc[-1] - arc[2]), pytest.approx(1 + arc[-1] - arc[3]))
     assert goal[3, 3] < goal[2, 3]
     # cells behind the wall reach the plan round its end, never through it
-    assert goal[7, 0] > hops_goal[7, 0] - 20 and path[7, 0] == 6
+    assert path[7, 0] == 7                                   # (7, 0) -> (7, 5) -> (5, 5) or (7, 7)
+    assert goal[7, 0] >= 7 + arc[-1] - arc[7] - 1e-9
 
 
 def test_barely_moving_samples_do_not_win():
