@@ -285,3 +285,16 @@ def test_barely_moving_samples_do_not_win():
     best, cost, ro, k = tp.find_best(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     assert cost >= 0
     assert abs(best[0]) >= cfg.trans_stopped_velocity or abs(best[2]) >= cfg.min_in_place_vel_theta
+
+
+def test_robot_in_the_inscribed_zone_can_still_leave():
+    from diffbot_nav_py.costmap.layers import InflationLayer, InflationLayerConfig
+    lp = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    cm.data[:, 50 + 2] = LETHAL_OBSTACLE                     # a wall 0.10 m in front of the centre
+    InflationLayer("i", InflationLayerConfig()).update_costs(cm, inscribed_radius=0.135)
+    c, r, _ = cm.world_to_map(0.0, 0.0)
+    assert cm.data[r, c] == 253                              # the robot's own cell is "inscribed"
+    lp.set_plan(np.column_stack([np.linspace(0, -2.0, 41), np.zeros(41), np.full(41, math.pi)]))
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok and (cmd.vx < 0 or abs(cmd.vtheta) > 0)

@@ -180,7 +180,7 @@ class MapGrid:
 
     def compute(self, costmap: Costmap2D, targets: np.ndarray,
                 extra_blocked: Optional[np.ndarray] = None,
-                arc: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
+                arc: Optional[np.ndarray] = None, unblock=None) -> Tuple[np.ndarray, np.ndarray]:
         """(path distance, goal distance) grids [cells] for plan cells ``targets`` (M, 2) (row, col).
 
         4-connected wavefronts that do not enter obstacle cells (lethal, inscribed, unknown), as
@@ -193,6 +193,8 @@ class MapGrid:
         blocked = (data == LETHAL_OBSTACLE) | (data == INSCRIBED_INFLATED_OBSTACLE) | (data == NO_INFORMATION)
         if extra_blocked is not None:
             blocked = blocked | extra_blocked
+        if unblock is not None:       # (rows, cols) under the robot: it stands there, so it can leave
+            blocked[unblock[0], unblock[1]] = False
         nb, _ = self._edges(blocked)
         flat = targets[:, 0] * w + targets[:, 1]
         unreached = np.where(blocked.ravel(), float(n), n + 1.0)
@@ -250,7 +252,7 @@ class TrajectoryPlanner:
 
     # map grids --------------------------------------------------------------------------------
     def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray,
-                    extra_blocked: Optional[np.ndarray] = None) -> bool:
+                    extra_blocked: Optional[np.ndarray] = None, pose=None) -> bool:
         """Set the (local-frame) plan; compute the path/goal wavefronts. False if no plan cell is in the map."""
         self.final_goal = (float(plan_xy[-1, 0]), float(plan_xy[-1, 1])) if len(plan_xy) else None
         dense = densify(np.asarray(plan_xy, dtype=float)[:, :2], costmap.resolution)
@@ -265,7 +267,11 @@ class TrajectoryPlanner:
         cells = np.column_stack([row[first:last], col[first:last]])
         pts = dense[first:last]
         arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) / costmap.resolution
-        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked, arc)
+        unblock = None
+        if pose is not None and len(self.footprint) >= 3:
+            cols_fp, rows_fp = polygon_cells(costmap.info, place(self.footprint, *pose))
+            unblock = (rows_fp, cols_fp)
+        self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked, arc, unblock)
         return True
 
     # simulation -------------------------------------------------------------------------------
@@ -553,8 +559,11 @@ class LocalPlanner:
         near = np.flatnonzero(d2 < 1.0)
         return int(near[0]) if near.size else 0
 
-    def global_blocked(self, costmap: Costmap2D, global_costmap: Optional[Costmap2D], global_to_local):
-        """Bool grid (local geometry): cells that are inscribed/lethal in the global costmap."""
+    def global_blocked(self, costmap: Costmap2D, global_costmap: Optional[Costmap2D], global_to_local,
+                       pose=None):
+        """Bool grid (local geometry): cells that are inscribed/lethal in the global costmap,
+        except under the robot's footprint (the robot is there: a global obstacle under it is a
+        localisation error and must not make every rollout start in a blocked cell)."""
         if global_costmap is None or not self.config.wavefront_global_obstacles:
             return None
         info = costmap.info
@@ -565,7 +574,11 @@ class LocalPlanner:
         gx = c * (lx - tx) + s * (ly - ty)
         gy = -s * (lx - tx) + c * (ly - ty)
         cost = global_costmap.cost_at(gx, gy, outside=0)
-        return (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
+        blocked = (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
+        if pose is not None and len(self.planner.footprint) >= 3:
+            cols, rows = polygon_cells(info, place(self.planner.footprint, *pose))
+            blocked[rows, cols] = False
+        return blocked
 
     def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local,
                                   global_costmap: Optional[Costmap2D] = None) -> Command:
@@ -598,14 +611,16 @@ class LocalPlanner:
                 self.xy_latch = False
                 self.reached_goal = True
                 return Command(True, message="goal reached")
-            self.planner.update_plan(costmap, window, self.global_blocked(costmap, global_costmap, global_to_local))
+            self.planner.update_plan(costmap, window, self.global_blocked(costmap, global_costmap, global_to_local, pose),
+                                     pose)
             stopped = abs(vel[2]) <= c.rot_stopped_velocity and math.hypot(vel[0], vel[1]) <= c.trans_stopped_velocity
             if not self.rotating_to_goal and not stopped:
                 return self.stop_with_acc_limits(costmap, pose, vel)
             self.rotating_to_goal = True
             return self.rotate_to_goal(costmap, pose, vel, goal[2])
         if not self.planner.update_plan(costmap, window,
-                                        self.global_blocked(costmap, global_costmap, global_to_local)):
+                                        self.global_blocked(costmap, global_costmap, global_to_local, pose),
+                                        pose):
             return Command(False, message="None of the points of the global plan were in the local costmap")
         sample, cost, ro, k = self.planner.find_best(costmap, pose, vel)
         if cost < 0:
