@@ -4,4 +4,4 @@ project(diffbot_bringup)
 find_package(catkin REQUIRED)
 catkin_package()
 
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config urdf rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -12,6 +12,8 @@
   <exec_depend>diffbot_base</exec_depend>
   <exec_depend>diffbot_nav_py</exec_depend>
   <exec_depend>roslaunch</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz</exec_depend>
 
   <export>
     <architecture_independent/>

@@ -153,3 +153,21 @@ def test_bad_inputs_are_refused():
         robot.step(0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="slip_mean"):
         RobotConfig(slip_mean=1.5)
+
+
+def test_simulator_holds_wheel_speeds_until_the_timeout():
+    from diffbot_nav_py.sim.simulator import SimWorldConfig, Simulator
+    cfg = SimWorldConfig(world="unused.yaml", update_rate=100.0, wheel_rpm_timeout=0.5,
+                         initial_pose_x=-1.0, start_time=2.0)
+    sim = Simulator(room(), RobotConfig(max_accel=100.0), cfg)
+    assert sim.state.x == -1.0 and sim.time == 2.0
+    sim.set_wheel_rpm(speed_to_rpm(0.2), speed_to_rpm(0.2))
+    for _ in range(100):                                  # 1 s, the command only lasts 0.5 s
+        sim.tick()
+    assert sim.time == pytest.approx(3.0)
+    assert sim.state.x == pytest.approx(-1.0 + 0.2 * 0.51, abs=0.2 * 0.02)
+    assert sim.state.v == 0.0 and sim.wheel_rpm_stale()
+    with pytest.raises(ValueError, match="world"):
+        SimWorldConfig()
+    with pytest.raises(ValueError, match="finite"):
+        sim.set_wheel_rpm(float("inf"), 0.0)

@@ -23,3 +23,16 @@ def diagonal_covariance(diagonal: Sequence[float]) -> List[float]:
     for i, value in enumerate(diagonal):
         cov[7 * i] = float(value)
     return cov
+
+
+def quaternion_to_matrix(x: float, y: float, z: float, w: float):
+    """3x3 rotation matrix (numpy) of a quaternion (normalised first; identity if zero)."""
+    import numpy as np
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if n == 0.0 or not math.isfinite(n):
+        return np.eye(3)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

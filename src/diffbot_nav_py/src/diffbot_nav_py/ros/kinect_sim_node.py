@@ -1,0 +1,202 @@
+"""ROS adapters for :mod:`diffbot_nav_py.sim.render`: the ``kinect_sim`` and ``lidar_sim`` nodes.
+
+Both load the same world as ``sim_world`` (``~world``), follow its ``base_pose_ground_truth``
+and ``sim/obstacles``, and read where the sensor sits on the robot from tf (the URDF through
+robot_state_publisher: ``~base_frame`` -> ``~frame_id``). Each output is stamped with the
+ground-truth pose it was rendered from, so it agrees with tf at that time.
+
+``kinect_sim`` publishes ``camera/depth/image_raw`` (16UC1 mm, 0 invalid, or 32FC1 m, NaN
+invalid, per ``~encoding``) and ``camera/depth/camera_info`` in ``camera_depth_optical_frame``
+at ``~rate`` (30 Hz). ``lidar_sim`` publishes ``scan`` (sensor_msgs/LaserScan, 360°) in
+``laser``.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import rospy
+import tf2_ros
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image, LaserScan
+from visualization_msgs.msg import MarkerArray
+
+from diffbot_base.conversions import quaternion_to_matrix, quaternion_to_yaw
+from diffbot_base.params import config_from_params
+
+from ..mapio import MapLoadError
+from ..sim.render import (DepthCamera, DepthCameraConfig, Lidar, LidarConfig, depth_to_16uc1)
+from ..sim.world import World
+from .depth_image import array_to_image, camera_info
+from .sim_markers import array_to_obstacles
+
+
+@dataclass(frozen=True)
+class SensorNodeConfig:
+    """Private parameters shared by kinect_sim and lidar_sim."""
+
+    world: str = ""                     # the world's map yaml (as sim_world's)
+    wall_height: float = 2.5            # [m]
+    unknown_is_wall: bool = True
+    rate: float = 30.0                  # frames per simulated second [Hz] > 0
+    frame_id: str = ""                  # sensor frame ('' = camera_depth_optical_frame / laser)
+    base_frame: str = "base_link"       # the frame base_pose_ground_truth's pose is of
+    encoding: str = "16UC1"             # kinect_sim: 16UC1 (mm) or 32FC1 (m)
+    seed: int = 1                       # random seed of the noise
+
+    def __post_init__(self) -> None:
+        if not self.world:
+            raise ValueError("parameter 'world' (path of the world's map yaml) is required")
+        if not self.rate > 0:
+            raise ValueError(f"parameter 'rate' must be > 0, got {self.rate!r}")
+        if self.encoding not in ("16UC1", "32FC1"):
+            raise ValueError(f"parameter 'encoding' must be 16UC1 or 32FC1, got {self.encoding!r}")
+        object.__setattr__(self, "frame_id", self.frame_id.strip("/"))
+        object.__setattr__(self, "base_frame", self.base_frame.strip("/"))
+
+
+class SensorNode:
+    """Common plumbing: world, ground truth, obstacles, sensor mount from tf, a timer."""
+
+    name = "sensor_sim"
+    default_frame = ""
+    sensor_config_cls = DepthCameraConfig
+
+    def __init__(self) -> None:
+        params = rospy.get_param("~", {})
+        own = tuple(SensorNodeConfig.__dataclass_fields__)
+        sensor_keys = tuple(self.sensor_config_cls.__dataclass_fields__)
+        try:
+            self.config, unknown = config_from_params(SensorNodeConfig, params, ignore=sensor_keys)
+            self.sensor_config, _ = config_from_params(self.sensor_config_cls, params, ignore=own)
+            self.world = World.load(self.config.world, self.config.wall_height,
+                                    self.config.unknown_is_wall)
+        except (ValueError, MapLoadError) as err:
+            rospy.logfatal("%s: %s", self.name, err)
+            raise SystemExit(2)
+        for key in unknown:
+            rospy.logwarn("%s: unknown parameter '~%s' ignored", self.name, key)
+        self.frame_id = self.config.frame_id or self.default_frame
+        self.rng = np.random.default_rng(self.config.seed)
+        self.lock = threading.Lock()
+        self.pose: Optional[Odometry] = None
+        self.last_stamp = rospy.Time(0)
+        self.mount = None                     # (rotation 3x3, translation 3) sensor in base
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
+        rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
+        rospy.loginfo("%s: %s %s", self.name, self.config, self.sensor_config)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
+
+    def on_pose(self, msg: Odometry) -> None:
+        with self.lock:
+            self.pose = msg
+
+    def on_obstacles(self, msg: MarkerArray) -> None:
+        try:
+            obstacles = array_to_obstacles(msg)
+        except ValueError as err:
+            rospy.logwarn_throttle(5.0, "%s: bad sim/obstacles: %s", self.name, err)
+            return
+        with self.lock:
+            self.world.clear()
+            for o in obstacles:
+                self.world.add(o)
+
+    def lookup_mount(self) -> bool:
+        try:
+            t = self.tf_buffer.lookup_transform(self.config.base_frame, self.frame_id,
+                                                rospy.Time(0), rospy.Duration(0.05))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                tf2_ros.ExtrapolationException) as err:
+            rospy.logwarn_throttle(5.0, "%s: waiting for tf %s -> %s (robot_state_publisher with "
+                                   "the URDF): %s", self.name, self.config.base_frame,
+                                   self.frame_id, err)
+            return False
+        q, p = t.transform.rotation, t.transform.translation
+        self.mount = (quaternion_to_matrix(q.x, q.y, q.z, q.w), np.array([p.x, p.y, p.z]))
+        rospy.loginfo("%s: sensor %s at (%.3f, %.3f, %.3f) in %s", self.name, self.frame_id,
+                      p.x, p.y, p.z, self.config.base_frame)
+        return True
+
+    def on_timer(self, _event) -> None:
+        if self.mount is None and not self.lookup_mount():
+            return
+        with self.lock:
+            pose = self.pose
+            if pose is None or pose.header.stamp <= self.last_stamp:
+                return                              # no new ground truth (sim paused)
+            self.last_stamp = pose.header.stamp
+            p, q = pose.pose.pose.position, pose.pose.pose.orientation
+            yaw = quaternion_to_yaw(q)
+            c, s = math.cos(yaw), math.sin(yaw)
+            base_rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            rot = base_rot @ self.mount[0]
+            trans = base_rot @ self.mount[1] + np.array([p.x, p.y, 0.0])
+            self.render(rot, trans, pose.header.stamp)
+
+
+class KinectSimNode(SensorNode):
+    name = "kinect_sim"
+    default_frame = "camera_depth_optical_frame"
+    sensor_config_cls = DepthCameraConfig
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.camera = DepthCamera(self.sensor_config, self.rng)
+        self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
+        self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
+
+    def render(self, rot, trans, stamp) -> None:
+        depth = self.camera.render(self.world, rot, trans)
+        cfg = self.sensor_config
+        fx, fy, cx, cy = cfg.intrinsics
+        if self.config.encoding == "16UC1":
+            image = array_to_image(depth_to_16uc1(depth), "16UC1", stamp, self.frame_id)
+        else:
+            image = array_to_image(depth.astype(np.float32), "32FC1", stamp, self.frame_id)
+        self.info_pub.publish(camera_info(cfg.width, cfg.height, fx, fy, cx, cy, stamp,
+                                          self.frame_id))
+        self.image_pub.publish(image)
+
+
+class LidarSimNode(SensorNode):
+    name = "lidar_sim"
+    default_frame = "laser"
+    sensor_config_cls = LidarConfig
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lidar = Lidar(self.sensor_config, self.rng)
+        self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+
+    def render(self, rot, trans, stamp) -> None:
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        ranges = self.lidar.scan(self.world, trans[0], trans[1], trans[2], yaw)
+        cfg = self.sensor_config
+        scan = LaserScan()
+        scan.header.stamp = stamp
+        scan.header.frame_id = self.frame_id
+        scan.angle_min = -math.pi
+        scan.angle_increment = 2.0 * math.pi / cfg.beams
+        scan.angle_max = scan.angle_min + (cfg.beams - 1) * scan.angle_increment
+        scan.scan_time = 1.0 / self.config.rate
+        scan.range_min, scan.range_max = cfg.range_min, cfg.range_max
+        scan.ranges = ranges.tolist()
+        self.scan_pub.publish(scan)
+
+
+def main() -> None:
+    rospy.init_node("kinect_sim")
+    KinectSimNode()
+    rospy.spin()
+
+
+def main_lidar() -> None:
+    rospy.init_node("lidar_sim")
+    LidarSimNode()
+    rospy.spin()

@@ -1,0 +1,186 @@
+#!/usr/bin/python3
+"""rostest client for the simulated robot (sim.launch base:=false): drives sim/wheel_rpm like
+firmware_sim, watches base_pose_ground_truth, sim/collision and scan.
+
+Private params: ~scenario (collision_obstacle | scan_truth), ~world (scan_truth: the yaml).
+"""
+import math
+import threading
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+import tf2_ros
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Bool
+from std_srvs.srv import Empty
+from visualization_msgs.msg import Marker, MarkerArray
+
+D = 0.1
+
+
+def rpm_for(speed):
+    return speed * 60.0 / (math.pi * D)
+
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class SimTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("sim_test")
+        cls.lock = threading.Lock()
+        cls.poses, cls.scans, cls.collisions, cls.obstacle_sets = [], [], [], []
+        cls.rpm_pub = rospy.Publisher("sim/wheel_rpm", Vector3Stamped, queue_size=10)
+        cls.obstacle_pub = rospy.Publisher("sim/obstacle", Marker, queue_size=10)
+        rospy.Subscriber("base_pose_ground_truth", Odometry, cls.on(cls.poses), queue_size=100)
+        rospy.Subscriber("scan", LaserScan, cls.on(cls.scans), queue_size=10)
+        rospy.Subscriber("sim/collision", Bool, cls.on(cls.collisions), queue_size=10)
+        rospy.Subscriber("sim/obstacles", MarkerArray, cls.on(cls.obstacle_sets), queue_size=10)
+        cls.tf_buffer = tf2_ros.Buffer()
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
+        cls.wait_for(lambda: cls.poses and cls.scans, 40.0)
+
+    @classmethod
+    def on(cls, store):
+        def callback(msg):
+            with cls.lock:
+                store.append(msg)
+                del store[:-200]
+        return callback
+
+    @classmethod
+    def wait_for(cls, condition, timeout):
+        deadline = rospy.Time.now() + rospy.Duration(timeout)
+        while not rospy.is_shutdown() and rospy.Time.now() < deadline:
+            with cls.lock:
+                if condition():
+                    return True
+            rospy.sleep(0.05)
+        with cls.lock:
+            return bool(condition())
+
+    def latest(self, store):
+        with self.lock:
+            return store[-1]
+
+    def pose(self):
+        p = self.latest(self.poses).pose.pose
+        return p.position.x, p.position.y, yaw_of(p.orientation)
+
+    def drive(self, rpm_left, rpm_right, seconds):
+        end = rospy.Time.now() + rospy.Duration(seconds)
+        while rospy.Time.now() < end and not rospy.is_shutdown():
+            msg = Vector3Stamped()
+            msg.header.stamp = rospy.Time.now()
+            msg.vector.x, msg.vector.y = rpm_left, rpm_right
+            self.rpm_pub.publish(msg)
+            rospy.sleep(0.02)
+
+    def fresh_scan(self):
+        """A scan taken after now (the sensor has seen the current state)."""
+        after = rospy.Time.now() + rospy.Duration(0.2)
+        self.assertTrue(self.wait_for(lambda: self.scans[-1].header.stamp > after, 10.0),
+                        "no fresh scan")
+        return self.latest(self.scans)
+
+    def front(self, scan, half_width=0.1):
+        r = np.array(scan.ranges)
+        a = scan.angle_min + scan.angle_increment * np.arange(r.size)
+        sel = np.abs(a) < half_width
+        return np.nanmin(np.where(np.isfinite(r[sel]), r[sel], np.nan))
+
+    def test_scenario(self):
+        self.assertTrue(self.poses, "sim_world published no ground truth")
+        self.assertTrue(self.scans, "no scan from kinect_sim -> depthimage_to_laserscan")
+        getattr(self, "scenario_" + rospy.get_param("~scenario"))()
+
+    # --------------------------------------------------------------------------------------
+    def scenario_collision_obstacle(self):
+        scan = self.fresh_scan()
+        self.assertEqual(scan.header.frame_id, "camera_depth_frame")
+        x0, y0, _ = self.pose()
+        self.assertAlmostEqual(x0, 0.0, delta=1e-6)
+        # test_room: the wall ahead (+x) has its face at x = 4.0; the camera is 0.10 m ahead
+        # of base_link, and the pillar at (2.5, 1.0) is off to the left
+        wall = self.front(scan)
+        self.assertAlmostEqual(wall, 4.0 - 0.10, delta=0.08)
+
+        # a person steps in 1.5 m ahead: the scan sees it (the obstacle service of exp. 3)
+        m = Marker()
+        m.header.frame_id = "map"
+        m.ns, m.id, m.type, m.action = "person", 1, Marker.CYLINDER, Marker.ADD
+        m.pose.position.x, m.pose.orientation.w = 1.5, 1.0
+        m.scale.x, m.scale.y, m.scale.z = 0.4, 0.4, 1.7
+        self.obstacle_pub.publish(m)
+        self.assertTrue(self.wait_for(lambda: len(self.obstacle_sets[-1].markers) == 2, 10.0))
+        scan = self.fresh_scan()
+        self.assertAlmostEqual(self.front(scan), 1.5 - 0.2 - 0.10, delta=0.05)
+        # the person leaves (service): the wall is back
+        rospy.ServiceProxy("sim/clear_obstacles", Empty)()
+        scan = self.fresh_scan()
+        self.assertAlmostEqual(self.front(scan), 4.0 - 0.10, delta=0.08)
+
+        # drive at 0.4 m/s towards the wall for up to 15 s: the robot stops at it
+        with self.lock:
+            self.collisions[:] = [c for c in self.collisions if c.data]
+        self.drive(rpm_for(0.4), rpm_for(0.4), 12.0)
+        self.assertTrue(self.wait_for(lambda: self.collisions and self.collisions[-1].data, 5.0),
+                        "no collision reported")
+        x, y, yaw = self.pose()
+        # footprint front (x + 0.15) at the wall face, within one 100 Hz step
+        self.assertLess(x + 0.15, 4.0)
+        self.assertGreater(x + 0.15, 4.0 - 0.02)
+        self.assertAlmostEqual(self.latest(self.poses).twist.twist.linear.x, 0.0, delta=1e-9)
+        # backing away frees it and the report clears
+        self.drive(-rpm_for(0.2), -rpm_for(0.2), 1.0)
+        self.assertTrue(self.wait_for(lambda: not self.collisions[-1].data, 5.0))
+        self.assertLess(self.pose()[0], x - 0.05)
+
+    def scenario_scan_truth(self):
+        from diffbot_nav_py.grid import raycast
+        from diffbot_nav_py.mapio import load_map
+        world = load_map(rospy.get_param("~world"))
+        occupied = world.occupied | world.unknown
+        for turn in (0.0, 1.5):
+            if turn:
+                rim = 0.5 * 0.23 * 0.5
+                self.drive(-rpm_for(rim), rpm_for(rim), turn / 0.5)
+                self.drive(0.0, 0.0, 1.0)
+            scan = self.fresh_scan()
+            with self.lock:
+                poses = list(self.poses)
+            gt = min(poses, key=lambda p: abs((p.header.stamp - scan.header.stamp).to_sec()))
+            self.assertLess(abs((gt.header.stamp - scan.header.stamp).to_sec()), 1e-6,
+                            "the scan is stamped with a ground-truth pose")
+            t = self.tf_buffer.lookup_transform("base_link", scan.header.frame_id, rospy.Time(0),
+                                                rospy.Duration(5.0))
+            p = gt.pose.pose
+            yaw = yaw_of(p.orientation)
+            cx = p.position.x + math.cos(yaw) * t.transform.translation.x - math.sin(yaw) * t.transform.translation.y
+            cy = p.position.y + math.sin(yaw) * t.transform.translation.x + math.cos(yaw) * t.transform.translation.y
+            r = np.array(scan.ranges)
+            a = scan.angle_min + scan.angle_increment * np.arange(r.size)
+            truth = raycast(occupied, world.info, cx, cy, a + yaw, 20.0)
+            seen = np.isfinite(r)
+            self.assertGreater(seen.sum(), 0.6 * r.size, "too few valid beams")
+            # beams where the world is within range are finite, and agree with the ray cast
+            inside = truth < scan.range_max - 0.2
+            self.assertGreater((seen & inside).sum(), 0.9 * inside.sum())
+            err = np.abs(r[seen & inside] - truth[seen & inside])
+            rospy.loginfo("scan vs ray cast at yaw %.2f: median %.4f m, 90%% %.4f m, max %.4f m",
+                          yaw, np.median(err), np.percentile(err, 90), err.max())
+            self.assertLess(np.median(err), 0.03)
+            self.assertLess(np.percentile(err, 90), 0.08)
+            # beyond range_max the scan says +Inf (use_inf), never a false obstacle
+            far = truth > scan.range_max + 0.3
+            self.assertTrue(np.all(~np.isfinite(r[far])))
+
+
+if __name__ == "__main__":
+    rostest.rosrun("diffbot_nav_py", "sim_test", SimTest)
