@@ -1,10 +1,8 @@
 """visualization_msgs/Marker <-> sim.world.Obstacle (the obstacle topic of sim_world)."""
 from __future__ import annotations
 
-import math
 from typing import Iterable, List, Optional
 
-from geometry_msgs.msg import Quaternion
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
@@ -47,7 +45,6 @@ def obstacle_to_marker(obstacle: Obstacle, frame_id: str, stamp, index: int) -> 
     m.pose.orientation = yaw_to_quaternion(obstacle.yaw)
     m.scale.x, m.scale.y, m.scale.z = obstacle.size_x, obstacle.size_y, obstacle.height
     m.color.r, m.color.g, m.color.b, m.color.a = 0.9, 0.4, 0.1, 0.8
-    m.text = obstacle.id
     return m
 
 
@@ -57,6 +54,9 @@ def obstacles_to_array(obstacles: Iterable[Obstacle], frame_id: str, stamp) -> M
     clear.header.frame_id = frame_id
     clear.header.stamp = stamp
     clear.action = Marker.DELETEALL
+    clear.ns = "obstacle"
+    clear.pose.orientation.w = 1.0             # RViz warns about an all-zero quaternion
+    clear.scale.x = clear.scale.y = clear.scale.z = 1.0
     array = MarkerArray()
     array.markers = [clear] + [obstacle_to_marker(o, frame_id, stamp, i)
                                for i, o in enumerate(obstacles)]
@@ -68,7 +68,5 @@ def array_to_obstacles(array: MarkerArray) -> List[Obstacle]:
     out = []
     for m in array.markers:
         if m.action == Marker.ADD and m.type in SHAPE_OF_TYPE:
-            o = marker_to_obstacle(m)
-            out.append(Obstacle(m.text or o.id, o.shape, o.x, o.y, o.yaw, o.size_x, o.size_y,
-                                o.height))
+            out.append(marker_to_obstacle(m))
     return out
