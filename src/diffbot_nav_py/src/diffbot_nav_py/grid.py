@@ -141,6 +141,88 @@ def raycast(occupied: np.ndarray, info: GridInfo, x, y, angles, max_range: float
     return ranges.reshape(shape)
 
 
+def raycast_from(occupied: np.ndarray, info: GridInfo, x: float, y: float, angles,
+                 max_range: float, edge_hits: bool = False) -> np.ndarray:
+    """:func:`raycast` for many rays from ONE origin (x, y) [m] (a sensor): same semantics.
+
+    Instead of stepping cell by cell (one numpy pass per cell boundary, slow when few rays go
+    far), every ray is slab-tested at once against the occupied cells that border free space
+    within ``max_range``; the nearest entry wins. Cost ~ rays x border cells in range, which
+    for a scan or a camera row is a few hundred thousand cheap operations. Grazing contacts
+    (a ray exactly along a cell edge) do not count as hits.
+    """
+    if occupied.shape != info.shape:
+        raise ValueError(f"grid shape {occupied.shape} does not match info {info.shape}")
+    angles = np.asarray(angles, dtype=float)
+    shape = angles.shape
+    a = angles.ravel()
+    x, y, max_range = float(x), float(y), float(max_range)
+    col, row = info.world_to_cell(x, y)
+    col, row = int(col), int(row)
+    if not info.in_bounds(col, row):
+        return np.full(shape, 0.0 if edge_hits else max_range)
+    if occupied[row, col]:
+        return np.zeros(shape)
+    res = info.resolution
+    reach = int(np.ceil(max_range / res)) + 1
+    c0, c1 = max(col - reach, 0), min(col + reach + 1, info.width)
+    r0, r1 = max(row - reach, 0), min(row + reach + 1, info.height)
+    # the window plus a one-cell rim (outside the grid counts as blocked: no free neighbour there)
+    padded = np.ones((r1 - r0 + 2, c1 - c0 + 2), dtype=bool)
+    pr0, pr1 = max(r0 - 1, 0), min(r1 + 1, info.height)
+    pc0, pc1 = max(c0 - 1, 0), min(c1 + 1, info.width)
+    padded[pr0 - r0 + 1:pr1 - r0 + 1, pc0 - c0 + 1:pc1 - c0 + 1] = occupied[pr0:pr1, pc0:pc1]
+    core = padded[1:-1, 1:-1]
+    border = core & ~(padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:])
+    rows, cols = np.nonzero(border)
+    x0 = info.origin_x + (cols + c0) * res - x          # cell corners relative to the origin
+    y0 = info.origin_y + (rows + r0) * res - y
+    near_enough = np.hypot(np.maximum(np.maximum(x0, -(x0 + res)), 0.0),
+                           np.maximum(np.maximum(y0, -(y0 + res)), 0.0)) < max_range
+    x0, y0 = x0[near_enough], y0[near_enough]
+    dx, dy = np.cos(a), np.sin(a)
+    if a.size and x0.size:
+        # keep only cells whose angular extent meets the rays' (a camera sees a sixth of them)
+        mid = np.arctan2(dy.mean(), dx.mean()) if np.hypot(dx.mean(), dy.mean()) > 1e-6 else 0.0
+        spread = np.abs((a - mid + np.pi) % (2 * np.pi) - np.pi).max()
+        if spread < 0.9 * np.pi:
+            cx, cy = x0 + 0.5 * res, y0 + 0.5 * res
+            dist = np.hypot(cx, cy)
+            half = np.where(dist > res, np.arcsin(np.minimum(1.0, 0.7072 * res / np.maximum(dist, 1e-12))), np.pi)
+            off = np.abs((np.arctan2(cy, cx) - mid + np.pi) % (2 * np.pi) - np.pi)
+            keep = off <= spread + half + 1e-9
+            x0, y0 = x0[keep], y0[keep]
+    ranges = np.full(a.shape, max_range)
+    if x0.size:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_x = np.where(dx != 0, 1.0 / dx, np.inf)
+            inv_y = np.where(dy != 0, 1.0 / dy, np.inf)
+        chunk = max(1, 2_000_000 // x0.size)
+        for start in range(0, a.size, chunk):
+            sl = slice(start, start + chunk)
+            ix, iy = inv_x[sl, None], inv_y[sl, None]
+            with np.errstate(invalid="ignore"):
+                tx1, tx2 = x0[None] * ix, (x0[None] + res) * ix
+                ty1, ty2 = y0[None] * iy, (y0[None] + res) * iy
+                # a ray parallel to an axis is inside that slab for all t, or never
+                tx_lo = np.where(dx[sl, None] == 0, np.where((x0 < 0) & (x0 + res > 0), -np.inf, np.inf), np.minimum(tx1, tx2))
+                tx_hi = np.where(dx[sl, None] == 0, np.where((x0 < 0) & (x0 + res > 0), np.inf, -np.inf), np.maximum(tx1, tx2))
+                ty_lo = np.where(dy[sl, None] == 0, np.where((y0 < 0) & (y0 + res > 0), -np.inf, np.inf), np.minimum(ty1, ty2))
+                ty_hi = np.where(dy[sl, None] == 0, np.where((y0 < 0) & (y0 + res > 0), np.inf, -np.inf), np.maximum(ty1, ty2))
+            near = np.maximum(tx_lo, ty_lo)
+            far = np.minimum(tx_hi, ty_hi)
+            hit = (near < far) & (far > 0)
+            ranges[sl] = np.minimum(ranges[sl], np.where(hit, np.maximum(near, 0.0), np.inf).min(axis=1))
+    if edge_hits:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ex = np.where(dx > 0, (info.origin_x + info.size_x - x) / dx,
+                          np.where(dx < 0, (info.origin_x - x) / dx, np.inf))
+            ey = np.where(dy > 0, (info.origin_y + info.size_y - y) / dy,
+                          np.where(dy < 0, (info.origin_y - y) / dy, np.inf))
+        ranges = np.minimum(ranges, np.minimum(ex, ey))
+    return np.minimum(ranges, max_range).reshape(shape)
+
+
 def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cells crossed by the segments (x0, y0) → (x1, y1), the end cell excluded.
 

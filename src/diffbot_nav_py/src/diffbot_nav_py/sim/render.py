@@ -2,7 +2,7 @@
 
 No ROS. Rays are cast in 3-D: the floor (z = 0), the map's walls (full ``wall_height`` prisms
 over the occupied cells, found with :func:`diffbot_nav_py.grid.raycast` along each ray's
-horizontal bearing), and each obstacle analytically (vertical cylinder with its top cap, or an
+horizontal bearing; grid.raycast_from, one pass per sensor origin), and each obstacle analytically (vertical cylinder with its top cap, or an
 oriented box by the slab test). A ray that meets nothing (it passes over the walls; there is no
 ceiling) within ``max_range`` has no return.
 
@@ -22,7 +22,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ..grid import raycast
+from ..grid import raycast_from
 from .world import World
 
 
@@ -32,25 +32,32 @@ def cast_rays(world: World, origins: np.ndarray, directions: np.ndarray,
     surface; ``inf`` where nothing is met within ``max_range``."""
     o = np.asarray(origins, dtype=float).reshape(-1, 3)
     d = np.asarray(directions, dtype=float).reshape(-1, 3)
-    o = np.broadcast_to(o, d.shape) if o.shape[0] == 1 else o
+    single_origin = o.shape[0] == 1
+    o = np.broadcast_to(o, d.shape) if single_origin else o
     n = d.shape[0]
     best = np.full(n, np.inf)
     # floor
     with np.errstate(divide="ignore", invalid="ignore"):
         t_floor = np.where(d[:, 2] < 0, -o[:, 2] / d[:, 2], np.inf)
     best = np.minimum(best, np.where(t_floor >= 0, t_floor, np.inf))
-    # walls: 2-D cast along the horizontal bearing, once per distinct (origin, bearing)
+    # walls: 2-D cast along the horizontal bearing, per origin, once per distinct bearing
     horizontal = np.hypot(d[:, 0], d[:, 1])
     sideways = horizontal > 1e-9
     if sideways.any():
         idx = np.flatnonzero(sideways)
         bearing = np.arctan2(d[idx, 1], d[idx, 0])
-        key = np.column_stack([np.round(o[idx, 0], 9), np.round(o[idx, 1], 9), np.round(bearing, 12)])
-        unique, inverse = np.unique(key, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
         reach = max_range * float(horizontal[idx].max()) + world.info.resolution
-        dist = raycast(world.walls, world.info, unique[:, 0], unique[:, 1], unique[:, 2], reach,
-                       edge_hits=True)[inverse]
+        dist = np.empty(idx.size)
+        if single_origin:
+            origins, which = o[:1, :2], np.zeros(idx.size, dtype=np.int64)
+        else:
+            origins, which = np.unique(np.round(o[idx, :2], 9), axis=0, return_inverse=True)
+            which = which.ravel()
+        for k, (ox, oy) in enumerate(origins):
+            mine = np.flatnonzero(which == k) if len(origins) > 1 else np.arange(idx.size)
+            unique, inverse = np.unique(np.round(bearing[mine], 12), return_inverse=True)
+            dist[mine] = raycast_from(world.walls, world.info, ox, oy, unique, reach,
+                                      edge_hits=True)[inverse.ravel()]
         t_wall = dist / horizontal[idx]
         z_wall = o[idx, 2] + t_wall * d[idx, 2]
         ok = (dist < reach) & (z_wall >= 0.0) & (z_wall <= world.wall_height)
