@@ -142,6 +142,37 @@ class SimTest(unittest.TestCase):
         self.assertTrue(self.wait_for(lambda: not self.collisions[-1].data, 5.0))
         self.assertLess(self.pose()[0], x - 0.05)
 
+    def scenario_slip(self):
+        odoms = []
+        rospy.Subscriber("odom", Odometry, lambda m: odoms.append(m), queue_size=50)
+        rpm_pub = rospy.Publisher("rpm", Vector3Stamped, queue_size=10)
+        self.assertTrue(self.wait_for(lambda: odoms, 20.0), "no odom from base_controller")
+        x0, y0, yaw0 = self.pose()
+        rpm = rpm_for(0.2)
+        tick = [0]
+
+        def encoder_report(_event):          # the firmware's 10 Hz rpm report
+            msg = Vector3Stamped()
+            msg.header.stamp = rospy.Time.now()
+            msg.vector.x, msg.vector.y, msg.vector.z = rpm, rpm, 0.1
+            rpm_pub.publish(msg)
+            tick[0] += 1
+        timer = rospy.Timer(rospy.Duration(0.1), encoder_report)
+        self.drive(rpm, rpm, 8.0)
+        timer.shutdown()
+        self.drive(0.0, 0.0, 1.0)
+        odom = odoms[-1].pose.pose
+        x, y, yaw = self.pose()
+        odom_dist = math.hypot(odom.position.x, odom.position.y)
+        true_dist = math.hypot(x - x0, y - y0)
+        rospy.loginfo("slip: %d reports, odometry %.3f m, ground truth %.3f m, heading %.4f rad",
+                      tick[0], odom_dist, true_dist, yaw - yaw0)
+        self.assertGreater(odom_dist, 1.2)
+        # the ground loses 3 +- 3 % of the wheel travel: odometry overestimates
+        self.assertGreater(odom_dist - true_dist, 0.01 * odom_dist)
+        self.assertLess(odom_dist - true_dist, 0.15 * odom_dist)
+        self.assertGreater(abs(yaw - yaw0), 1e-4)      # unequal slip turns the robot
+
     def scenario_scan_truth(self):
         from diffbot_nav_py.grid import raycast
         from diffbot_nav_py.mapio import load_map
