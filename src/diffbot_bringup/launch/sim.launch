@@ -17,13 +17,11 @@
   <arg name="kinect_height" default="120"/>
   <arg name="scan_height" default="10" doc="depth image rows merged into the scan"/>
   <arg name="base" default="true" doc="false: no base stack (tests that drive sim/wheel_rpm themselves)"/>
-  <arg name="port" default="/tmp/diffbot_sim_tty" doc="pseudo-terminal of the simulated Arduino"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 
   <include if="$(arg base)" file="$(find diffbot_bringup)/launch/base.launch">
     <arg name="sim" value="true"/>
-    <arg name="port" value="$(arg port)"/>
   </include>
 
   <param name="robot_description" textfile="$(find diffbot_bringup)/urdf/diffbot.urdf"/>

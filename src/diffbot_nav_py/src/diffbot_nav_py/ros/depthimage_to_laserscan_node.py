@@ -15,7 +15,7 @@ from typing import Optional
 import rospy
 from sensor_msgs.msg import CameraInfo, Image, LaserScan
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..depth_to_scan import DepthToScanConfig, DepthToScanError, depth_to_metres, depth_to_scan
 from .depth_image import ImageFormatError, image_to_array, intrinsics
@@ -41,14 +41,7 @@ class _LazyListener(rospy.SubscribeListener):
 
 class DepthImageToLaserScanNode:
     def __init__(self) -> None:
-        try:
-            config, unknown = config_from_params(DepthToScanConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("depthimage_to_laserscan: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("depthimage_to_laserscan: unknown parameter '~%s' ignored", key)
-        self.config = config
+        self.config = config = load_config(DepthToScanConfig, "depthimage_to_laserscan")
         self.lock = threading.Lock()
         self.info: Optional[CameraInfo] = None
         self.infos = {}                       # recent camera_info by stamp (exact pairing)
@@ -57,8 +50,8 @@ class DepthImageToLaserScanNode:
         self.info_topic = info_topic_for(self.image_topic)
         self.pub = rospy.Publisher("scan", LaserScan, queue_size=10,
                                    subscriber_listener=_LazyListener(self))
-        rospy.loginfo("depthimage_to_laserscan: %s; image %s, camera_info %s", config,
-                      self.image_topic, self.info_topic)
+        rospy.loginfo("depthimage_to_laserscan: image %s, camera_info %s", self.image_topic,
+                      self.info_topic)
         self.update_subscription()
 
     def update_subscription(self, num_peers: Optional[int] = None) -> None:

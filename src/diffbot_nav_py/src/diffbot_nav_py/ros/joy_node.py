@@ -12,20 +12,14 @@ import select
 import rospy
 from sensor_msgs.msg import Joy
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..teleop import JoyConfig, JoystickState
 
 
 class JoyNode:
     def __init__(self) -> None:
-        try:
-            self.config, unknown = config_from_params(JoyConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("joy_node: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("joy_node: unknown parameter '~%s' ignored", key)
+        self.config = load_config(JoyConfig, "joy_node")
         self.pub = rospy.Publisher("joy", Joy, queue_size=1)
 
     def publish(self, state: JoystickState) -> None:

@@ -7,13 +7,12 @@ a clear error, retried every ``~retry_period`` s; the node never exits on its ow
 from __future__ import annotations
 
 import os
-import threading
 from dataclasses import dataclass
 
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..freenect import (DEFAULT_CX, DEFAULT_CY, DEFAULT_FX, DEFAULT_FY, DEPTH_FORMATS, HEIGHT,
                         WIDTH, FreenectSync, KinectUnavailable)
@@ -48,19 +47,12 @@ class KinectConfig:
 
 class KinectFreenectNode:
     def __init__(self) -> None:
-        try:
-            self.config, unknown = config_from_params(KinectConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("kinect_freenect: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("kinect_freenect: unknown parameter '~%s' ignored", key)
+        self.config = load_config(KinectConfig, "kinect_freenect")
         if self.config.fakenect_path:
             os.environ["FAKENECT_PATH"] = self.config.fakenect_path
         self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
         self.frames = 0
-        rospy.loginfo("kinect_freenect: %s", self.config)
 
     def publish(self, mm) -> None:
         c = self.config

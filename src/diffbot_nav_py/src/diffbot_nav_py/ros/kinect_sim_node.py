@@ -25,7 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import quaternion_to_matrix, quaternion_to_yaw
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError
 from ..sim.render import (DepthCamera, DepthCameraConfig, Lidar, LidarConfig, depth_to_16uc1)
@@ -66,19 +66,16 @@ class SensorNode:
     sensor_config_cls = DepthCameraConfig
 
     def __init__(self) -> None:
-        params = rospy.get_param("~", {})
         own = tuple(SensorNodeConfig.__dataclass_fields__)
         sensor_keys = tuple(self.sensor_config_cls.__dataclass_fields__)
+        self.config = load_config(SensorNodeConfig, self.name, ignore=sensor_keys)
+        self.sensor_config = load_config(self.sensor_config_cls, self.name, ignore=own)
         try:
-            self.config, unknown = config_from_params(SensorNodeConfig, params, ignore=sensor_keys)
-            self.sensor_config, _ = config_from_params(self.sensor_config_cls, params, ignore=own)
             self.world = World.load(self.config.world, self.config.wall_height,
                                     self.config.unknown_is_wall)
         except (ValueError, MapLoadError) as err:
             rospy.logfatal("%s: %s", self.name, err)
             raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("%s: unknown parameter '~%s' ignored", self.name, key)
         self.frame_id = self.config.frame_id or self.default_frame
         self.rng = np.random.default_rng(self.config.seed)
         self.lock = threading.Lock()
@@ -89,7 +86,6 @@ class SensorNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
-        rospy.loginfo("%s: %s %s", self.name, self.config, self.sensor_config)
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
 
     def on_pose(self, msg: Odometry) -> None:

@@ -15,20 +15,14 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool
 
 from diffbot_base.conversions import quaternion_to_yaw
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..teleop import OperatorConfig, WaypointTour
 
 
 class ScriptedOperatorNode:
     def __init__(self) -> None:
-        try:
-            self.config, unknown = config_from_params(OperatorConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("scripted_operator: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("scripted_operator: unknown parameter '~%s' ignored", key)
+        self.config = load_config(OperatorConfig, "scripted_operator")
         self.tour = WaypointTour(self.config)
         self.lock = threading.Lock()
         self.pose = None

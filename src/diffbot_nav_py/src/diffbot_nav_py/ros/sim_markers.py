@@ -1,7 +1,7 @@
 """visualization_msgs/Marker <-> sim.world.Obstacle (the obstacle topic of sim_world)."""
 from __future__ import annotations
 
-from typing import Iterable, List, Optional
+from typing import Iterable, List
 
 from visualization_msgs.msg import Marker, MarkerArray
 

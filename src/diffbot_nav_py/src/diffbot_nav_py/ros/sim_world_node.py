@@ -22,7 +22,7 @@ from geometry_msgs.msg import Vector3Stamped
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError
 from ..sim.robot import RobotConfig
@@ -37,10 +37,9 @@ SIM_KEYS = tuple(SimWorldConfig.__dataclass_fields__)
 class SimWorldNode:
     def __init__(self) -> None:
         params = rospy.get_param("~", {})
+        self.config = load_config(SimWorldConfig, "sim_world", ignore=ROBOT_KEYS + ("obstacles",))
+        robot_config = load_config(RobotConfig, "sim_world", ignore=SIM_KEYS + ("obstacles",))
         try:
-            self.config, unknown = config_from_params(SimWorldConfig, params,
-                                                      ignore=ROBOT_KEYS + ("obstacles",))
-            robot_config, _ = config_from_params(RobotConfig, params, ignore=SIM_KEYS + ("obstacles",))
             world = World.load(self.config.world, self.config.wall_height,
                                self.config.unknown_is_wall)
             for i, spec in enumerate(params.get("obstacles", []) or []):
@@ -49,8 +48,6 @@ class SimWorldNode:
         except (ValueError, TypeError, MapLoadError) as err:
             rospy.logfatal("sim_world: %s", err)
             raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("sim_world: unknown parameter '~%s' ignored", key)
         self.sim = Simulator(world, robot_config, self.config)
         self.lock = threading.Lock()
         self.publish_clock = bool(rospy.get_param("/use_sim_time", False))
@@ -67,9 +64,8 @@ class SimWorldNode:
         if self.sim.state.in_collision:
             rospy.logerr("sim_world: the initial pose (%.2f, %.2f) overlaps a wall or obstacle",
                          self.sim.state.x, self.sim.state.y)
-        rospy.loginfo("sim_world: world %s (%dx%d cells at %.3f m), %s, %s, clock %s",
-                      self.config.world, world.info.width, world.info.height,
-                      world.info.resolution, self.config, robot_config,
+        rospy.loginfo("sim_world: world %s (%dx%d cells at %.3f m), clock %s", self.config.world,
+                      world.info.width, world.info.height, world.info.resolution,
                       "published" if self.publish_clock else "wall time")
 
     # inputs -----------------------------------------------------------------------------------

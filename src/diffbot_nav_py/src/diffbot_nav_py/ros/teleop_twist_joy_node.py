@@ -11,26 +11,19 @@ import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Joy
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..teleop import JoyTeleopConfig, joy_to_twist
 
 
 class TeleopTwistJoyNode:
     def __init__(self) -> None:
-        try:
-            self.config, unknown = config_from_params(JoyTeleopConfig, rospy.get_param("~", {}))
-        except ValueError as err:
-            rospy.logfatal("teleop_twist_joy: %s", err)
-            raise SystemExit(2)
-        for key in unknown:
-            rospy.logwarn("teleop_twist_joy: unknown parameter '~%s' ignored", key)
+        self.config = load_config(JoyTeleopConfig, "teleop_twist_joy")
         self.lock = threading.Lock()
         self.sent_no_motion = True
         self.last_joy = rospy.Time.now()
         self.pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
         rospy.Subscriber("joy", Joy, self.on_joy, queue_size=1)
-        rospy.loginfo("teleop_twist_joy: %s", self.config)
         if self.config.joy_timeout > 0:
             rospy.Timer(rospy.Duration(0.5 * self.config.joy_timeout), self.on_timer)
 

@@ -17,7 +17,7 @@ import tty
 import rospy
 from geometry_msgs.msg import Twist, TwistStamped
 
-from diffbot_base.params import config_from_params
+from diffbot_base.ros import load_config
 
 from ..teleop import KEYBOARD_HELP, ZERO, KeyboardConfig, KeyboardTeleop
 
@@ -87,13 +87,7 @@ def read_key(settings, timeout):
 
 def main() -> None:
     rospy.init_node("teleop_twist_keyboard")
-    try:
-        config, unknown = config_from_params(KeyboardConfig, rospy.get_param("~", {}))
-    except ValueError as err:
-        rospy.logfatal("teleop_twist_keyboard: %s", err)
-        raise SystemExit(2)
-    for key in unknown:
-        rospy.logwarn("teleop_twist_keyboard: unknown parameter '~%s' ignored", key)
+    config = load_config(KeyboardConfig, "teleop_twist_keyboard")
     if not sys.stdin.isatty():
         rospy.logfatal("teleop_twist_keyboard: stdin is not a terminal; run it with rosrun "
                        "in a terminal (or launch-prefix=\"xterm -e\")")

@@ -15,7 +15,7 @@ A robot already overlapping something (an obstacle dropped on it) may move freel
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
