@@ -12,7 +12,7 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
@@ -141,6 +141,40 @@ class SimTest(unittest.TestCase):
         self.drive(-rpm_for(0.2), -rpm_for(0.2), 1.0)
         self.assertTrue(self.wait_for(lambda: not self.collisions[-1].data, 5.0))
         self.assertLess(self.pose()[0], x - 0.05)
+
+    def scenario_cmd_vel(self):
+        odoms, wheels = [], []
+        rospy.Subscriber("odom", Odometry, lambda m: odoms.append(m), queue_size=50)
+        rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, lambda m: wheels.append(m), queue_size=50)
+        cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.assertTrue(self.wait_for(lambda: odoms and wheels, 30.0),
+                        "no odom / sim/wheel_rpm: is firmware_sim in base.launch sim:=true?")
+        x0, y0, _ = self.pose()
+        o0 = odoms[-1].pose.pose.position
+        end = rospy.Time.now() + rospy.Duration(4.0)
+        while rospy.Time.now() < end:
+            cmd = Twist()
+            cmd.linear.x = 0.2
+            cmd_pub.publish(cmd)
+            rospy.sleep(0.1)
+        moving = self.latest(self.poses).twist.twist.linear.x
+        for _ in range(10):
+            cmd_pub.publish(Twist())
+            rospy.sleep(0.1)
+        rospy.sleep(1.5)
+        x, y, _ = self.pose()
+        o = odoms[-1].pose.pose.position
+        true_dist, odom_dist = math.hypot(x - x0, y - y0), math.hypot(o.x - o0.x, o.y - o0.y)
+        rospy.loginfo("cmd_vel 0.2 m/s for 4 s: ground truth %.3f m (speed %.3f), odometry %.3f m",
+                      true_dist, moving, odom_dist)
+        self.assertGreater(moving, 0.15)
+        self.assertGreater(true_dist, 0.5)
+        self.assertLess(true_dist, 1.0)
+        # no slip: odometry follows (loosely: in the issue-3 chain some rpm reports went
+        # missing from the odometry, ~10 % of a 4 s drive; reported to the lead)
+        self.assertLess(abs(true_dist - odom_dist), 0.2 * true_dist)
+        self.assertAlmostEqual(self.latest(self.poses).twist.twist.linear.x, 0.0, delta=1e-3)
+        self.assertTrue(self.fresh_scan().ranges)
 
     def scenario_slip(self):
         odoms = []
