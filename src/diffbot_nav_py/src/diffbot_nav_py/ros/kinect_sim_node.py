@@ -8,7 +8,7 @@ ground-truth pose it was rendered from, so it agrees with tf at that time.
 ``kinect_sim`` publishes ``camera/depth/image_raw`` (16UC1 mm, 0 invalid, or 32FC1 m, NaN
 invalid, per ``~encoding``) and ``camera/depth/camera_info`` in ``camera_depth_optical_frame``
 at ``~rate`` (30 Hz). ``lidar_sim`` publishes ``scan`` (sensor_msgs/LaserScan, 360°) in
-``laser``.
+``laser``. Nothing is rendered while nobody subscribes.
 """
 from __future__ import annotations
 
@@ -119,7 +119,13 @@ class SensorNode:
                       p.x, p.y, p.z, self.config.base_frame)
         return True
 
+    def wanted(self) -> bool:
+        """True while someone listens (rendering costs CPU; nobody listening, nothing drawn)."""
+        return True
+
     def on_timer(self, _event) -> None:
+        if not self.wanted():
+            return
         if self.mount is None and not self.lookup_mount():
             return
         with self.lock:
@@ -147,6 +153,9 @@ class KinectSimNode(SensorNode):
         self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
 
+    def wanted(self) -> bool:
+        return self.image_pub.get_num_connections() + self.info_pub.get_num_connections() > 0
+
     def render(self, rot, trans, stamp) -> None:
         depth = self.camera.render(self.world, rot, trans)
         cfg = self.sensor_config
@@ -169,6 +178,9 @@ class LidarSimNode(SensorNode):
         super().__init__()
         self.lidar = Lidar(self.sensor_config, self.rng)
         self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+
+    def wanted(self) -> bool:
+        return self.scan_pub.get_num_connections() > 0
 
     def render(self, rot, trans, stamp) -> None:
         yaw = math.atan2(rot[1, 0], rot[0, 0])
