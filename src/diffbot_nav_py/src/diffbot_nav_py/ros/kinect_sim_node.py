@@ -89,6 +89,10 @@ class SensorNode:
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
 
     def on_pose(self, msg: Odometry) -> None:
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+            rospy.logwarn_throttle(5.0, "%s: non-finite ground-truth pose ignored", self.name)
+            return
         with self.lock:
             self.pose = msg
 
