@@ -12,7 +12,8 @@ from diffbot_nav_py.teleop import (JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT
 
 
 def test_keyboard_moves_stops_and_scales():
-    k = KeyboardTeleop(KeyboardConfig(speed=0.2, turn=0.5))
+    assert KeyboardConfig().key_timeout == 0.0          # upstream: no timeout unless asked
+    k = KeyboardTeleop(KeyboardConfig(speed=0.2, turn=0.5, key_timeout=0.5))
     assert k.key("i") == (0.2, 0.0, 0.0, 0.0)
     assert k.key("u") == (0.2, 0.0, 0.0, 0.5)
     assert k.key(",") == (-0.2, 0.0, 0.0, 0.0)

@@ -50,7 +50,7 @@ class KeyboardConfig:
     speed_limit: float = 1000.0    # cap on speed when raised with q/w
     turn_limit: float = 1000.0     # cap on turn when raised with q/e
     repeat_rate: float = 0.0       # republish the last command at this rate [Hz] (0: on change)
-    key_timeout: float = 0.5       # no key for this long -> stop [s] (0: never)
+    key_timeout: float = 0.0       # no key for this long -> stop [s] (0: never, upstream default)
     stamped: bool = False          # publish geometry_msgs/TwistStamped
     frame_id: str = ""             # TwistStamped frame
 
