@@ -5,14 +5,15 @@ find_package(catkin REQUIRED)
 catkin_python_setup()
 catkin_package()
 
-catkin_install_python(PROGRAMS
-  nodes/base_controller
-  nodes/scripted_rpm
-  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# every file in nodes/ is a ROS node entry point (import + main())
+file(GLOB NODE_PROGRAMS LIST_DIRECTORIES false CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
+catkin_install_python(PROGRAMS ${NODE_PROGRAMS} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  add_rostest(test/base_controller_default.test)
-  add_rostest(test/base_controller_imu.test)
-  add_rostest(test/base_controller_scales.test)
+  # every test/*.test is one rostest suite
+  file(GLOB ROSTESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/test/*.test)
+  foreach(t ${ROSTESTS})
+    add_rostest(${t})
+  endforeach()
 endif()

@@ -1,0 +1,159 @@
+"""``firmware_sim``: the Arduino firmware (SPEC §3) as a rosserial device on a pseudo-terminal.
+
+ROS adapter around :mod:`diffbot_base.firmware_model` (motors, encoders, PID, watchdog) and
+:mod:`diffbot_base.rosserial_device` (the device side of the protocol). ``serial_node`` opens
+``~port`` (a symlink to the pty this node creates) exactly as it would open /dev/ttyACM0; the
+firmware's ``rpm`` and ``cmd_vel`` travel over that link. The model runs on ROS time
+(``use_sim_time`` honoured).
+
+Directly on ROS (not through the link), for the simulated world:
+- pub ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped, x left, y right: the TRUE wheel speeds
+  [rpm] before encoder quantisation and noise, stamp = rospy.Time.now()) at ``~wheel_rpm_rate``
+  (50 Hz);
+- sub ``sim/wheel_load`` (geometry_msgs/Vector3, x left, y right: load/slip fraction 0..1);
+- srv ``~unplug`` (std_srvs/SetBool): true pulls the "USB cable" (pty and symlink removed, the
+  device powers off), false plugs it back (a new pty behind the same symlink, device rebooted).
+
+Private parameters: ``~port`` (/tmp/diffbot_firmware_sim), ``~wheel_rpm_rate`` (50 Hz), and every
+field of :class:`~diffbot_base.firmware_model.FirmwareConfig` (noise: ``~motor_noise``,
+``~encoder_noise``, ``~seed``).
+"""
+from __future__ import annotations
+
+import io
+import struct
+import threading
+import time
+from dataclasses import dataclass
+
+import rospy
+from geometry_msgs.msg import Twist, Vector3, Vector3Stamped
+from std_srvs.srv import SetBool, SetBoolResponse
+
+from .firmware_model import FirmwareConfig, FirmwareModel
+from .params import config_from_params
+from .pty_link import PtyDevice
+from .rosserial_device import DeviceLink, Endpoint
+
+
+@dataclass(frozen=True)
+class FirmwareSimConfig:
+    port: str = "/tmp/diffbot_firmware_sim"   # symlink created for serial_node to open
+    wheel_rpm_rate: float = 50.0              # sim/wheel_rpm rate [Hz] > 0
+
+    def __post_init__(self) -> None:
+        if not self.port:
+            raise ValueError("parameter 'port' must be a path")
+        if not self.wheel_rpm_rate > 0:
+            raise ValueError(f"parameter 'wheel_rpm_rate' must be > 0, got {self.wheel_rpm_rate!r}")
+
+
+def _f32(x: float) -> float:
+    """The AVR holds float64 fields as 32-bit floats."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+class FirmwareSimNode:
+    def __init__(self, sim: FirmwareSimConfig, firmware: FirmwareConfig) -> None:
+        self.sim = sim
+        self.lock = threading.Lock()
+        self.model = FirmwareModel(firmware, time=rospy.get_time())
+        self.link = DeviceLink(
+            publishers=[Endpoint("rpm", Vector3Stamped._type, Vector3Stamped._md5sum)],
+            subscribers=[Endpoint("cmd_vel", Twist._type, Twist._md5sum)],
+            frame_timeout=0.1)
+        self.pty = PtyDevice(sim.port)
+        self.pty.plug()
+        rospy.loginfo("firmware_sim: device on %s -> %s", sim.port, self.pty.slave_name)
+        self.wheel_pub = rospy.Publisher("sim/wheel_rpm", Vector3Stamped, queue_size=10)
+        rospy.Subscriber("sim/wheel_load", Vector3, self.on_load, queue_size=1)
+        rospy.Service("~unplug", SetBool, self.on_unplug)
+        rospy.on_shutdown(self.pty.close)
+        self.io_thread = threading.Thread(target=self.io_loop, name="firmware_sim_io", daemon=True)
+        self.io_thread.start()
+
+    def on_load(self, msg: Vector3) -> None:
+        with self.lock:
+            self.model.set_load(msg.x, msg.y)
+
+    def on_unplug(self, req) -> SetBoolResponse:
+        with self.lock:
+            if req.data:
+                self.pty.unplug()
+                self.link.reset()
+                rospy.logwarn("firmware_sim: USB cable pulled (%s removed)", self.sim.port)
+                return SetBoolResponse(True, "unplugged")
+            name = self.pty.plug()
+            self.link.reset()
+            rospy.logwarn("firmware_sim: USB cable plugged back (%s -> %s)", self.sim.port, name)
+            return SetBoolResponse(True, "plugged")
+
+    def io_loop(self) -> None:
+        """Serial side on wall time: bytes in, protocol duties, bytes out."""
+        while not rospy.is_shutdown():
+            try:
+                data = self.pty.read(0.005)
+            except OSError as err:
+                rospy.logwarn_throttle(5.0, "firmware_sim: pty read failed: %s", err)
+                time.sleep(0.05)
+                continue
+            with self.lock:
+                clock = rospy.get_time()
+                try:
+                    received = self.link.receive(data, clock) if data else []
+                    for name, payload in received:
+                        if name == "cmd_vel":
+                            twist = Twist()
+                            twist.deserialize(payload)
+                            self.model.advance(clock)
+                            self.model.set_cmd_vel(twist.linear.x, twist.angular.z)
+                    self.link.spin(clock)
+                except Exception as err:  # a malformed message never stops the device
+                    rospy.logwarn_throttle(5.0, "firmware_sim: bad input from host: %s", err)
+                out = self.link.take_output()
+                if out:
+                    self.pty.write(out)
+
+    def spin(self) -> None:
+        """Model on ROS time; rpm samples go out over the link, true speeds on sim/wheel_rpm."""
+        rate = rospy.Rate(self.sim.wheel_rpm_rate)
+        while not rospy.is_shutdown():
+            with self.lock:
+                now = rospy.get_time()
+                samples = self.model.advance(now)
+                true_left, true_right = self.model.true_rpm
+                for s in samples:
+                    msg = Vector3Stamped()
+                    msg.header.stamp = rospy.Time.from_sec(max(0.0, self.link.now(s.time)))
+                    msg.vector.x, msg.vector.y, msg.vector.z = _f32(s.left), _f32(s.right), _f32(s.dt)
+                    buf = io.BytesIO()
+                    msg.serialize(buf)
+                    self.link.publish("rpm", buf.getvalue())
+                out = self.link.take_output()
+                if out:
+                    self.pty.write(out)
+            truth = Vector3Stamped()
+            truth.header.stamp = rospy.Time.now()
+            truth.vector.x, truth.vector.y = true_left, true_right
+            self.wheel_pub.publish(truth)
+            try:
+                rate.sleep()
+            except rospy.ROSTimeMovedBackwardsException:
+                continue
+            except rospy.ROSInterruptException:
+                break
+
+
+def main() -> None:
+    rospy.init_node("firmware_sim")
+    params = rospy.get_param("~", {})
+    try:
+        sim, unknown = config_from_params(FirmwareSimConfig, params)
+        firmware, unknown2 = config_from_params(FirmwareConfig, params)
+    except ValueError as err:
+        rospy.logfatal("firmware_sim: %s", err)
+        raise SystemExit(2)
+    for key in sorted(set(unknown) & set(unknown2)):
+        rospy.logwarn("firmware_sim: unknown parameter '~%s' ignored", key)
+    rospy.loginfo("firmware_sim: %s %s", sim, firmware)
+    FirmwareSimNode(sim, firmware).spin()
