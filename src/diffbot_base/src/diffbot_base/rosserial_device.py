@@ -77,7 +77,8 @@ class DeviceLink:
     def _send(self, topic_id: int, payload: bytes) -> bool:
         if len(payload) + p.FRAME_OVERHEAD > self.output_size:
             self.stats["dropped"] += 1
-            self.log(p.LOG_ERROR, "Message from device dropped: message larger than buffer.")
+            if topic_id != p.ID_LOG:
+                self.log(p.LOG_ERROR, "Message from device dropped: message larger than buffer.")
             return False
         self._out += p.encode_frame(topic_id, payload)
         return True
