@@ -31,6 +31,9 @@ class DeviceLink:
     frame_timeout: float = p.DEVICE_FRAME_TIMEOUT
     sync_interval: float = p.DEVICE_SYNC_INTERVAL
     sync_timeout: float = p.DEVICE_SYNC_TIMEOUT
+    # further TopicInfos announced after the publishers and subscribers, as (reserved id, info):
+    # service endpoints (ids 2..5); frames arriving on their topic ids are returned as '#<id>'
+    extra_infos: List[Tuple[int, p.TopicInfo]] = field(default_factory=list)
     configured: bool = False
     time_offset: float = 0.0        # host time - device clock [s], from the last time reply
     _out: bytearray = field(default_factory=bytearray, repr=False)
@@ -94,6 +97,10 @@ class DeviceLink:
     def request_param(self, name: str) -> None:
         self._send(p.ID_PARAMETER_REQUEST, p.encode_param_request(name))
 
+    def publish_id(self, topic_id: int, payload: bytes) -> bool:
+        """Send on a raw topic id (service responses); nothing while unconfigured."""
+        return self.configured and self._send(topic_id, payload)
+
     def publish(self, name: str, payload: bytes) -> bool:
         """Send a user message; silently nothing while unconfigured (as ros_lib)."""
         if not self.configured:
@@ -110,6 +117,8 @@ class DeviceLink:
             info = p.TopicInfo(self.subscriber_id(ep.name), ep.name, ep.message_type, ep.md5sum,
                                self.input_size)
             self._send(p.ID_SUBSCRIBER, info.encode())
+        for kind, info in self.extra_infos:
+            self._send(kind, info.encode())
         self.configured = True
         self._last_sync_reply = clock
 
@@ -157,6 +166,8 @@ class DeviceLink:
                 out.append(("~param", event.payload))
             elif p.FIRST_USER_ID <= tid < p.FIRST_USER_ID + len(self.subscribers):
                 out.append((self.subscribers[tid - p.FIRST_USER_ID].name, event.payload))
+            elif any(info.topic_id == tid for _, info in self.extra_infos):
+                out.append((f"#{tid}", event.payload))
             else:
                 self.stats["errors"] += 1
         return out

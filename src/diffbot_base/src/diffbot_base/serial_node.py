@@ -91,6 +91,8 @@ class SerialNode:
     # -- port handling -----------------------------------------------------------------------
     def open_port(self) -> bool:
         cfg = self.config
+        if self.shutting_down:
+            return False
         try:
             port = serial.Serial(cfg.port, cfg.baud, timeout=0.05, write_timeout=1.0,
                                  rtscts=cfg.fix_pyserial_for_test, dsrdtr=cfg.fix_pyserial_for_test)
@@ -103,6 +105,9 @@ class SerialNode:
         except (serial.SerialException, OSError):
             pass
         with self.write_lock:
+            if self.shutting_down:
+                port.close()
+                return False
             self.port = port
         self.parser.reset()
         self._forget_device_ids()
@@ -174,7 +179,7 @@ class SerialNode:
 
     # -- the reader loop ---------------------------------------------------------------------
     def spin(self) -> None:
-        while not rospy.is_shutdown():
+        while not rospy.is_shutdown() and not self.shutting_down:
             if self.port is None:
                 if not self.open_port():
                     time.sleep(self.config.reopen_interval)
@@ -515,12 +520,11 @@ def main() -> None:
     if len(argv) > 1:
         params["port"] = argv[1]
     try:
-        config, unknown = config_from_params(SerialNodeConfig, params)
+        # other keys in the private namespace are the device's parameters (``~name`` requests)
+        config, _device_params = config_from_params(SerialNodeConfig, params)
     except ValueError as err:
         rospy.logfatal("serial_node: %s", err)
         raise SystemExit(2)
-    for key in unknown:
-        rospy.logwarn("serial_node: unknown parameter '~%s' ignored", key)
     rospy.loginfo("serial_node: %s", config)
     node = SerialNode(config)
     node.spin()

@@ -1,0 +1,122 @@
+#!/usr/bin/python3
+"""rostest client of the simulated hardware path firmware_sim <-pty-> serial_node -> base_controller.
+
+~scenario: 'arc'    cmd_vel (0.1 m/s, 0.2 rad/s) for 5 s, then zero: odom ends within 5 % of the
+                    commanded arc (expected pose computed here in closed form);
+           'replug' the pty is pulled (firmware_sim/unplug) and plugged back: rpm stops, then
+                    rpm and the cmd_vel path come back without restarting any node.
+"""
+import math
+import threading
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import Twist, Vector3Stamped
+from nav_msgs.msg import Odometry
+from std_srvs.srv import SetBool
+
+PKG = "diffbot_base"
+V, OMEGA, DURATION = 0.1, 0.2, 5.0
+
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class HardwareLinkTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("hardware_link_test")
+        cls.lock = threading.Lock()
+        cls.odom = None
+        cls.rpms = []
+        cls.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=10)
+        rospy.Subscriber("odom", Odometry, cls.on_odom, queue_size=10)
+        rospy.Subscriber("rpm", Vector3Stamped, cls.on_rpm, queue_size=50)
+
+    @classmethod
+    def on_odom(cls, msg):
+        with cls.lock:
+            cls.odom = msg
+
+    @classmethod
+    def on_rpm(cls, msg):
+        with cls.lock:
+            cls.rpms.append((rospy.get_time(), msg.vector.x, msg.vector.y, msg.vector.z))
+
+    def wait_for(self, predicate, timeout, what):
+        deadline = rospy.get_time() + timeout
+        while not rospy.is_shutdown() and rospy.get_time() < deadline:
+            with self.lock:
+                if predicate():
+                    return
+            rospy.sleep(0.05)
+        self.fail(f"timed out after {timeout} s waiting for {what}")
+
+    def command(self, v, omega, duration):
+        twist = Twist()
+        twist.linear.x, twist.angular.z = v, omega
+        rate = rospy.Rate(10)
+        end = rospy.get_time() + duration
+        while rospy.get_time() < end and not rospy.is_shutdown():
+            self.cmd_pub.publish(twist)
+            rate.sleep()
+
+    def test_scenario(self):
+        self.wait_for(lambda: self.odom is not None and len(self.rpms) >= 3, 30.0,
+                      "odom and rpm from the simulated firmware")
+        self.wait_for(lambda: self.cmd_pub.get_num_connections() > 0, 10.0, "serial_node on cmd_vel")
+        getattr(self, "run_" + rospy.get_param("~scenario"))()
+
+    def run_arc(self):
+        with self.lock:
+            start = self.odom.pose.pose
+        x0, y0, yaw0 = start.position.x, start.position.y, yaw_of(start.orientation)
+        self.command(V, OMEGA, DURATION)
+        self.command(0.0, 0.0, 0.3)
+        # stopped: rpm back to zero
+        self.wait_for(lambda: all(r[1] == 0.0 and r[2] == 0.0 for r in self.rpms[-3:]), 10.0,
+                      "the wheels to stop")
+        rospy.sleep(0.5)
+        with self.lock:
+            pose = self.odom.pose.pose
+        # pose relative to the start, in the start frame
+        dx, dy = pose.position.x - x0, pose.position.y - y0
+        c, s = math.cos(-yaw0), math.sin(-yaw0)
+        rx, ry = c * dx - s * dy, s * dx + c * dy
+        dyaw = math.atan2(math.sin(yaw_of(pose.orientation) - yaw0),
+                          math.cos(yaw_of(pose.orientation) - yaw0))
+        arc_len, turn = V * DURATION, OMEGA * DURATION
+        radius = V / OMEGA
+        ex, ey = radius * math.sin(turn), radius * (1.0 - math.cos(turn))
+        err = math.hypot(rx - ex, ry - ey)
+        rospy.loginfo("arc: odom (%.4f, %.4f, %.4f) expected (%.4f, %.4f, %.4f), error %.4f m",
+                      rx, ry, dyaw, ex, ey, turn, err)
+        self.assertLess(err, 0.05 * arc_len)
+        self.assertLess(abs(dyaw - turn), 0.05 * turn)
+
+    def run_replug(self):
+        unplug = rospy.ServiceProxy("firmware_sim/unplug", SetBool)
+        unplug.wait_for_service(10.0)
+        self.assertTrue(unplug(True).success)
+        rospy.sleep(0.5)
+        with self.lock:
+            n = len(self.rpms)
+        rospy.sleep(1.5)
+        with self.lock:
+            self.assertEqual(len(self.rpms), n, "rpm kept arriving with the cable pulled")
+        self.assertTrue(unplug(False).success)
+        back = rospy.get_time()
+        self.wait_for(lambda: len(self.rpms) > n + 2, 15.0, "rpm after plugging back")
+        rospy.loginfo("replug: rpm back %.2f s after the port reappeared", self.rpms[n][0] - back)
+        # the cmd_vel direction works again too (device ids renegotiated)
+        thread = threading.Thread(target=self.command, args=(0.2, 0.0, 3.0), daemon=True)
+        thread.start()
+        self.wait_for(lambda: len(self.rpms) > n and self.rpms[-1][1] > 5.0, 10.0,
+                      "wheels turning after a cmd_vel sent over the restored link")
+        thread.join()
+
+
+if __name__ == "__main__":
+    rostest.rosrun(PKG, "hardware_link", HardwareLinkTest)
