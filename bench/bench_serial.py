@@ -1,0 +1,88 @@
+"""rosserial link throughput: frames parsed per second, and the host bridge's CPU per frame at
+the thesis rates (10 Hz rpm in, 10 Hz cmd_vel out).
+
+The CPU figure is the library pipeline serial_node runs per frame (parse + genpy deserialize of
+an rpm frame; genpy serialize + frame encode of a cmd_vel), measured here without a master, so it
+excludes rospy's own publish/subscribe cost.
+"""
+from __future__ import annotations
+
+import io
+import random
+import time
+
+from diffbot_base import protocol as p
+
+THESIS_FRAMES_PER_S = 20.0   # 10 Hz rpm + 10 Hz cmd_vel
+
+
+def _best(fn, repeats: int = 5) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _rpm_stream(n: int) -> bytes:
+    from geometry_msgs.msg import Vector3Stamped
+    msg = Vector3Stamped()
+    msg.vector.x, msg.vector.y, msg.vector.z = 14.84, 24.22, 0.1
+    buf = io.BytesIO()
+    msg.serialize(buf)
+    frame = p.encode_frame(125, buf.getvalue())
+    return frame * n
+
+
+def rows():
+    n = 20000
+    stream = _rpm_stream(n)
+    chunks = [stream[i:i + 64] for i in range(0, len(stream), 64)]   # USB-serial sized reads
+
+    def parse():
+        parser = p.FrameParser()
+        for c in chunks:
+            parser.feed(c, 0.0)
+
+    parse_rate = n / _best(parse)
+
+    rng = random.Random(0)
+    noisy = bytearray(stream[: 48 * 2000])
+    for _ in range(2000):
+        noisy[rng.randrange(len(noisy))] = rng.randrange(256)
+    noisy = bytes(noisy)
+
+    def parse_noisy():
+        parser = p.FrameParser()
+        parser.feed(noisy, 0.0)
+        parser.flush()
+
+    noisy_rate = len(noisy) / _best(parse_noisy)
+
+    from geometry_msgs.msg import Twist, Vector3Stamped
+    frames = p.split_stream(stream[: 48 * 1000])[0]
+    twist = Twist()
+    twist.linear.x, twist.angular.z = 0.1, 0.2
+
+    def bridge():
+        parser = p.FrameParser()
+        for c in chunks[: len(chunks) // 20]:
+            for f in parser.feed(c, 0.0):
+                Vector3Stamped().deserialize(f.payload)
+        for _ in range(1000):
+            buf = io.BytesIO()
+            twist.serialize(buf)
+            p.encode_frame(100, buf.getvalue(), max_payload=512)
+
+    frames_in_bridge = len(chunks) // 20 * 64 // 48 + 1000
+    per_frame = _best(bridge) / frames_in_bridge
+    cpu_percent = per_frame * THESIS_FRAMES_PER_S * 100.0
+    return [
+        ("serial: FrameParser, rpm frames in 64-byte reads", parse_rate, "frames/s",
+         parse_rate / THESIS_FRAMES_PER_S, "of the thesis link's 20 frames/s"),
+        ("serial: FrameParser, stream with 1 corrupt byte/48", noisy_rate / 1e6, "MB/s",
+         noisy_rate / 5760.0, "of 57600 baud (5760 B/s)"),
+        ("serial: bridge pipeline per frame (no rospy)", per_frame * 1e6, "us/frame",
+         cpu_percent, "% of a core at 10 Hz rpm + 10 Hz cmd_vel"),
+    ]
