@@ -84,5 +84,6 @@ def rows():
         ("serial: FrameParser, stream with 1 corrupt byte/48", noisy_rate / 1e6, "MB/s",
          noisy_rate / 5760.0, "of 57600 baud (5760 B/s)"),
         ("serial: bridge pipeline per frame (no rospy)", per_frame * 1e6, "us/frame",
-         cpu_percent, "% of a core at 10 Hz rpm + 10 Hz cmd_vel"),
+         1.0 / per_frame / THESIS_FRAMES_PER_S,
+         f"of 20 frames/s (= {cpu_percent:.3f} % of a core at the thesis rates)"),
     ]

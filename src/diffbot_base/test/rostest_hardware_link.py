@@ -3,10 +3,13 @@
 
 ~scenario: 'arc'    cmd_vel (0.1 m/s, 0.2 rad/s) for 5 s, then zero: odom ends within 5 % of the
                     commanded arc (expected pose computed here in closed form);
+           'simtime' use_sim_time with /clock published here from t = 1000 s: rpm and
+                    sim/wheel_rpm follow the simulated clock and stop while it is paused;
            'replug' the pty is pulled (firmware_sim/unplug) and plugged back: rpm stops, then
                     rpm and the cmd_vel path come back without restarting any node.
 """
 import math
+import time
 import threading
 import unittest
 
@@ -14,6 +17,7 @@ import rospy
 import rostest
 from geometry_msgs.msg import Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
 PKG = "diffbot_base"
@@ -28,12 +32,29 @@ class HardwareLinkTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("hardware_link_test")
+        cls.clock_running = threading.Event()
+        if rospy.get_param("/use_sim_time", False):
+            cls.clock_running.set()
+            threading.Thread(target=cls.publish_clock, daemon=True).start()
         cls.lock = threading.Lock()
         cls.odom = None
         cls.rpms = []
+        cls.truth = []
         cls.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=10)
         rospy.Subscriber("odom", Odometry, cls.on_odom, queue_size=10)
         rospy.Subscriber("rpm", Vector3Stamped, cls.on_rpm, queue_size=50)
+        rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, cls.on_truth, queue_size=100)
+
+    @classmethod
+    def publish_clock(cls):
+        """Simulated time from 1000 s at wall speed, in 10 ms steps, paused while the event is clear."""
+        pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        sim = 1000.0
+        while not rospy.core.is_shutdown():
+            time.sleep(0.01)
+            if cls.clock_running.is_set():
+                sim += 0.01
+                pub.publish(Clock(clock=rospy.Time.from_sec(sim)))
 
     @classmethod
     def on_odom(cls, msg):
@@ -45,13 +66,19 @@ class HardwareLinkTest(unittest.TestCase):
         with cls.lock:
             cls.rpms.append((rospy.get_time(), msg.vector.x, msg.vector.y, msg.vector.z))
 
+    @classmethod
+    def on_truth(cls, msg):
+        with cls.lock:
+            cls.truth.append((rospy.get_time(), msg.header.stamp.to_sec(), msg.vector.x,
+                              msg.vector.y))
+
     def wait_for(self, predicate, timeout, what):
-        deadline = rospy.get_time() + timeout
-        while not rospy.is_shutdown() and rospy.get_time() < deadline:
+        deadline = time.monotonic() + timeout      # wall time: the sim clock may jump or pause
+        while not rospy.is_shutdown() and time.monotonic() < deadline:
             with self.lock:
                 if predicate():
                     return
-            rospy.sleep(0.05)
+            time.sleep(0.05)
         self.fail(f"timed out after {timeout} s waiting for {what}")
 
     def command(self, v, omega, duration):
@@ -73,7 +100,9 @@ class HardwareLinkTest(unittest.TestCase):
         with self.lock:
             start = self.odom.pose.pose
         x0, y0, yaw0 = start.position.x, start.position.y, yaw_of(start.orientation)
+        began = rospy.get_time()
         self.command(V, OMEGA, DURATION)
+        ended = rospy.get_time()
         self.command(0.0, 0.0, 0.3)
         # stopped: rpm back to zero
         self.wait_for(lambda: all(r[1] == 0.0 and r[2] == 0.0 for r in self.rpms[-3:]), 10.0,
@@ -95,6 +124,36 @@ class HardwareLinkTest(unittest.TestCase):
                       rx, ry, dyaw, ex, ey, turn, err)
         self.assertLess(err, 0.05 * arc_len)
         self.assertLess(abs(dyaw - turn), 0.05 * turn)
+        # the world simulator's input: true wheel speeds on sim/wheel_rpm (nominally 50 Hz)
+        with self.lock:
+            truth = [t for t in self.truth if began + 2.0 <= t[0] <= ended]
+            measured = [r for r in self.rpms if began + 2.0 <= r[0] <= ended]
+        self.assertGreater(len(truth), 5 * len(measured) / 2, "sim/wheel_rpm slower than 25 Hz")
+        for stamp_now, stamp, _, _ in truth:
+            self.assertAlmostEqual(stamp, stamp_now, delta=1.0)
+        left, right = (0.1 - 0.115 * 0.2) * 60 / (math.pi * 0.1), (0.1 + 0.115 * 0.2) * 60 / (math.pi * 0.1)
+        mean_l = sum(t[2] for t in truth) / len(truth)
+        mean_r = sum(t[3] for t in truth) / len(truth)
+        self.assertAlmostEqual(mean_l, left, delta=0.05 * left)
+        self.assertAlmostEqual(mean_r, right, delta=0.05 * right)
+
+    def run_simtime(self):
+        with self.lock:
+            stamp = self.rpms[-1]
+            truth = self.truth[-1]
+        now = rospy.get_time()
+        self.assertLess(now, 2000.0)                          # we are on the simulated clock
+        self.assertAlmostEqual(truth[1], now, delta=1.0)      # sim/wheel_rpm stamped in sim time
+        self.assertAlmostEqual(stamp[3], 0.1, delta=0.02)     # dt of the 100 ms loop
+        self.clock_running.clear()                            # pause the simulation
+        time.sleep(0.5)
+        with self.lock:
+            n = len(self.rpms)
+        time.sleep(1.5)
+        with self.lock:
+            self.assertEqual(len(self.rpms), n, "firmware_sim ran on with the clock paused")
+        self.clock_running.set()
+        self.wait_for(lambda: len(self.rpms) > n + 3, 20.0, "rpm after the clock resumed")
 
     def run_replug(self):
         unplug = rospy.ServiceProxy("firmware_sim/unplug", SetBool)

@@ -20,6 +20,7 @@ field of :class:`~diffbot_base.firmware_model.FirmwareConfig` (noise: ``~motor_n
 """
 from __future__ import annotations
 
+import dataclasses
 import io
 import struct
 import threading
@@ -31,8 +32,8 @@ from geometry_msgs.msg import Twist, Vector3, Vector3Stamped
 from std_srvs.srv import SetBool, SetBoolResponse
 
 from .firmware_model import FirmwareConfig, FirmwareModel
-from .params import config_from_params
 from .pty_link import PtyDevice
+from .ros import load_config
 from .rosserial_device import DeviceLink, Endpoint
 
 
@@ -146,14 +147,9 @@ class FirmwareSimNode:
 
 def main() -> None:
     rospy.init_node("firmware_sim")
-    params = rospy.get_param("~", {})
-    try:
-        sim, unknown = config_from_params(FirmwareSimConfig, params)
-        firmware, unknown2 = config_from_params(FirmwareConfig, params)
-    except ValueError as err:
-        rospy.logfatal("firmware_sim: %s", err)
-        raise SystemExit(2)
-    for key in sorted(set(unknown) & set(unknown2)):
-        rospy.logwarn("firmware_sim: unknown parameter '~%s' ignored", key)
-    rospy.loginfo("firmware_sim: %s %s", sim, firmware)
+    # one private namespace, two configs: each ignores the other's keys
+    sim = load_config(FirmwareSimConfig, "firmware_sim",
+                      ignore=tuple(f.name for f in dataclasses.fields(FirmwareConfig)))
+    firmware = load_config(FirmwareConfig, "firmware_sim",
+                           ignore=tuple(f.name for f in dataclasses.fields(FirmwareSimConfig)))
     FirmwareSimNode(sim, firmware).spin()
