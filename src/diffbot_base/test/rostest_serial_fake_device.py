@@ -26,6 +26,7 @@ from diffbot_base.rosserial_device import DeviceLink, Endpoint
 PKG = "diffbot_base"
 STRING_MD5 = String._md5sum
 REQ_ID, RESP_ID = 101, 127   # the service server's subscriber and publisher slots
+CLIENT_REQ_ID, CLIENT_RESP_ID = 128, 102   # the device's service client: publisher / subscriber
 
 
 def ser(msg):
@@ -45,7 +46,12 @@ class FakeDevice:
             extra_infos=[(p.ID_SERVICE_SERVER + 1, p.TopicInfo(REQ_ID, "device_echo", srv._type,
                                                                srv._request_class._md5sum, 40)),
                          (p.ID_SERVICE_SERVER, p.TopicInfo(RESP_ID, "device_echo", srv._type,
-                                                           srv._response_class._md5sum, 512))])
+                                                           srv._response_class._md5sum, 512)),
+                         (p.ID_SERVICE_CLIENT, p.TopicInfo(CLIENT_REQ_ID, "ros_toggle", srv._type,
+                                                           srv._request_class._md5sum, 512)),
+                         (p.ID_SERVICE_CLIENT + 1, p.TopicInfo(CLIENT_RESP_ID, "ros_toggle",
+                                                               srv._type,
+                                                               srv._response_class._md5sum, 40))])
         self.pty = PtyDevice(port)
         self.pty.plug()
         self.lock = threading.RLock()
@@ -171,6 +177,26 @@ class SerialNodeFakeDeviceTest(unittest.TestCase):
         self.assertTrue(resp.success)
         self.assertEqual(resp.message, "echo")
         self.assertFalse(rospy.ServiceProxy("device_echo", SetBool)(False).success)
+
+    def test_5b_device_service_client(self):
+        calls = []
+
+        def handle(req):
+            calls.append(req.data)
+            return SetBool._response_class(success=not req.data, message="from ROS")
+
+        service = rospy.Service("ros_toggle", SetBool, handle)
+        try:
+            with self.device.lock:
+                self.device.link.publish_id(CLIENT_REQ_ID, ser(SetBool._request_class(data=True)))
+            self.wait_for(lambda: any(n == f"#{CLIENT_RESP_ID}" for n, _ in self.device.received),
+                          10.0, "the service response on the device")
+            (payload,) = [d for n, d in self.device.received if n == f"#{CLIENT_RESP_ID}"]
+            resp = SetBool._response_class()
+            resp.deserialize(payload)
+            self.assertEqual((calls, resp.success, resp.message), ([True], False, "from ROS"))
+        finally:
+            service.shutdown()
 
     def test_6_bad_input_does_not_kill_the_link(self):
         rng = random.Random(1)
