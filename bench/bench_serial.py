@@ -8,7 +8,10 @@ excludes rospy's own publish/subscribe cost.
 from __future__ import annotations
 
 import io
+import os
 import random
+import signal
+import subprocess
 import time
 
 from diffbot_base import protocol as p
@@ -33,6 +36,57 @@ def _rpm_stream(n: int) -> bytes:
     msg.serialize(buf)
     frame = p.encode_frame(125, buf.getvalue())
     return frame * n
+
+
+def _free_port() -> int:
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def bridge_cpu(seconds: float = 10.0) -> float:
+    """CPU share [%] of a real serial_node process bridging firmware_sim's 10 Hz rpm and a 10 Hz
+    cmd_vel, on its own master (started and ended here by pid)."""
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{_free_port()}")
+    link = f"/tmp/diffbot_bench_{os.getpid()}"
+    procs = []
+    try:
+        port = env["ROS_MASTER_URI"].rsplit(":", 1)[1]
+        procs.append(subprocess.Popen(["rosmaster", "--core", "-p", port], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        time.sleep(1.5)
+        common = dict(env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        procs.append(subprocess.Popen(["rosrun", "diffbot_base", "firmware_sim", f"_port:={link}"],
+                                      **common))
+        time.sleep(1.5)
+        serial_node = subprocess.Popen(["rosrun", "diffbot_base", "serial_node", f"_port:={link}"],
+                                       **common)
+        procs.append(serial_node)
+        procs.append(subprocess.Popen(["rostopic", "pub", "-r", "10", "cmd_vel", "geometry_msgs/Twist",
+                                       "{linear: {x: 0.1}, angular: {z: 0.2}}"], **common))
+        time.sleep(5.0)                                   # start-up and negotiation
+        pid = serial_node.pid
+        # rosrun execs the node (same pid) on Debian's rosrun; follow a child if it forks
+        children = open(f"/proc/{pid}/task/{pid}/children").read().split()
+        if children:
+            pid = int(children[0])
+        c0, t0 = _cpu_seconds(pid), time.monotonic()
+        time.sleep(seconds)
+        return 100.0 * (_cpu_seconds(pid) - c0) / (time.monotonic() - t0)
+    finally:
+        for proc in reversed(procs):
+            proc.send_signal(signal.SIGINT)
+        for proc in reversed(procs):
+            try:
+                proc.wait(10.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
 
 
 def rows():
@@ -78,6 +132,14 @@ def rows():
     frames_in_bridge = len(chunks) // 20 * 64 // 48 + 1000
     per_frame = _best(bridge) / frames_in_bridge
     cpu_percent = per_frame * THESIS_FRAMES_PER_S * 100.0
+    try:
+        cpu = bridge_cpu()
+        cpu_row = ("serial: serial_node process CPU, 10 Hz rpm + 10 Hz cmd_vel", cpu,
+                   "% of a core", 100.0 / cpu if cpu > 0 else float("inf"),
+                   "headroom: one core / measured share")
+    except (OSError, ValueError, IndexError) as err:   # no ROS tools on PATH
+        cpu_row = ("serial: serial_node process CPU (not measured)", float("nan"), "% of a core",
+                   float("nan"), f"failed: {err}")
     return [
         ("serial: FrameParser, rpm frames in 64-byte reads", parse_rate, "frames/s",
          parse_rate / THESIS_FRAMES_PER_S, "of the thesis link's 20 frames/s"),
@@ -86,4 +148,5 @@ def rows():
         ("serial: bridge pipeline per frame (no rospy)", per_frame * 1e6, "us/frame",
          1.0 / per_frame / THESIS_FRAMES_PER_S,
          f"of 20 frames/s (= {cpu_percent:.3f} % of a core at the thesis rates)"),
+        cpu_row,
     ]
