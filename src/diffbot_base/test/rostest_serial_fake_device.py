@@ -204,11 +204,14 @@ class SerialNodeFakeDeviceTest(unittest.TestCase):
         bad = bytearray(p.encode_frame(125, ser(String("corrupt"))))
         bad[-1] ^= 0xFF
         self.device.inject(garbage + bytes(bad) + p.encode_frame(p.ID_PUBLISHER, b"\x01\x02")
-                           + p.encode_frame(125, b"\xff\xff\xff\xff") + b"\xff\xfd\x00\x00\xff")
+                           + p.encode_frame(125, b"\xff\xff\xff\xff") + b"\xff\xfd\x00\x00\xff"
+                           # larger than the 512-byte buffer the device announced: refused
+                           + p.encode_frame(125, ser(String("B" * 596))))
         with self.lock:
             n = len(self.chatter)
         self.wait_for(lambda: len(self.chatter) > n + 5, 10.0, "chatter after garbage")
         self.assertNotIn("corrupt", self.chatter)
+        self.assertNotIn("B" * 596, self.chatter)
         self.assertTrue(rosnode.rosnode_ping("/serial_node", max_count=1))
 
     def test_7_sync_loss_rerequests_topics(self):

@@ -25,6 +25,8 @@ from .params import config_from_params
 from .rosserial_host import (SerialNodeConfig, TypeRefused, message_class, receive_limit,
                              service_classes)
 
+UNNEGOTIATED_MAX_PAYLOAD = 8192
+
 _LOG_BY_LEVEL = {p.LOG_DEBUG: rospy.logdebug, p.LOG_INFO: rospy.loginfo, p.LOG_WARN: rospy.logwarn,
                  p.LOG_ERROR: rospy.logerr, p.LOG_FATAL: rospy.logfatal}
 
@@ -64,7 +66,10 @@ class SerialNode:
         self.write_lock = threading.Lock()
         self.table_lock = threading.RLock()
         self.outbox: "queue.Queue[bytes]" = queue.Queue(maxsize=200)
-        self.parser = p.FrameParser(frame_timeout=0.5, byte_time=config.byte_time)
+        # until the device announces its buffer, frames over 8 kB are taken for false headers
+        # (a false 64 kB length would hold the real frames behind it for 11 s at 57600 baud)
+        self.parser = p.FrameParser(max_payload=UNNEGOTIATED_MAX_PAYLOAD, frame_timeout=0.5,
+                                    byte_time=config.byte_time)
         self.publishers: Dict[int, Any] = {}           # device id -> (rospy.Publisher, cls, name)
         self.ros_publishers: Dict[Any, Any] = {}       # (name, cls) -> rospy.Publisher
         self.subscriptions: Dict[str, _Subscription] = {}
@@ -74,6 +79,7 @@ class SerialNode:
         self.refused: Dict[int, str] = {}              # device id -> why (md5 mismatch ...)
         self.reported: set = set()                     # refusal messages already logged once
         self.buffer_out: Optional[int] = None
+        self.publishers_sized = False      # parser limit taken from the device's TopicInfos
         self.buffer_in: Optional[int] = None
         self.last_sync = time.monotonic()
         self.synced = False
@@ -110,6 +116,8 @@ class SerialNode:
                 return False
             self.port = port
         self.parser.reset()
+        self.parser.max_payload = UNNEGOTIATED_MAX_PAYLOAD
+        self.publishers_sized = False
         self._forget_device_ids()
         rospy.loginfo("serial_node: connected to %s at %d baud", cfg.port, cfg.baud)
         self.open_time = time.monotonic()
@@ -316,6 +324,11 @@ class SerialNode:
         if self.buffer_out is None and info.buffer_size > 0:
             self.buffer_out = info.buffer_size
             rospy.loginfo("serial_node: note: publish buffer size is %d bytes", info.buffer_size)
+        if info.buffer_size > 0:
+            # a device frame must fit the device's output buffer: longer lengths are false headers
+            self.parser.max_payload = max(self.parser.max_payload if self.publishers_sized else 0,
+                                          info.buffer_size)
+            self.publishers_sized = True
 
     @staticmethod
     def _publish(pub: Any, cls: Any, data: bytes) -> None:
