@@ -1,8 +1,8 @@
 """Property tests of the rosserial frame parser (hypothesis, derandomised).
 
 The examples expand into more than 10^5 random or corrupted byte streams (garbage rich in
-0xFF/0xFE bytes, so false frame candidates are common); each stream is fed in random chunks. Properties: the parser never raises; every frame it returns is
-exactly the bytes at its offset (so it is valid); frames do not overlap; every valid frame
+0xFF/0xFE bytes, so false frame candidates are common); each stream is fed in random chunks.
+Properties: the parser never raises; every frame it returns is exactly the bytes at its offset (so it is valid); frames do not overlap; every valid frame
 embedded in garbage or in a corrupted stream is recovered unless a valid frame found earlier
 genuinely overlaps it.
 """

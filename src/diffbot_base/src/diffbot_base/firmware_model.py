@@ -28,7 +28,7 @@ class FirmwareConfig:
     track_width: float = 0.23          # [m] > 0
     gear_ratio: float = 64.0           # motor turns per wheel turn, > 0
     encoder_ppr: float = 12.0          # counted pulses per motor turn, > 0
-    max_rpm: float = 120.0             # set-point limit [wheel rpm] > 0 (both scaled to keep the arc)
+    max_rpm: float = 120.0             # set-point limit [wheel rpm] > 0 (both scaled together)
     motor_no_load_rpm: float = 8100.0  # motor speed at full duty, no load [rpm] > 0
     motor_time_constant: float = 0.05  # mechanical time constant incl. the robot's inertia [s] > 0
     kp: float = 1.46                   # thesis PID gains (PWM counts per rpm of error)
@@ -211,5 +211,6 @@ class FirmwareModel:
             rpm = delta / cfg.counts_per_wheel_turn / dt * 60.0 if dt > 0 else 0.0
             measured.append(rpm)
             wheel.duty = self.pids[i].update(self.setpoints[i], rpm)
-            wheel.gain = 1.0 + (self.rng.gauss(0.0, cfg.motor_noise) if cfg.motor_noise > 0 else 0.0)
+            noise = self.rng.gauss(0.0, cfg.motor_noise) if cfg.motor_noise > 0 else 0.0
+            wheel.gain = 1.0 + noise
         return RpmSample(self.time, measured[0], measured[1], dt)

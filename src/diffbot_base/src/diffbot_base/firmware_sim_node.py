@@ -46,7 +46,8 @@ class FirmwareSimConfig:
         if not self.port:
             raise ValueError("parameter 'port' must be a path")
         if not self.wheel_rpm_rate > 0:
-            raise ValueError(f"parameter 'wheel_rpm_rate' must be > 0, got {self.wheel_rpm_rate!r}")
+            raise ValueError(f"parameter 'wheel_rpm_rate' must be > 0, "
+                             f"got {self.wheel_rpm_rate!r}")
 
 
 def _f32(x: float) -> float:
@@ -126,7 +127,8 @@ class FirmwareSimNode:
                 for s in samples:
                     msg = Vector3Stamped()
                     msg.header.stamp = rospy.Time.from_sec(max(0.0, self.link.now(s.time)))
-                    msg.vector.x, msg.vector.y, msg.vector.z = _f32(s.left), _f32(s.right), _f32(s.dt)
+                    msg.vector.x, msg.vector.y = _f32(s.left), _f32(s.right)
+                    msg.vector.z = _f32(s.dt)
                     buf = io.BytesIO()
                     msg.serialize(buf)
                     self.link.publish("rpm", buf.getvalue())

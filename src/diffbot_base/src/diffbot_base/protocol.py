@@ -1,4 +1,4 @@
-"""rosserial wire protocol, revision 1 (version byte 0xFE, ROS hydro .. noetic). Pure Python, no ROS.
+"""rosserial wire protocol rev 1 (version byte 0xFE, ROS hydro .. noetic). Pure Python, no ROS.
 
 One frame (reference/rosserial.md §1)::
 
@@ -30,10 +30,10 @@ MAX_PAYLOAD = 0xFFFF             # the length field is an unsigned 16-bit intege
 MAX_TOPIC_ID = 0xFFFF
 
 # --- reserved topic ids (rosserial_msgs/TopicInfo.msg) ---------------------------------------
-ID_PUBLISHER = 0                 # host->dev, empty: request topics; dev->host: TopicInfo of a publisher
-ID_SUBSCRIBER = 1                # dev->host: TopicInfo of a subscriber
-ID_SERVICE_SERVER = 2            # + ID_PUBLISHER (2): response side, + ID_SUBSCRIBER (3): request side
-ID_SERVICE_CLIENT = 4            # + ID_PUBLISHER (4): request side, + ID_SUBSCRIBER (5): response side
+ID_PUBLISHER = 0        # host->dev, empty: request topics; dev->host: TopicInfo of a publisher
+ID_SUBSCRIBER = 1       # dev->host: TopicInfo of a subscriber
+ID_SERVICE_SERVER = 2   # + ID_PUBLISHER (2): response side, + ID_SUBSCRIBER (3): request side
+ID_SERVICE_CLIENT = 4   # + ID_PUBLISHER (4): request side, + ID_SUBSCRIBER (5): response side
 ID_PARAMETER_REQUEST = 6
 ID_LOG = 7
 ID_TIME = 10
@@ -63,7 +63,7 @@ MD5_REQUEST_PARAM_RESPONSE = "9f0e98bda65981986ddf53afa7a40e49"
 DEVICE_FRAME_TIMEOUT = 0.020     # a frame must complete 20 ms after its sync byte on the device
 DEVICE_SYNC_INTERVAL = 2.5       # device asks for the time this often while configured [s]
 DEVICE_SYNC_TIMEOUT = 11.0       # device unconfigures after this long without a time reply [s]
-HOST_SYNC_TIMEOUT = 15.0         # host re-requests topics after this long without a time request [s]
+HOST_SYNC_TIMEOUT = 15.0         # host re-requests topics after this long without one [s]
 
 
 def checksum(data: bytes) -> int:

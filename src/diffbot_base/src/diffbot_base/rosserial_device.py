@@ -1,4 +1,4 @@
-"""Device side of rosserial as ros_lib's ``NodeHandle`` behaves (reference/rosserial.md §2). No ROS.
+"""Device side of rosserial as ros_lib's ``NodeHandle`` behaves (reference §2). No ROS.
 
 Used by ``firmware_sim`` and by the tests' fake devices. Times are float seconds of the device
 clock (``millis()/1000`` on the Arduino). The caller feeds received bytes to :meth:`receive`,

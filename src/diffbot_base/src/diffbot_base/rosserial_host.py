@@ -18,11 +18,11 @@ class SerialNodeConfig:
 
     port: str = "/dev/ttyUSB0"          # serial device; a first command-line argument overrides it
     baud: int = 57600                    # [bit/s], > 0
-    fix_pyserial_for_test: bool = False  # open with rtscts/dsrdtr (rosserial_python's pty work-around)
+    fix_pyserial_for_test: bool = False  # open with rtscts/dsrdtr (upstream's pty work-around)
     # beyond upstream (defaults keep upstream behaviour or make it safer):
-    sync_timeout: float = protocol.HOST_SYNC_TIMEOUT  # no time request this long -> re-request topics [s]
+    sync_timeout: float = protocol.HOST_SYNC_TIMEOUT  # no time request this long: re-request [s]
     reset_delay: float = 2.0            # wait after opening before the second request-topics [s]
-    reopen_interval: float = 0.25       # retry period while the port is missing [s] (< 2 s reconnect)
+    reopen_interval: float = 0.25       # retry period while the port is missing [s]
     service_timeout: float = 5.0        # device service server must answer within this [s]
 
     def __post_init__(self) -> None:
@@ -67,8 +67,8 @@ def check_md5(type_name: str, host_md5: str, device_md5: str, what: str) -> None
     """TypeRefused when the device was built with another definition of the message."""
     if device_md5 != host_md5:
         raise TypeRefused(f"{what}: md5sum mismatch for '{type_name}': device {device_md5}, "
-                          f"host {host_md5} (the firmware was built with another message definition;"
-                          f" rebuild it)")
+                          f"host {host_md5} (the firmware was built with another message "
+                          f"definition; rebuild it)")
 
 
 def message_class(info: protocol.TopicInfo, what: str) -> Any:

@@ -50,7 +50,7 @@ class _DeviceService:
     srv: Any
     request_cls: Any
     response_cls: Any
-    request_id: Optional[int] = None    # server: device id receiving requests; client: id sending them
+    request_id: Optional[int] = None    # server: id receiving requests; client: id sending them
     response_id: Optional[int] = None   # server: id the device answers on; client: id to answer to
     buffer_size: int = p.MAX_PAYLOAD
     server: Any = None
@@ -100,8 +100,9 @@ class SerialNode:
         if self.shutting_down:
             return False
         try:
+            fix = cfg.fix_pyserial_for_test
             port = serial.Serial(cfg.port, cfg.baud, timeout=0.05, write_timeout=1.0,
-                                 rtscts=cfg.fix_pyserial_for_test, dsrdtr=cfg.fix_pyserial_for_test)
+                                 rtscts=fix, dsrdtr=fix)
         except (serial.SerialException, OSError, ValueError) as err:
             rospy.logerr_throttle(10.0, "serial_node: error opening serial: %s (retrying every "
                                   "%.2f s)", err, cfg.reopen_interval)
@@ -264,7 +265,8 @@ class SerialNode:
             else:
                 self.on_data(tid, frame.payload)
         except p.DecodeError as err:
-            rospy.logwarn_throttle(5.0, "serial_node: malformed payload on topic id %d: %s", tid, err)
+            rospy.logwarn_throttle(5.0, "serial_node: malformed payload on topic id %d: %s",
+                                   tid, err)
         except Exception as err:  # never die on device input
             rospy.logerr_throttle(5.0, "serial_node: error handling topic id %d: %s: %s", tid,
                                   type(err).__name__, err)
@@ -320,7 +322,8 @@ class SerialNode:
                               info.message_type)
             pub = self.publishers[info.topic_id][0]
             self.refused.pop(info.topic_id, None)
-            self.handlers[info.topic_id] = lambda data, pub=pub, cls=cls: self._publish(pub, cls, data)
+            self.handlers[info.topic_id] = \
+                lambda data, pub=pub, cls=cls: self._publish(pub, cls, data)
         if self.buffer_out is None and info.buffer_size > 0:
             self.buffer_out = info.buffer_size
             rospy.loginfo("serial_node: note: publish buffer size is %d bytes", info.buffer_size)
@@ -362,7 +365,8 @@ class SerialNode:
         msg.serialize(buf)
         return buf.getvalue()
 
-    def _frame_for_device(self, device_id: int, payload: bytes, limit: int, name: str) -> Optional[bytes]:
+    def _frame_for_device(self, device_id: int, payload: bytes, limit: int,
+                          name: str) -> Optional[bytes]:
         try:
             return p.encode_frame(device_id, payload, max_payload=receive_limit(limit))
         except p.OversizeError as err:
@@ -388,7 +392,8 @@ class SerialNode:
             if svc is None or svc.srv is not srv:
                 svc = _DeviceService(info.topic_name, srv, req_cls, resp_cls,
                                      event=threading.Event(), lock=threading.Lock())
-                svc.server = rospy.Service(info.topic_name, srv, lambda req, s=svc: self._call_device(s, req))
+                svc.server = rospy.Service(info.topic_name, srv,
+                                           lambda req, s=svc: self._call_device(s, req))
                 self.servers[info.topic_name] = svc
                 rospy.loginfo("serial_node: setup service server on %s [%s]", info.topic_name,
                               info.message_type)
@@ -427,7 +432,8 @@ class SerialNode:
         with self.table_lock:
             svc = self.clients.get(info.topic_name)
             if svc is None or svc.srv is not srv:
-                svc = _DeviceService(info.topic_name, srv, req_cls, resp_cls, lock=threading.Lock())
+                svc = _DeviceService(info.topic_name, srv, req_cls, resp_cls,
+                                     lock=threading.Lock())
                 self.clients[info.topic_name] = svc
                 rospy.loginfo("serial_node: setup service client on %s [%s]", info.topic_name,
                               info.message_type)
@@ -450,7 +456,8 @@ class SerialNode:
                 rospy.wait_for_service(svc.name, timeout=self.config.service_timeout)
                 response = rospy.ServiceProxy(svc.name, svc.srv)(request)
             except (rospy.ROSException, rospy.ServiceException) as err:
-                rospy.logerr_throttle(5.0, "serial_node: device call of %s failed: %s", svc.name, err)
+                rospy.logerr_throttle(5.0, "serial_node: device call of %s failed: %s", svc.name,
+                                      err)
                 return
             if svc.response_id is None:
                 return
@@ -488,12 +495,9 @@ class SerialNode:
         if handler is not None:
             try:
                 handler(payload)
-            except (p.DecodeError, ValueError, TypeError, AttributeError) as err:
-                rospy.logwarn_throttle(5.0, "serial_node: cannot deserialize frame on topic id %d: "
-                                       "%s", topic_id, err)
-            except Exception as err:  # genpy raises genpy.DeserializationError, struct.error ...
-                rospy.logwarn_throttle(5.0, "serial_node: cannot deserialize frame on topic id %d: "
-                                       "%s: %s", topic_id, type(err).__name__, err)
+            except Exception as err:  # genpy.DeserializationError, struct.error, ValueError ...
+                rospy.logwarn_throttle(5.0, "serial_node: cannot deserialize frame on topic id "
+                                       "%d: %s: %s", topic_id, type(err).__name__, err)
             return
         if refused:
             rospy.logdebug_throttle(10.0, "serial_node: dropping data on refused topic id %d",
