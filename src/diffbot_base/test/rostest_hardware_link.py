@@ -44,6 +44,9 @@ class HardwareLinkTest(unittest.TestCase):
         rospy.Subscriber("odom", Odometry, cls.on_odom, queue_size=10)
         rospy.Subscriber("rpm", Vector3Stamped, cls.on_rpm, queue_size=50)
         rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, cls.on_truth, queue_size=100)
+        cls.setpoints = []
+        rospy.Subscriber("rpm_setpoint", Vector3Stamped,
+                         lambda m: cls.setpoints.append((rospy.get_time(), m.vector)), queue_size=50)
 
     @classmethod
     def publish_clock(cls):
@@ -64,7 +67,8 @@ class HardwareLinkTest(unittest.TestCase):
     @classmethod
     def on_rpm(cls, msg):
         with cls.lock:
-            cls.rpms.append((rospy.get_time(), msg.vector.x, msg.vector.y, msg.vector.z))
+            cls.rpms.append((rospy.get_time(), msg.vector.x, msg.vector.y, msg.vector.z,
+                             msg.header.stamp.to_sec()))
 
     @classmethod
     def on_truth(cls, msg):
@@ -136,6 +140,16 @@ class HardwareLinkTest(unittest.TestCase):
         mean_r = sum(t[3] for t in truth) / len(truth)
         self.assertAlmostEqual(mean_l, left, delta=0.05 * left)
         self.assertAlmostEqual(mean_r, right, delta=0.05 * right)
+        # rpm stamps come from the device clock synchronised to ROS time
+        for received, _, _, _, stamp in measured:
+            self.assertAlmostEqual(stamp, received, delta=0.5)
+        # the firmware's set-point echo (float32 on the wire, as from the AVR)
+        during = [v for t, v in self.setpoints if began + 1.0 <= t <= ended]
+        self.assertTrue(during)
+        for v in during:
+            self.assertAlmostEqual(v.x, left, delta=1e-4)
+            self.assertAlmostEqual(v.y, right, delta=1e-4)
+            self.assertEqual(v.z, 0.0)
 
     def run_simtime(self):
         with self.lock:

@@ -109,6 +109,10 @@ class SerialNodeFakeDeviceTest(unittest.TestCase):
             time.sleep(0.05)
 
     @classmethod
+    def tearDownClass(cls):
+        cls.device.pty.close()
+
+    @classmethod
     def on_chatter(cls, msg):
         with cls.lock:
             cls.chatter.append(msg.data)

@@ -6,6 +6,9 @@ ROS adapter around :mod:`diffbot_base.firmware_model` (motors, encoders, PID, wa
 firmware's ``rpm`` and ``cmd_vel`` travel over that link. The model runs on ROS time
 (``use_sim_time`` honoured).
 
+Over the link, as the firmware: ``rpm`` and ``rpm_setpoint`` (x, y the wheel set-points [rpm],
+z = 1 while the watchdog holds the motors stopped), subscriber ``cmd_vel``.
+
 Directly on ROS (not through the link), for the simulated world:
 - pub ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped, x left, y right: the TRUE wheel speeds
   [rpm] before encoder quantisation and noise, stamp = rospy.Time.now()) at ``~wheel_rpm_rate``
@@ -59,9 +62,15 @@ class FirmwareSimNode:
     def __init__(self, sim: FirmwareSimConfig, firmware: FirmwareConfig) -> None:
         self.sim = sim
         self.lock = threading.Lock()
-        self.model = FirmwareModel(firmware, time=rospy.get_time())
+        # The model (motors, PID, watchdog) runs on ROS time, so use_sim_time is honoured; on wall
+        # time it uses the monotonic clock, which a system clock step cannot move. The rosserial
+        # link always runs on the monotonic clock, as an MCU's millis() does.
+        self.sim_time = bool(rospy.get_param("/use_sim_time", False))
+        self.model_clock = rospy.get_time if self.sim_time else time.monotonic
+        self.model = FirmwareModel(firmware, time=self.model_clock())
         self.link = DeviceLink(
-            publishers=[Endpoint("rpm", Vector3Stamped._type, Vector3Stamped._md5sum)],
+            publishers=[Endpoint("rpm", Vector3Stamped._type, Vector3Stamped._md5sum),
+                        Endpoint("rpm_setpoint", Vector3Stamped._type, Vector3Stamped._md5sum)],
             subscribers=[Endpoint("cmd_vel", Twist._type, Twist._md5sum)],
             frame_timeout=0.1)
         self.pty = PtyDevice(sim.port)
@@ -100,14 +109,14 @@ class FirmwareSimNode:
                 time.sleep(0.05)
                 continue
             with self.lock:
-                clock = rospy.get_time()
+                clock = time.monotonic()
                 try:
                     received = self.link.receive(data, clock) if data else []
                     for name, payload in received:
                         if name == "cmd_vel":
                             twist = Twist()
                             twist.deserialize(payload)
-                            self.model.advance(clock)
+                            self.model.advance(self.model_clock())
                             self.model.set_cmd_vel(twist.linear.x, twist.angular.z)
                     self.link.spin(clock)
                 except Exception as err:  # a malformed message never stops the device
@@ -118,20 +127,37 @@ class FirmwareSimNode:
 
     def spin(self) -> None:
         """Model on ROS time; rpm samples go out over the link, true speeds on sim/wheel_rpm."""
-        rate = rospy.Rate(self.sim.wheel_rpm_rate)
+        try:
+            self._spin()
+        finally:
+            self.pty.close()      # the symlink must not outlive the device
+
+    def _spin(self) -> None:
+        rate = rospy.Rate(self.sim.wheel_rpm_rate) if self.sim_time else None
+        period = 1.0 / self.sim.wheel_rpm_rate
+        next_wake = time.monotonic()
         while not rospy.is_shutdown():
             with self.lock:
-                now = rospy.get_time()
-                samples = self.model.advance(now)
+                samples = self.model.advance(self.model_clock())
+                link_clock = time.monotonic()
                 true_left, true_right = self.model.true_rpm
                 for s in samples:
-                    msg = Vector3Stamped()
-                    msg.header.stamp = rospy.Time.from_sec(max(0.0, self.link.now(s.time)))
-                    msg.vector.x, msg.vector.y = _f32(s.left), _f32(s.right)
-                    msg.vector.z = _f32(s.dt)
-                    buf = io.BytesIO()
-                    msg.serialize(buf)
-                    self.link.publish("rpm", buf.getvalue())
+                    # sim time: the sample's own (simulated) time; wall time: the firmware's
+                    # host-synchronised clock
+                    age = self.model.time - s.time
+                    stamp = rospy.Time.from_sec(max(0.0, s.time if self.sim_time
+                                                    else self.link.now(link_clock - age)))
+                    setpoint = self.model.setpoints
+                    stopped = 1.0 if self.model.watchdog_tripped or self.model.last_cmd_time is None \
+                        else 0.0
+                    for topic, values in (("rpm", (s.left, s.right, s.dt)),
+                                          ("rpm_setpoint", (setpoint[0], setpoint[1], stopped))):
+                        msg = Vector3Stamped()
+                        msg.header.stamp = stamp
+                        msg.vector.x, msg.vector.y, msg.vector.z = (_f32(v) for v in values)
+                        buf = io.BytesIO()
+                        msg.serialize(buf)
+                        self.link.publish(topic, buf.getvalue())
                 out = self.link.take_output()
                 if out:
                     self.pty.write(out)
@@ -139,6 +165,13 @@ class FirmwareSimNode:
             truth.header.stamp = rospy.Time.now()
             truth.vector.x, truth.vector.y = true_left, true_right
             self.wheel_pub.publish(truth)
+            if rate is None:
+                next_wake += period
+                delay = next_wake - time.monotonic()
+                if delay < -period:          # fell behind (loaded machine): do not catch up
+                    next_wake = time.monotonic()
+                time.sleep(max(0.0, delay))
+                continue
             try:
                 rate.sleep()
             except rospy.ROSTimeMovedBackwardsException:

@@ -85,14 +85,20 @@ class PtyDevice:
         fd = self.master
         if fd is None or not data:
             return 0
-        try:
-            return os.write(fd, data)
-        except (BlockingIOError, InterruptedError, ValueError):
-            return 0
-        except OSError as err:
-            if err.errno in (errno.EIO, errno.EBADF):
-                return 0
-            raise
+        done = 0
+        while done < len(data):
+            try:
+                n = os.write(fd, data[done:])
+            except (BlockingIOError, InterruptedError, ValueError):
+                break
+            except OSError as err:
+                if err.errno in (errno.EIO, errno.EBADF):
+                    break
+                raise
+            if n <= 0:
+                break
+            done += n
+        return done
 
     def close(self) -> None:
         self.unplug()
