@@ -131,9 +131,10 @@ class SerialNode:
     def close_port(self, reason: str) -> None:
         with self.write_lock:
             port, self.port = self.port, None
-        if port is not None and not self.shutting_down:
-            rospy.logwarn("serial_node: lost serial port %s (%s); reopening", self.config.port,
-                          reason)
+        if port is not None:
+            if not self.shutting_down:
+                rospy.logwarn("serial_node: lost serial port %s (%s); reopening",
+                              self.config.port, reason)
             try:
                 port.close()
             except (serial.SerialException, OSError):
@@ -503,9 +504,14 @@ class SerialNode:
             rospy.logdebug_throttle(10.0, "serial_node: dropping data on refused topic id %d",
                                     topic_id)
             return
+        now = time.monotonic()
+        if self.open_time is not None and now - self.open_time < self.config.reset_delay + 1.0:
+            # a device still configured from before our (re)connect: its TopicInfos are coming
+            rospy.logdebug_throttle(5.0, "serial_node: data on topic id %d before its TopicInfo",
+                                    topic_id)
+            return
         rospy.logerr_throttle(5.0, "serial_node: tried to publish before configured, topic id %d",
                               topic_id)
-        now = time.monotonic()
         if now - self.last_unknown_request > 2.0:   # once per 2 s, not once per frame
             self.last_unknown_request = now
             self.request_topics()
