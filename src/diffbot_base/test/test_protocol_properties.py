@@ -158,8 +158,17 @@ def test_decoders_raise_only_decode_error(data):
             pass
 
 
+# text from a fixed alphabet (incl. multi-byte UTF-8): st.text() would cache a unicode table
+# in .hypothesis/ inside the work tree
+_CHARS = list("abcxyz_/09ABZ~ éü漢🙂")
+
+
+def text_st(max_size):
+    return st.lists(st.sampled_from(_CHARS), max_size=max_size).map("".join)
+
+
 @settings(max_examples=500, **FAST)
-@given(st.integers(0, 0xFFFF), st.text(max_size=20), st.text(max_size=30), st.text(max_size=32),
+@given(st.integers(0, 0xFFFF), text_st(20), text_st(30), text_st(32),
        st.integers(-2**31, 2**31 - 1))
 def test_topic_info_round_trip(topic_id, name, mtype, md5, size):
     info = p.TopicInfo(topic_id, name, mtype, md5, size)
