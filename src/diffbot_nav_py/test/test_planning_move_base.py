@@ -149,3 +149,19 @@ def test_lost_pose_or_odom_stops_the_robot():
                 CycleInput(w.t, tuple(w.pose), tuple(w.pose), w.vel, (0, 0, 0), w.gcm, w.lcm, False)):
         out = w.mb.cycle(inp)
         assert out.publish_cmd and out.cmd == (0.0, 0.0, 0.0) and out.outcome is None
+
+
+def test_goal_waits_for_the_map():
+    data, info = room()
+    w = World(data, info, (1.0, 1.0, 0.0))
+    w.gcm, _ = build_costmap({**COMMON, "static_map": True, "global_frame": "map"})   # no map yet
+    w.mb.set_goal((1.0, 3.0, 0.0), 0.0)
+    for k in range(100):                                     # 10 s: longer than planner_patience
+        out = w.mb.cycle(CycleInput(k * 0.1, (1.0, 1.0, 0.0), (1.0, 1.0, 0.0), (0, 0, 0), (0, 0, 0),
+                                    w.gcm, w.lcm))
+        assert out.outcome is None and out.cmd == (0.0, 0.0, 0.0)
+    assert w.log == [] and w.mb.state == "PLANNING"
+    w.gcm.set_static_map(data, info)
+    w.t = 10.0
+    out = w.run(90.0)
+    assert out is not None and out.outcome == "succeeded"

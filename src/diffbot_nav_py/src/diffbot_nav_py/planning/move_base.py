@@ -195,7 +195,12 @@ class MoveBase:
         if inp.velocity is None and inp.now >= 0:
             out.warnings.append("no recent odometry: stopping")
             return out
-        if not self.checked_goal and getattr(inp.global_costmap, "initialized", True):
+        if not getattr(inp.global_costmap, "initialized", True):
+            # upstream's costmap blocks until the static map arrives; here the goal waits for it
+            out.warnings.append("waiting for the map of the global costmap's static layer")
+            self.last_valid_plan = self.last_valid_control = inp.now
+            return out
+        if not self.checked_goal:
             self.checked_goal = True
             why = self.goal_rejection(inp)
             if why is not None:
