@@ -156,7 +156,9 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
         coo_rows = np.repeat(np.arange(h * w), np.diff(g.indptr))
         data = np.maximum(g.data + hv[g.indices] - hv[coo_rows], 0.0)
         graph = sp.csr_matrix((data, g.indices, g.indptr), shape=g.shape, copy=False)
-        limit = 4 * COST_NEUTRAL
+        # the goal's reduced distance is the path's excess over the straight line: start the limit
+        # at a quarter of the heuristic (a detour of 25 %) rather than near zero
+        limit = max(4 * COST_NEUTRAL, 0.25 * float(hv[s]))
         offset = hv[s] - hv
     while True:
         dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True, limit=limit)
