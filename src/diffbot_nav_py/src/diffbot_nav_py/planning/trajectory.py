@@ -270,7 +270,10 @@ class TrajectoryPlanner:
         unblock = None
         if pose is not None and len(self.footprint) >= 3:
             cols_fp, rows_fp = polygon_cells(costmap.info, place(self.footprint, *pose))
-            unblock = (rows_fp, cols_fp)
+            # inscribed (and globally blocked) cells under the robot open; lethal ones stay shut, or
+            # the wavefront would leak through an obstacle the footprint overlaps
+            keep = costmap.data[rows_fp, cols_fp] != LETHAL_OBSTACLE
+            unblock = (rows_fp[keep], cols_fp[keep])
         self.path_dist, self.goal_dist = self.map_grid.compute(costmap, cells, extra_blocked, arc, unblock)
         return True
 
@@ -587,6 +590,8 @@ class LocalPlanner:
         c = self.config
         if len(self.plan) == 0:
             return Command(False, message="no plan")
+        raw = costmap                   # the wavefronts see lethal cells under the footprint as lethal
+        gblocked = self.global_blocked(costmap, global_costmap, global_to_local, pose)
         costmap = self.clear_own_footprint(costmap, pose)
         tx, ty, tyaw = global_to_local
         cs, sn = math.cos(tyaw), math.sin(tyaw)
@@ -611,15 +616,14 @@ class LocalPlanner:
                 self.xy_latch = False
                 self.reached_goal = True
                 return Command(True, message="goal reached")
-            self.planner.update_plan(costmap, window, self.global_blocked(costmap, global_costmap, global_to_local, pose),
+            self.planner.update_plan(raw, window, gblocked,
                                      pose)
             stopped = abs(vel[2]) <= c.rot_stopped_velocity and math.hypot(vel[0], vel[1]) <= c.trans_stopped_velocity
             if not self.rotating_to_goal and not stopped:
                 return self.stop_with_acc_limits(costmap, pose, vel)
             self.rotating_to_goal = True
             return self.rotate_to_goal(costmap, pose, vel, goal[2])
-        if not self.planner.update_plan(costmap, window,
-                                        self.global_blocked(costmap, global_costmap, global_to_local, pose),
+        if not self.planner.update_plan(raw, window, gblocked,
                                         pose):
             return Command(False, message="None of the points of the global plan were in the local costmap")
         sample, cost, ro, k = self.planner.find_best(costmap, pose, vel)

@@ -103,6 +103,7 @@ class MoveBaseNode:
         self.odom: Optional[Tuple[float, float, float]] = None
         self.odom_time = -math.inf
         self.last_cmd = (0.0, 0.0, 0.0)
+        self.last_cmd_time = -math.inf
         self.goal_msg: Optional[PoseStamped] = None
         self.costmaps_running = True
 
@@ -333,14 +334,21 @@ class MoveBaseNode:
 
     def stop_robot(self) -> None:
         self.last_cmd = (0.0, 0.0, 0.0)
+        self.last_cmd_time = rospy.Time.now().to_sec()
         self.cmd_pub.publish(Twist())
 
     def publish_cmd(self, cmd) -> None:
         if cmd == (0.0, 0.0, 0.0):
             self.stop_robot()
             return
-        cmd = limit_acceleration(self.last_cmd, cmd, self.lp_config, 1.0 / self.config.controller_frequency)
+        # the time since the last command (a loaded machine runs the loop slower than
+        # controller_frequency; the rollouts assumed the real acceleration), within 1..3 periods
+        period = 1.0 / self.config.controller_frequency
+        now = rospy.Time.now().to_sec()
+        dt = min(max(now - self.last_cmd_time, period), 3.0 * period)
+        cmd = limit_acceleration(self.last_cmd, cmd, self.lp_config, dt)
         self.last_cmd = cmd
+        self.last_cmd_time = now
         t = Twist()
         t.linear.x, t.linear.y, t.angular.z = cmd
         self.cmd_pub.publish(t)
