@@ -1,0 +1,157 @@
+"""amcl node logic without ROS: update gate, first-scan publication, resample cadence, map->odom."""
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from amcl_fixtures import room_map, simulate_scan  # noqa: E402
+
+from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
+from diffbot_nav_py.amcl.localizer import Localizer, compose, inverse  # noqa: E402
+from diffbot_nav_py.amcl.sensor import prepare_scan  # noqa: E402
+
+ANGLES = np.linspace(-math.pi * 0.75, math.pi * 0.75, 181)
+
+
+def scan_at(pose, rng=None):
+    return prepare_scan(simulate_scan(room_map(), pose, ANGLES, 8.0, rng), ANGLES, 0.05, 8.0)
+
+
+def make(**kw):
+    kw.setdefault("seed", 0)
+    kw.setdefault("initial_pose_x", 3.0)
+    kw.setdefault("initial_pose_y", 2.2)
+    loc = Localizer(AmclConfig(**kw))
+    assert loc.set_map(room_map()) == []
+    return loc
+
+
+def test_compose_and_inverse():
+    a, b = (1.0, 2.0, 0.5), (-0.3, 0.7, 2.9)
+    assert_allclose(compose(a, inverse(a)), (0, 0, 0), atol=1e-12)
+    assert_allclose(compose(compose(a, b), inverse(b)), a, atol=1e-12)
+
+
+def test_config_defaults_are_upstreams():
+    c = AmclConfig()
+    assert (c.min_particles, c.max_particles, c.kld_err, c.kld_z) == (100, 5000, 0.01, 0.99)
+    assert (c.update_min_d, c.update_min_a, c.resample_interval) == (0.2, math.pi / 6, 2)
+    assert (c.recovery_alpha_slow, c.recovery_alpha_fast, c.transform_tolerance) == (0.001, 0.1, 0.1)
+    assert (c.laser_model_type, c.laser_max_beams, c.laser_z_hit, c.laser_z_rand) == ("likelihood_field", 30, 0.95, 0.05)
+    assert (c.odom_model_type, c.odom_alpha1, c.odom_alpha5) == ("diff", 0.2, 0.2)
+    assert_allclose(c.initial_cov_aa, (math.pi / 12) ** 2)
+    assert (c.gui_publish_rate, c.save_pose_rate, c.laser_min_range, c.laser_max_range) == (-1.0, 0.5, -1.0, -1.0)
+    assert AmclConfig(global_frame_id="/map").global_frame_id == "map"
+    assert AmclConfig(min_particles=600, max_particles=500).max_particles == 600
+    with pytest.raises(ValueError, match="laser_model_type"):
+        AmclConfig(laser_model_type="lidar")
+    with pytest.raises(ValueError, match="resample_interval"):
+        AmclConfig(resample_interval=0)
+
+
+def test_no_map_no_update():
+    loc = Localizer(AmclConfig(seed=0))
+    out = loc.process_scan((0, 0, 0), scan_at((3.0, 2.2, 0.0)))
+    assert not out.updated and out.map_odom is None
+
+
+def test_first_scan_publishes_then_the_gate_is_per_axis():
+    loc = make(resample_interval=1)
+    first = loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0)))
+    assert first.updated and first.publish_pose and first.map_odom is not None
+    # 0.15 m in x and 0.15 m in y: 0.21 m Euclidean but below update_min_d on each axis
+    out = loc.process_scan((0.15, 0.15, 0.0), scan_at((3.15, 2.35, 0.0)))
+    assert not out.updated and not out.publish_pose
+    assert out.map_odom == first.map_odom          # the last correction is kept for re-sending
+    out = loc.process_scan((0.21, 0.15, 0.0), scan_at((3.21, 2.35, 0.0)))
+    assert out.updated and out.publish_pose
+    out = loc.process_scan((0.21, 0.15, 0.6), scan_at((3.21, 2.35, 0.6)))   # > pi/6
+    assert out.updated
+
+
+def test_resample_interval_and_publication_only_on_resample():
+    loc = make(resample_interval=2)
+    loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0)))   # first: update 1 (no resample)
+    x = 0.0
+    flags = []
+    for _ in range(4):
+        x += 0.25
+        out = loc.process_scan((x, 0.0, 0.0), scan_at((3.0 + x, 2.2, 0.0)))
+        flags.append((out.updated, out.resampled, out.publish_pose))
+    # updates 2..5 after the first: resampling at the 2nd and 4th sensor update
+    assert flags == [(True, True, True), (True, False, False), (True, True, True), (True, False, False)]
+
+
+def test_nomotion_update_forces_one_update():
+    loc = make()
+    loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0)))
+    assert not loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0))).updated
+    loc.request_nomotion_update()
+    assert loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0))).updated
+    assert not loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0))).updated
+
+
+def test_map_odom_puts_the_base_at_the_estimate():
+    loc = make(resample_interval=1)
+    odom = (1.0, -0.5, 0.8)
+    out = loc.process_scan(odom, scan_at((3.0, 2.2, 0.0)))
+    assert_allclose(compose(out.map_odom, odom), out.estimate.mean, atol=1e-9)
+    assert_allclose(loc.pose_in_map(odom), out.estimate.mean, atol=1e-9)
+
+
+def test_tracking_with_noisy_odometry_and_an_odom_frame_offset():
+    rng = np.random.default_rng(5)
+    loc = make(seed=5, initial_pose_x=1.2, initial_pose_y=2.3, initial_pose_a=0.1,
+               odom_model_type="diff-corrected", odom_alpha1=0.005, odom_alpha2=0.005,
+               odom_alpha3=0.005, odom_alpha4=0.005, update_min_d=0.1, update_min_a=0.1,
+               resample_interval=1, laser_max_beams=60)
+    true = np.array([1.0, 2.2, 0.0])
+    odom = np.array([5.0, -3.0, 1.0])      # odometry starts somewhere else entirely
+    worst = 0.0
+    for i in range(80):
+        v, w = 0.1, (0.0 if (i // 20) % 2 == 0 else 0.12)
+        true = true + [v * math.cos(true[2]), v * math.sin(true[2]), w]
+        vn, wn = v * (1 + 0.05 * rng.standard_normal()), w + 0.01 * rng.standard_normal()
+        odom = odom + [vn * math.cos(odom[2]), vn * math.sin(odom[2]), wn]
+        out = loc.process_scan(tuple(odom), scan_at(true, rng))
+        if i >= 10 and out.map_odom is not None:
+            est = loc.pose_in_map(odom)
+            worst = max(worst, math.hypot(est[0] - true[0], est[1] - true[1]))
+            assert abs(math.remainder(est[2] - true[2], 2 * math.pi)) < 0.1
+    assert worst < 0.2, worst
+
+
+def test_initial_pose_outside_the_map_is_refused_and_at_start_means_global():
+    loc = make()
+    ok, msg = loc.set_initial_pose((50.0, 50.0, 0.0), np.diag([0.1, 0.1, 0.1]))
+    assert not ok and "outside the map" in msg
+    assert np.all(np.abs(loc.filter.particles[:, 0] - 3.0) < 3.0)     # cloud untouched
+    ok, _ = loc.set_initial_pose((float("nan"), 0.0, 0.0), np.eye(3))
+    assert not ok
+    loc2 = Localizer(AmclConfig(seed=0, initial_pose_x=-40.0))
+    warnings = loc2.set_map(room_map())
+    assert len(warnings) == 1 and "outside the map" in warnings[0]
+    assert np.all(loc2.map.is_free(loc2.filter.particles[:, 0], loc2.filter.particles[:, 1]))
+
+
+def test_initial_pose_before_the_map_is_applied_when_it_arrives():
+    loc = Localizer(AmclConfig(seed=0))
+    ok, _ = loc.set_initial_pose((6.0, 4.0, 1.0), np.diag([0.01, 0.01, 0.01]))
+    assert ok
+    loc.set_map(room_map())
+    assert_allclose(loc.filter.particles.mean(axis=0), (6.0, 4.0, 1.0), atol=0.02)
+
+
+def test_global_localization_resets_the_odometry_reference():
+    loc = make()
+    loc.process_scan((0, 0, 0), scan_at((3.0, 2.2, 0.0)))
+    assert not loc.process_scan((0.05, 0, 0), scan_at((3.05, 2.2, 0.0))).updated
+    assert loc.global_localization()
+    assert loc.filter.count == 5000 and np.ptp(loc.filter.particles[:, 0]) > 8.0
+    # the first scan after re-initialisation updates and publishes without any motion
+    out = loc.process_scan((0.05, 0, 0), scan_at((3.05, 2.2, 0.0)))
+    assert out.updated and out.publish_pose
