@@ -76,7 +76,9 @@ class AmclConfig:
     std_warn_level_yaw: float = 0.1       # [rad]
     # diffbot extras (new names; the defaults are upstream behaviour)
     seed: int = -1                        # random seed for the filter; < 0: from OS entropy
-    tf_timeout: float = 0.1               # [s] wait for odom->base at the scan stamp
+    tf_timeout: float = 0.25              # [s] wait for odom->base at the scan stamp
+    publish_cluster_covariance: bool = False  # amcl_pose covariance of the heaviest cluster
+                                          # instead of the whole set (upstream: whole set)
     restore_defaults: bool = False        # dynamic_reconfigure flag of upstream; accepted, no effect
 
     def __post_init__(self) -> None:

@@ -1,0 +1,389 @@
+"""ROS adapter for :mod:`diffbot_nav_py.amcl`: the ``amcl`` node, drop-in for amcl's amcl_node.
+
+Subscribes ``scan`` (sensor_msgs/LaserScan), ``initialpose`` (PoseWithCovarianceStamped) and,
+with ~use_map_topic, ``map`` (else calls ``static_map`` until it answers); publishes
+``amcl_pose`` (latched), ``particlecloud`` (latched) and ``/diagnostics``; broadcasts
+map -> odom post-dated by ~transform_tolerance on every scan; offers ``global_localization``,
+``request_nomotion_update`` and ``set_map``. Parameters: upstream amcl's, see AmclConfig.
+"""
+from __future__ import annotations
+
+import math
+import struct
+import threading
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+import rospy
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped, TransformStamped
+from nav_msgs.msg import OccupancyGrid
+from nav_msgs.srv import GetMap, SetMap, SetMapResponse
+from sensor_msgs.msg import LaserScan
+from std_srvs.srv import Empty, EmptyResponse
+
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.params import config_from_params
+
+from ..amcl.config import AmclConfig
+from ..amcl.localizer import Localizer, compose, inverse
+from ..amcl.sensor import beam_bearings, prepare_scan
+from ..conversions import msg_to_occupancy_map, strip_frame
+
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException)
+NO_SCAN_WARNING = 15.0  # [s] as upstream's check_laser_timer
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """3x3 rotation matrix of a geometry_msgs/Quaternion."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = x * x + y * y + z * z + w * w
+    if n < 1e-12:
+        return np.eye(3)
+    s = 2.0 / n
+    return np.array([[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
+                     [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
+                     [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]])
+
+
+class PackedPoseArray(PoseArray):
+    """A geometry_msgs/PoseArray whose poses are serialised from one numpy array.
+
+    genpy serialises PoseArray with a Python loop over Pose objects (tens of ms for 5000
+    particles); this writes the same wire format (header, uint32 count, count x 7 float64
+    position/orientation) in one ``tobytes``. Subscribers receive an ordinary PoseArray.
+    """
+
+    __slots__ = ("packed",)
+
+    def __init__(self, packed: np.ndarray) -> None:
+        super().__init__()
+        self.packed = np.ascontiguousarray(packed, dtype="<f8")
+
+    def serialize(self, buff) -> None:
+        self.header.serialize(buff)
+        buff.write(struct.pack("<I", self.packed.shape[0]))
+        buff.write(self.packed.tobytes())
+
+
+def read_config() -> AmclConfig:
+    """~ parameters -> AmclConfig; NaN initial poses are dropped with a warning (as upstream)."""
+    params = dict(rospy.get_param("~", {}) or {})
+    for key in ("initial_pose_x", "initial_pose_y", "initial_pose_a",
+                "initial_cov_xx", "initial_cov_yy", "initial_cov_aa"):
+        value = params.get(key)
+        if isinstance(value, float) and not math.isfinite(value):
+            rospy.logwarn("amcl: ignoring NaN/inf in ~%s", key)
+            params.pop(key)
+    try:
+        config, unknown = config_from_params(AmclConfig, params)
+    except ValueError as err:
+        rospy.logfatal("amcl: %s", err)
+        raise SystemExit(2)
+    for key in unknown:
+        rospy.logwarn("amcl: unknown parameter '~%s' ignored", key)
+    return config
+
+
+class AmclNode:
+    def __init__(self) -> None:
+        self.config = cfg = read_config()
+        self.localizer = Localizer(cfg)
+        self.lock = threading.RLock()
+        self.tf_buffer = tf2_ros.Buffer(rospy.Duration(30.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
+        self.laser_poses: Dict[str, Tuple[Tuple[float, float, float], np.ndarray]] = {}
+        self.latest_odom: Optional[Tuple[float, float, float]] = None
+        self.last_pose_msg: Optional[PoseWithCovarianceStamped] = None
+        self.last_scan_stamp = rospy.Time(0)
+        self.last_scan_wall = rospy.Time.now()
+        self.last_cloud_time = rospy.Time(0)
+        self.last_save_time = rospy.Time.now()
+        self.last_diag_time = rospy.Time(0)
+        self.sent_first_transform = False
+        self.map_received = False
+        self.pose_pub = rospy.Publisher("amcl_pose", PoseWithCovarianceStamped, queue_size=2, latch=True)
+        self.cloud_pub = rospy.Publisher("particlecloud", PoseArray, queue_size=2, latch=True)
+        self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=1)
+        rospy.Service("global_localization", Empty, self.on_global_localization)
+        rospy.Service("request_nomotion_update", Empty, self.on_nomotion_update)
+        rospy.Service("set_map", SetMap, self.on_set_map)
+        rospy.Subscriber("initialpose", PoseWithCovarianceStamped, self.on_initial_pose, queue_size=2)
+        rospy.loginfo("amcl: %s", cfg)
+        if cfg.use_map_topic:
+            rospy.Subscriber("map", OccupancyGrid, self.on_map, queue_size=1)
+            rospy.loginfo("amcl: subscribed to map topic")
+        else:
+            threading.Thread(target=self.request_map, daemon=True).start()
+        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=1 << 22)
+        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans)
+
+    # ------------------------------------------------------------------ map
+    def request_map(self) -> None:
+        rospy.loginfo("amcl: requesting the map...")
+        get_map = rospy.ServiceProxy("static_map", GetMap)
+        while not rospy.is_shutdown():
+            try:
+                get_map.wait_for_service(timeout=2.0)
+                resp = get_map()
+                self.on_map(resp.map)
+                return
+            except (rospy.ServiceException, rospy.ROSException) as err:
+                rospy.logwarn_throttle(10.0, "amcl: request for map failed (%s); trying again...", err)
+                rospy.sleep(0.5)
+
+    def on_map(self, msg: OccupancyGrid) -> None:
+        if self.config.first_map_only and self.map_received:
+            rospy.logdebug("amcl: first_map_only: ignoring a new map")
+            return
+        self.install_map(msg)
+
+    def install_map(self, msg: OccupancyGrid) -> bool:
+        try:
+            occupancy_map = msg_to_occupancy_map(msg)
+        except ValueError as err:
+            rospy.logerr("amcl: map rejected: %s", err)
+            return False
+        frame = strip_frame(msg.header.frame_id)
+        if frame != self.config.global_frame_id:
+            rospy.logwarn("amcl: frame_id of map received: '%s' doesn't match global_frame_id: '%s'. "
+                          "This could cause issues with reading published topics",
+                          frame, self.config.global_frame_id)
+        rospy.loginfo("amcl: received a %d X %d map @ %.3f m/pix", msg.info.width, msg.info.height,
+                      msg.info.resolution)
+        with self.lock:
+            for warning in self.localizer.set_map(occupancy_map):
+                rospy.logwarn("amcl: %s", warning)
+            self.map_received = True
+        self.publish_cloud(force=True)
+        return True
+
+    # ------------------------------------------------------------------ services and initial pose
+    def on_global_localization(self, _req) -> EmptyResponse:
+        with self.lock:
+            if self.localizer.global_localization():
+                rospy.loginfo("amcl: initializing with uniform distribution")
+            else:
+                rospy.logwarn("amcl: global_localization called before a map was received; ignored")
+        self.publish_cloud(force=True)
+        return EmptyResponse()
+
+    def on_nomotion_update(self, _req) -> EmptyResponse:
+        with self.lock:
+            self.localizer.request_nomotion_update()
+        rospy.loginfo("amcl: requesting no-motion update")
+        return EmptyResponse()
+
+    def on_set_map(self, req) -> SetMapResponse:
+        if not self.install_map(req.map):
+            return SetMapResponse(success=False)
+        self.on_initial_pose(req.initial_pose)
+        if self.config.force_update_after_set_map:
+            with self.lock:
+                self.localizer.request_nomotion_update()
+        return SetMapResponse(success=True)
+
+    def odom_pose(self, stamp: rospy.Time, timeout: float) -> Optional[Tuple[float, float, float]]:
+        """odom -> base at ``stamp`` (latest when zero) as (x, y, yaw), None on a tf error."""
+        t = self.tf_buffer.lookup_transform(self.config.odom_frame_id, self.config.base_frame_id,
+                                            stamp, rospy.Duration(timeout)).transform
+        return (t.translation.x, t.translation.y, quaternion_to_yaw(t.rotation))
+
+    def on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        frame = strip_frame(msg.header.frame_id)
+        if not frame:
+            rospy.logwarn("amcl: received initial pose with empty frame_id. You should always supply a frame_id.")
+        elif frame != self.config.global_frame_id:
+            rospy.logwarn("amcl: ignoring initial pose in frame \"%s\"; initial poses must be in the "
+                          "global frame, \"%s\"", frame, self.config.global_frame_id)
+            return
+        p = msg.pose.pose
+        pose = (p.position.x, p.position.y, quaternion_to_yaw(p.orientation))
+        # a pose stamped in the past: add the odometric motion since then
+        if not msg.header.stamp.is_zero():
+            try:
+                then = self.odom_pose(msg.header.stamp, 0.5)
+                now = self.odom_pose(rospy.Time(0), 0.0)
+                pose = compose(pose, compose(inverse(then), now))
+            except TF_ERRORS as err:
+                if self.sent_first_transform:
+                    rospy.logwarn("amcl: failed to transform initial pose in time (%s)", err)
+        c = msg.pose.covariance
+        cov = np.array([[c[0], c[1], 0.0], [c[6], c[7], 0.0], [0.0, 0.0, c[35]]])
+        with self.lock:
+            ok, message = self.localizer.set_initial_pose(pose, cov)
+        (rospy.loginfo if ok else rospy.logwarn)("amcl: %s", message)
+        if ok:
+            self.publish_cloud(force=True)
+
+    # ------------------------------------------------------------------ scans
+    def laser_pose(self, frame: str):
+        """Laser pose in the base frame (x, y, yaw) and its 3x3 rotation; refreshed, else cached."""
+        try:
+            t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
+                                                rospy.Duration(0.0 if frame in self.laser_poses else 0.5)).transform
+            rot = quaternion_matrix(t.rotation)
+            pose = (t.translation.x, t.translation.y, math.atan2(rot[1, 0], rot[0, 0]))
+            self.laser_poses[frame] = (pose, rot)
+        except TF_ERRORS as err:
+            if frame not in self.laser_poses:
+                rospy.logwarn_throttle(5.0, "amcl: no transform from laser frame '%s' to '%s' (%s); "
+                                       "scan ignored", frame, self.config.base_frame_id, err)
+                return None
+        return self.laser_poses[frame]
+
+    def on_scan(self, msg: LaserScan) -> None:
+        cfg = self.config
+        self.last_scan_wall = rospy.Time.now()
+        if self.localizer.filter is None:
+            rospy.logwarn_throttle(10.0, "amcl: no map received yet; scan ignored")
+            return
+        stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time.now()
+        if stamp + rospy.Duration(1.0) < self.last_scan_stamp:
+            rospy.logwarn("amcl: scan time jumped back by %.1f s (bag loop or simulator reset); "
+                          "restarting from the current cloud", (self.last_scan_stamp - stamp).to_sec())
+            with self.lock:
+                self.localizer.pf_init = False
+        self.last_scan_stamp = stamp
+        frame = strip_frame(msg.header.frame_id)
+        if not frame:
+            rospy.logwarn_throttle(5.0, "amcl: scan with an empty frame_id ignored")
+            return
+        count = len(msg.ranges)
+        if count == 0:
+            rospy.logwarn_throttle(5.0, "amcl: empty scan ignored")
+            self.resend_transform(stamp)
+            return
+        laser = self.laser_pose(frame)
+        if laser is None:
+            return
+        try:
+            odom = self.odom_pose(stamp, cfg.tf_timeout)
+        except TF_ERRORS as err:
+            rospy.logwarn_throttle(5.0, "amcl: couldn't determine the robot's pose (%s -> %s) for the "
+                                   "scan at %.3f: %s", cfg.odom_frame_id, cfg.base_frame_id,
+                                   stamp.to_sec(), err)
+            return
+        pose, rot = laser
+        try:
+            bearings = beam_bearings(msg.angle_min, msg.angle_increment, count, rot)
+            scan = prepare_scan(np.asarray(msg.ranges, dtype=float), bearings, msg.range_min,
+                                msg.range_max, cfg.laser_min_range, cfg.laser_max_range, pose)
+        except ValueError as err:
+            rospy.logwarn_throttle(5.0, "amcl: bad scan ignored: %s", err)
+            return
+        if not np.any(np.isfinite(scan.ranges)):
+            rospy.logwarn_throttle(10.0, "amcl: scan has no finite range (all NaN/Inf)")
+        with self.lock:
+            self.latest_odom = odom
+            out = self.localizer.process_scan(odom, scan)
+            estimate = out.estimate
+        if out.publish_pose and estimate is not None:
+            self.publish_pose(estimate, stamp)
+        if out.updated:
+            self.publish_cloud()
+        self.resend_transform(stamp)
+        self.maybe_save_pose()
+        self.publish_diagnostics()
+
+    def resend_transform(self, stamp: rospy.Time) -> None:
+        map_odom = self.localizer.map_odom
+        if map_odom is None or not self.config.tf_broadcast:
+            return
+        t = TransformStamped()
+        t.header.stamp = stamp + rospy.Duration(self.config.transform_tolerance)
+        t.header.frame_id = self.config.global_frame_id
+        t.child_frame_id = self.config.odom_frame_id
+        t.transform.translation.x, t.transform.translation.y = map_odom[0], map_odom[1]
+        t.transform.rotation = yaw_to_quaternion(map_odom[2])
+        self.tf_broadcaster.sendTransform(t)
+        self.sent_first_transform = True
+
+    # ------------------------------------------------------------------ outputs
+    def publish_pose(self, estimate, stamp: rospy.Time) -> None:
+        msg = PoseWithCovarianceStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.config.global_frame_id
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(estimate.mean[0]), float(estimate.mean[1])
+        msg.pose.pose.orientation = yaw_to_quaternion(float(estimate.mean[2]))
+        cov = estimate.cov if self.config.publish_cluster_covariance else estimate.set_cov
+        c = [0.0] * 36
+        c[0], c[1], c[6], c[7] = cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1]
+        c[35] = cov[2, 2] if math.isfinite(cov[2, 2]) else 1e9
+        msg.pose.covariance = [float(v) for v in c]
+        self.last_pose_msg = msg
+        self.pose_pub.publish(msg)
+        rospy.logdebug("amcl: new pose: %.3f %.3f %.3f", estimate.mean[0], estimate.mean[1], estimate.mean[2])
+
+    def publish_cloud(self, force: bool = False) -> None:
+        now = rospy.Time.now()
+        rate = self.config.gui_publish_rate
+        if not force and rate > 0.0 and (now - self.last_cloud_time).to_sec() < 1.0 / rate:
+            return
+        with self.lock:
+            if self.localizer.filter is None:
+                return
+            particles = self.localizer.filter.particles.copy()
+        self.last_cloud_time = now
+        packed = np.zeros((particles.shape[0], 7))
+        packed[:, 0], packed[:, 1] = particles[:, 0], particles[:, 1]
+        packed[:, 5], packed[:, 6] = np.sin(0.5 * particles[:, 2]), np.cos(0.5 * particles[:, 2])
+        msg = PackedPoseArray(packed)
+        msg.header.stamp = now
+        msg.header.frame_id = self.config.global_frame_id
+        self.cloud_pub.publish(msg)
+
+    def maybe_save_pose(self) -> None:
+        rate = self.config.save_pose_rate
+        now = rospy.Time.now()
+        if rate <= 0.0 or (now - self.last_save_time).to_sec() < 1.0 / rate:
+            return
+        with self.lock:
+            pose = self.localizer.pose_in_map(self.latest_odom) if self.latest_odom else None
+        if pose is None or self.last_pose_msg is None:
+            return
+        self.last_save_time = now
+        c = self.last_pose_msg.pose.covariance
+        rospy.set_param("~initial_pose_x", float(pose[0]))
+        rospy.set_param("~initial_pose_y", float(pose[1]))
+        rospy.set_param("~initial_pose_a", float(pose[2]))
+        rospy.set_param("~initial_cov_xx", float(c[0]))
+        rospy.set_param("~initial_cov_yy", float(c[7]))
+        rospy.set_param("~initial_cov_aa", float(c[35]))
+
+    def publish_diagnostics(self) -> None:
+        now = rospy.Time.now()
+        if self.last_pose_msg is None or (now - self.last_diag_time).to_sec() < 1.0:
+            return
+        self.last_diag_time = now
+        cfg = self.config
+        c = self.last_pose_msg.pose.covariance
+        std = [math.sqrt(max(0.0, c[i])) for i in (0, 7, 35)]
+        levels = [cfg.std_warn_level_x, cfg.std_warn_level_y, cfg.std_warn_level_yaw]
+        status = DiagnosticStatus(name=f"{rospy.get_name().lstrip('/')}: Standard deviation",
+                                  hardware_id="None")
+        too_large = any(s > level for s, level in zip(std, levels))
+        status.level = DiagnosticStatus.WARN if too_large else DiagnosticStatus.OK
+        status.message = "Too large" if too_large else "OK"
+        status.values = [KeyValue(k, f"{v:g}") for k, v in zip(
+            ("std_x", "std_y", "std_yaw", "std_warn_level_x", "std_warn_level_y", "std_warn_level_yaw"),
+            std + levels)]
+        msg = DiagnosticArray()
+        msg.header.stamp = now
+        msg.status = [status]
+        self.diag_pub.publish(msg)
+
+    def check_scans(self, _event=None) -> None:
+        idle = (rospy.Time.now() - self.last_scan_wall).to_sec()
+        if idle > NO_SCAN_WARNING:
+            rospy.logwarn("amcl: no laser scan received (and thus no pose updates have been published) "
+                          "for %.1f seconds. Verify that data is being published on the %s topic.",
+                          idle, rospy.resolve_name("scan"))
+
+
+def main() -> None:
+    rospy.init_node("amcl")
+    AmclNode()
+    rospy.spin()
