@@ -77,6 +77,8 @@ class AmclConfig:
     # diffbot extras (new names; the defaults are upstream behaviour)
     seed: int = -1                        # random seed for the filter; < 0: from OS entropy
     tf_timeout: float = 0.25              # [s] wait for odom->base at the scan stamp
+    laser_likelihood_exponent: float = 1.0  # weights *= p^exponent: < 1 tempers an over-sharp
+                                          # model (e.g. likelihood_field_prob with many beams)
     publish_cluster_covariance: bool = False  # amcl_pose covariance of the heaviest cluster
                                           # instead of the whole set (upstream: whole set)
     restore_defaults: bool = False        # dynamic_reconfigure flag of upstream; accepted, no effect
@@ -92,7 +94,7 @@ class AmclConfig:
         if self.min_particles > self.max_particles:
             # upstream: "min_particles greater than max_particles ... set to be equal"
             object.__setattr__(self, "max_particles", self.min_particles)
-        for name in ("kld_err", "laser_sigma_hit", "laser_lambda_short", "laser_likelihood_max_dist"):
+        for name in ("kld_err", "laser_sigma_hit", "laser_likelihood_exponent", "laser_lambda_short", "laser_likelihood_max_dist"):
             if not getattr(self, name) > 0:
                 raise bad(name, "> 0")
         for name in ("update_min_d", "update_min_a", "transform_tolerance", "tf_timeout",

@@ -77,6 +77,9 @@ class ParticleFilter:
         self.log_w_fast: Optional[float] = None
         self.converged = False
         self.n_effective = 0.0
+        # w_avg as upstream (sum of w_i p_i over N: shrinks with N) or as Prob. Rob. (the mean
+        # likelihood, independent of N)
+        self.upstream_w_avg = False
 
     @classmethod
     def from_config(cls, mmap: MapModel, cfg, rng: np.random.Generator) -> "ParticleFilter":
@@ -148,7 +151,7 @@ class ParticleFilter:
             return 0.0
         self.log_weights = logw - total
         self.n_effective = float(1.0 / np.sum(np.exp(2.0 * self.log_weights)))
-        log_avg = total - math.log(self.count)
+        log_avg = total - (math.log(self.count) if self.upstream_w_avg else 0.0)
         self.log_w_slow = self._track(self.log_w_slow, log_avg, self.alpha_slow)
         self.log_w_fast = self._track(self.log_w_fast, log_avg, self.alpha_fast)
         return math.exp(log_avg)

@@ -116,13 +116,15 @@ class LaserModelParams:
     beam_skip_distance: float = 0.5
     beam_skip_threshold: float = 0.3
     beam_skip_error_threshold: float = 0.9
+    log_scale: float = 1.0   # factor on the log-likelihood (a "squash" exponent; 1 = upstream)
 
     @classmethod
     def from_config(cls, cfg) -> "LaserModelParams":
         return cls(cfg.laser_model_type, cfg.laser_max_beams, cfg.laser_z_hit, cfg.laser_z_short,
                    cfg.laser_z_max, cfg.laser_z_rand, cfg.laser_sigma_hit, cfg.laser_lambda_short,
                    cfg.laser_likelihood_max_dist, cfg.do_beamskip, cfg.beam_skip_distance,
-                   cfg.beam_skip_threshold, cfg.beam_skip_error_threshold)
+                   cfg.beam_skip_threshold, cfg.beam_skip_error_threshold,
+                   cfg.laser_likelihood_exponent)
 
 
 @dataclass
@@ -342,11 +344,15 @@ def beam_model(particles: np.ndarray, scan: LaserData, mmap: MapModel,
 
 def log_likelihood(particles: np.ndarray, scan: LaserData, mmap: MapModel,
                    params: LaserModelParams, converged: bool = False) -> np.ndarray:
-    """Dispatch on ``params.model``; (N,) log weight factors."""
+    """Dispatch on ``params.model``; (N,) log weight factors, times ``params.log_scale``."""
     if params.model == "likelihood_field":
-        return likelihood_field(particles, scan, mmap, params)
-    if params.model == "likelihood_field_prob":
-        return likelihood_field_prob(particles, scan, mmap, params, converged)
-    if params.model == "beam":
-        return beam_model(particles, scan, mmap, params)
-    raise ValueError(f"unknown laser_model_type {params.model!r}")
+        out = likelihood_field(particles, scan, mmap, params)
+    elif params.model == "likelihood_field_prob":
+        out = likelihood_field_prob(particles, scan, mmap, params, converged)
+    elif params.model == "beam":
+        out = beam_model(particles, scan, mmap, params)
+    else:
+        raise ValueError(f"unknown laser_model_type {params.model!r}")
+    if params.log_scale != 1.0:
+        out *= params.log_scale
+    return out

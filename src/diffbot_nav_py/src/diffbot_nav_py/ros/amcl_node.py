@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import struct
 import threading
+import time
 from typing import Dict, Optional, Tuple
 
 import numpy as np
@@ -132,7 +133,7 @@ class AmclNode:
                 return
             except (rospy.ServiceException, rospy.ROSException) as err:
                 rospy.logwarn_throttle(10.0, "amcl: request for map failed (%s); trying again...", err)
-                rospy.sleep(0.5)
+                time.sleep(0.5)  # wall time: a paused sim clock must not stop the retries
 
     def on_map(self, msg: OccupancyGrid) -> None:
         if self.config.first_map_only and self.map_received:
