@@ -159,16 +159,46 @@ class Estimate:
     clusters: int
 
 
+def _stats_from_sums(w, sx, sy, sc, ss, sxx, sxy, syy) -> Tuple[np.ndarray, np.ndarray]:
+    """Mean and covariance from weighted sums (w = Σw, sx = Σw·x, sc = Σw·cos yaw, ...)."""
+    mean = np.zeros(3)
+    cov = np.zeros((3, 3))
+    if w <= 0.0:
+        return mean, cov
+    mean[0], mean[1] = sx / w, sy / w
+    mean[2] = math.atan2(ss, sc)
+    cov[0, 0] = max(0.0, sxx / w - mean[0] * mean[0])
+    cov[1, 1] = max(0.0, syy / w - mean[1] * mean[1])
+    cov[0, 1] = cov[1, 0] = sxy / w - mean[0] * mean[1]
+    resultant = min(1.0, math.hypot(sc, ss) / w)
+    cov[2, 2] = -2.0 * math.log(resultant) if resultant > 0.0 else math.inf
+    return mean, cov
+
+
 def estimate(poses: np.ndarray, weights: np.ndarray) -> Estimate:
-    """Heaviest-cluster mean/covariance and whole-set statistics of a weighted particle set."""
+    """Heaviest-cluster mean/covariance and whole-set statistics of a weighted particle set.
+
+    All clusters' weighted sums come from one np.bincount each (x, y, cos, sin, x², xy, y²);
+    positions are taken relative to the weighted centre first, so the covariances lose no
+    precision far from the map origin.
+    """
     labels, count = cluster_labels(poses)
-    set_mean, set_cov = weighted_stats(poses, weights)
-    if count == 0:
-        return Estimate(set_mean, set_cov, 0.0, set_mean, set_cov, 0)
-    cluster_w = np.bincount(labels, weights=weights, minlength=count)
-    best = int(np.argmax(cluster_w))
-    members = labels == best
-    mean, cov = weighted_stats(poses[members], weights[members])
     total = float(weights.sum())
-    return Estimate(mean, cov, float(cluster_w[best] / total) if total > 0 else 0.0,
-                    set_mean, set_cov, count)
+    if count == 0 or total <= 0.0:
+        mean, cov = weighted_stats(poses, weights)
+        return Estimate(mean, cov, 0.0, mean, cov, count)
+    w = weights / total
+    centre = w @ poses[:, :2]
+    x = poses[:, 0] - centre[0]
+    y = poses[:, 1] - centre[1]
+    wc = w * np.cos(poses[:, 2])
+    ws = w * np.sin(poses[:, 2])
+    wx, wy = w * x, w * y
+    sums = [np.bincount(labels, weights=v, minlength=count)
+            for v in (w, wx, wy, wc, ws, wx * x, wx * y, wy * y)]
+    best = int(np.argmax(sums[0]))
+    mean, cov = _stats_from_sums(*(float(v[best]) for v in sums))
+    set_mean, set_cov = _stats_from_sums(*(float(v.sum()) for v in sums))
+    mean[:2] += centre
+    set_mean[:2] += centre
+    return Estimate(mean, cov, float(sums[0][best]), set_mean, set_cov, count)

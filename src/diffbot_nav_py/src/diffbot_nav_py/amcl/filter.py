@@ -18,7 +18,6 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
-from scipy.special import logsumexp
 
 from diffbot_base.kinematics import wrap_angle
 
@@ -143,7 +142,8 @@ class ParticleFilter:
         """Weight the particles by a scan; returns w_avg (the mean unnormalised weight)."""
         loglik = log_likelihood(self.particles, scan, self.map, self.laser, self.converged)
         logw = self.log_weights + loglik
-        total = float(logsumexp(logw))
+        top = float(np.max(logw))
+        total = top + math.log(float(np.sum(np.exp(logw - top)))) if math.isfinite(top) else -math.inf
         if not math.isfinite(total):
             # every particle impossible (upstream: total == 0): keep them, uniform weights
             self.log_weights = np.full(self.count, -math.log(self.count))
@@ -196,7 +196,8 @@ class ParticleFilter:
         is_first = np.zeros(m, dtype=bool)
         is_first[first] = True
         bins_so_far = np.cumsum(is_first)
-        limits = kld_limit(bins_so_far, self.kld_err, self.kld_z, self.min_particles, m)
+        # the bound for every k once, then looked up per prefix length
+        limits = kld_limit(np.arange(first.size + 1), self.kld_err, self.kld_z, self.min_particles, m)[bins_so_far]
         over = np.flatnonzero(np.arange(1, m + 1) > limits)
         n = int(over[0]) + 1 if over.size else m
         slow, fast = self.log_w_slow, self.log_w_fast
