@@ -88,7 +88,7 @@ class HardwareLinkTest(unittest.TestCase):
     def command(self, v, omega, duration):
         twist = Twist()
         twist.linear.x, twist.angular.z = v, omega
-        rate = rospy.Rate(10)
+        rate = rospy.Rate(20)          # move_base's controller_frequency
         end = rospy.get_time() + duration
         while rospy.get_time() < end and not rospy.is_shutdown():
             self.cmd_pub.publish(twist)
@@ -128,6 +128,19 @@ class HardwareLinkTest(unittest.TestCase):
                       rx, ry, dyaw, ex, ey, turn, err)
         self.assertLess(err, 0.05 * arc_len)
         self.assertLess(abs(dyaw - turn), 0.05 * turn)
+        # every control loop's sample reaches ROS: the rpm messages' wheel travel equals that of the
+        # true wheel speeds (sim/wheel_rpm) over the same window, and no loop is missing
+        stopped = rospy.get_time()
+        with self.lock:
+            samples = [r for r in self.rpms if began - 0.5 <= r[4] <= stopped]
+            truth_w = [t for t in self.truth if began - 0.5 <= t[1] <= stopped]
+        travel_rpm = sum((r[1] + r[2]) / 2.0 * r[3] for r in samples)
+        travel_truth = sum((a[2] + a[3]) / 2.0 * (b[1] - a[1]) for a, b in zip(truth_w, truth_w[1:]))
+        rospy.loginfo("arc: wheel travel from rpm %.2f, from the true speeds %.2f (rpm x s)",
+                      travel_rpm, travel_truth)
+        self.assertAlmostEqual(travel_rpm, travel_truth, delta=0.02 * abs(travel_truth) + 0.5)
+        gaps = [b[4] - a[4] for a, b in zip(samples, samples[1:])]
+        self.assertLess(max(gaps), 0.25, "rpm samples missing: a gap of %.2f s" % max(gaps))
         # the world simulator's input: true wheel speeds on sim/wheel_rpm (nominally 50 Hz)
         with self.lock:
             truth = [t for t in self.truth if began + 2.0 <= t[0] <= ended]

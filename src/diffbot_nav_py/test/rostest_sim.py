@@ -162,7 +162,7 @@ class SimTest(unittest.TestCase):
             cmd = Twist()
             cmd.linear.x = 0.2
             cmd_pub.publish(cmd)
-            rospy.sleep(0.1)
+            rospy.sleep(0.05)           # 20 Hz, move_base's controller_frequency
         moving = self.latest(self.poses).twist.twist.linear.x
         for _ in range(10):
             cmd_pub.publish(Twist())
@@ -176,9 +176,9 @@ class SimTest(unittest.TestCase):
         self.assertGreater(moving, 0.15)
         self.assertGreater(true_dist, 0.5)
         self.assertLess(true_dist, 1.0)
-        # no slip: odometry follows (loosely: in the issue-3 chain some rpm reports went
-        # missing from the odometry, ~10 % of a 4 s drive; reported to the lead)
-        self.assertLess(abs(true_dist - odom_dist), 0.2 * true_dist)
+        # no slip: odometry follows the ground truth (encoder quantisation only). This caught
+        # firmware_sim dropping the rpm samples of loops run on a cmd_vel (10-25 % of a drive).
+        self.assertLess(abs(true_dist - odom_dist), 0.015 * true_dist)
         self.assertAlmostEqual(self.latest(self.poses).twist.twist.linear.x, 0.0, delta=1e-3)
         self.assertTrue(self.fresh_scan().ranges)
 

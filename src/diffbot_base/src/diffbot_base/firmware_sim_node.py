@@ -68,6 +68,7 @@ class FirmwareSimNode:
         self.sim_time = bool(rospy.get_param("/use_sim_time", False))
         self.model_clock = rospy.get_time if self.sim_time else time.monotonic
         self.model = FirmwareModel(firmware, time=self.model_clock())
+        self.pending = []     # rpm samples of loops the serial thread ran (on a cmd_vel) not yet sent
         self.link = DeviceLink(
             publishers=[Endpoint("rpm", Vector3Stamped._type, Vector3Stamped._md5sum),
                         Endpoint("rpm_setpoint", Vector3Stamped._type, Vector3Stamped._md5sum)],
@@ -116,7 +117,8 @@ class FirmwareSimNode:
                         if name == "cmd_vel":
                             twist = Twist()
                             twist.deserialize(payload)
-                            self.model.advance(self.model_clock())
+                            # run the loops up to now first; their rpm samples go out with the next spin
+                            self.pending.extend(self.model.advance(self.model_clock()))
                             self.model.set_cmd_vel(twist.linear.x, twist.angular.z)
                     self.link.spin(clock)
                 except Exception as err:  # a malformed message never stops the device
@@ -138,7 +140,8 @@ class FirmwareSimNode:
         next_wake = time.monotonic()
         while not rospy.is_shutdown():
             with self.lock:
-                samples = self.model.advance(self.model_clock())
+                samples = self.pending + self.model.advance(self.model_clock())
+                self.pending = []
                 link_clock = time.monotonic()
                 true_left, true_right = self.model.true_rpm
                 for s in samples:
