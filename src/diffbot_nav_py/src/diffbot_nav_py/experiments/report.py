@@ -78,6 +78,16 @@ def _extent(info) -> List[float]:
     return [info.origin_x, info.origin_x + info.size_x, info.origin_y, info.origin_y + info.size_y]
 
 
+def _show_map(ax, m: OccupancyMap) -> None:
+    """Draw a map, zoomed to its known cells (a SLAM map spans gmapping's 200 m default area)."""
+    ax.imshow(_map_image(m), cmap="gray", origin="lower", extent=_extent(m.info), vmin=0, vmax=1)
+    rows, cols = np.nonzero(~m.unknown)
+    if rows.size:
+        x, y = m.info.cell_to_world(cols, rows)
+        ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
+        ax.set_ylim(y.min() - 0.5, y.max() + 0.5)
+
+
 def _map_image(m: OccupancyMap) -> np.ndarray:
     img = np.full(m.data.shape, 0.75)
     img[m.data == 0] = 1.0
@@ -100,12 +110,11 @@ def plot_mapping(run: MappingRun, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    axes[0].imshow(_map_image(run.world), cmap="gray", origin="lower", extent=_extent(run.world.info), vmin=0, vmax=1)
+    _show_map(axes[0], run.world)
     axes[0].set_title(f"world '{run.world_name}' (ground truth)")
     _plot_tracks(axes[0], [run.ground_truth] + run.estimates)
     if run.saved_map is not None:
-        axes[1].imshow(_map_image(run.saved_map), cmap="gray", origin="lower", extent=_extent(run.saved_map.info),
-                       vmin=0, vmax=1)
+        _show_map(axes[1], run.saved_map)
         axes[1].set_title("saved SLAM map")
         _plot_tracks(axes[1], [t for t in run.estimates if t.name.lower() == "slam"])
     for ax in axes:
@@ -123,7 +132,7 @@ def plot_navigation(run: NavigationRun, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 6))
-    ax.imshow(_map_image(run.nav_map), cmap="gray", origin="lower", extent=_extent(run.nav_map.info), vmin=0, vmax=1)
+    _show_map(ax, run.nav_map)
     _plot_tracks(ax, [run.ground_truth] + run.estimates)
     for goal in run.goals:
         marker = "*" if goal.status == "reached" else "x"
@@ -147,8 +156,7 @@ def plot_cloud(run: NavigationRun, path: str) -> None:
     snaps = run.cloud_snapshots[:4]
     fig, axes = plt.subplots(1, max(1, len(snaps)), figsize=(4 * max(1, len(snaps)), 4), squeeze=False)
     for ax, (t, particles) in zip(axes[0], snaps):
-        ax.imshow(_map_image(run.nav_map), cmap="gray", origin="lower", extent=_extent(run.nav_map.info),
-                  vmin=0, vmax=1)
+        _show_map(ax, run.nav_map)
         if len(particles):
             ax.plot(particles[:, 0], particles[:, 1], ".", ms=1.5, color="tab:red")
         truth = _truth_at(run.ground_truth, t)
