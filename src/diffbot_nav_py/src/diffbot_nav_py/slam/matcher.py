@@ -1,0 +1,209 @@
+"""gmapping-style scan matcher, vectorised over particles, candidate poses and beams.
+
+For each particle a *score field* and a *likelihood field* are built on a window of its map
+around the scan: for every cell, the nearest occupied cell within ``kernelSize`` cells at
+distance d gives score ``exp(-d²/sigma)`` and log-likelihood ``-d²/lsigma``; with none, score 0
+and log-likelihood ``nullLikelihood/lsigma`` (gmapping's -0.5/lsigma). Fields are sampled at the
+beam end points by bilinear interpolation, so the score is continuous in the pose. The pose is
+refined by gmapping's hill climbing: try ±lstep in x, ±lstep in y, ±astep in yaw (map frame),
+move to the best improvement, otherwise halve the steps; stop after ``iterations`` halvings
+without improvement. Everything runs for all particles at once.
+
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .maps import ParticleMaps
+
+NULL_LIKELIHOOD = -0.5
+_MOVES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
+
+
+@dataclass
+class Fields:
+    """Distance levels (N, h, w) uint8 on a window of every particle's map, plus lookup tables.
+
+    ``level[i, r, c]`` indexes ``distances2``: the squared distance [m²] from the centre of cell
+    (r, c) to the nearest occupied cell centre of particle i's map within the kernel; the last
+    level means "none". ``score_lut``/``loglik_lut`` turn levels into per-beam values; window
+    cell (0, 0) has its lower-left corner at (x0, y0).
+    """
+
+    level: np.ndarray
+    score_lut: np.ndarray
+    loglik_lut: np.ndarray
+    x0: float
+    y0: float
+    resolution: float
+
+    @property
+    def null_loglik(self) -> float:
+        return float(self.loglik_lut[-1])
+
+    def subset(self, index: np.ndarray) -> "Fields":
+        return Fields(self.level[index], self.score_lut, self.loglik_lut, self.x0, self.y0, self.resolution)
+
+    def _bilinear(self, lut: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """lut[level] bilinearly interpolated at world points x, y of shape (N, ...)."""
+        n, h, w = self.level.shape
+        u = (x - self.x0) / self.resolution - 0.5
+        v = (y - self.y0) / self.resolution - 0.5
+        c0 = np.floor(u)
+        r0 = np.floor(v)
+        fu = (u - c0).astype(np.float32)
+        fv = (v - r0).astype(np.float32)
+        c0 = c0.astype(np.int64)
+        r0 = r0.astype(np.int64)
+        inside = (c0 >= 0) & (c0 < w - 1) & (r0 >= 0) & (r0 < h - 1)
+        part = np.arange(n).reshape((n,) + (1,) * (x.ndim - 1))
+        base = np.where(inside, (part * h + r0) * w + c0, 0)
+        flat = self.level.reshape(-1)
+        f00 = lut[flat[base]]
+        f01 = lut[flat[base + 1]]
+        f10 = lut[flat[base + w]]
+        f11 = lut[flat[base + w + 1]]
+        top = f00 + (f01 - f00) * fu
+        bottom = f10 + (f11 - f10) * fu
+        value = top + (bottom - top) * fv
+        return np.where(inside, value, lut[-1])
+
+    def score_at(self, x, y) -> np.ndarray:
+        return self._bilinear(self.score_lut, x, y)
+
+    def loglik_at(self, x, y) -> np.ndarray:
+        return self._bilinear(self.loglik_lut, x, y)
+
+
+def _kernel_groups(k: int):
+    """Offsets (dr, dc) of a round kernel of radius k cells, grouped by squared distance."""
+    groups = {}
+    for dr in range(-k, k + 1):
+        for dc in range(-k, k + 1):
+            d2 = dr * dr + dc * dc
+            if d2 <= (k + 0.5) ** 2:
+                groups.setdefault(d2, []).append((dr, dc))
+    return groups
+
+
+def _levels(occ: np.ndarray, k: int):
+    """(levels uint8 (N, h, w), squared distances in cells) of the nearest occupied cell within k."""
+    n, h, w = occ.shape
+    groups = _kernel_groups(k)
+    dist2 = sorted(groups)
+    level = np.full((n, h, w), len(dist2), dtype=np.uint8)
+    unset = np.ones((n, h, w), dtype=bool)
+    for lev, d2 in enumerate(dist2):
+        near = np.zeros((n, h, w), dtype=bool)
+        for dr, dc in groups[d2]:
+            # window cell (r, c) looks at occ[r + dr, c + dc]
+            src = occ[:, max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)]
+            dst = near[:, max(-dr, 0):h + min(-dr, 0), max(-dc, 0):w + min(-dc, 0)]
+            np.logical_or(dst, src, out=dst)
+        near &= unset
+        level[near] = lev
+        unset &= ~near
+    return level, np.array(dist2, dtype=np.float64)
+
+
+def build_fields(maps: ParticleMaps, occ_thresh: float, kernel_size: int, sigma: float, lsigma: float,
+                 bounds) -> Fields:
+    """Fields of every particle's map on the window ``bounds`` = (xmin, ymin, xmax, ymax) [m].
+
+    Cost: one boolean OR per kernel offset over the (N, h, w) window.
+    """
+    info = maps.info
+    res = info.resolution
+    (c_lo, c_hi), (r_lo, r_hi) = info.world_to_cell([bounds[0], bounds[2]], [bounds[1], bounds[3]])
+    c_lo, r_lo = max(int(c_lo), 0), max(int(r_lo), 0)
+    c_hi, r_hi = min(int(c_hi) + 1, info.width), min(int(r_hi) + 1, info.height)
+    if c_hi - c_lo < 2 or r_hi - r_lo < 2:
+        c_lo, r_lo, c_hi, r_hi = 0, 0, info.width, info.height
+    occ = maps.occupied(occ_thresh, slice(r_lo, r_hi), slice(c_lo, c_hi))
+    if occ.shape[1] < 2 or occ.shape[2] < 2:
+        occ = np.zeros((occ.shape[0], 2, 2), dtype=bool)
+    level, d2 = _levels(occ, kernel_size)
+    d2m = d2 * res * res
+    score_lut = np.append(np.exp(-d2m / sigma), 0.0).astype(np.float32)
+    loglik_lut = np.append(-d2m / lsigma, NULL_LIKELIHOOD / lsigma).astype(np.float32)
+    return Fields(level, score_lut, loglik_lut, info.origin_x + c_lo * res, info.origin_y + r_lo * res, res)
+
+
+def _transform(poses: np.ndarray, points: np.ndarray):
+    """World x, y of base-frame points (B, 2) for poses (..., 3): arrays (..., B)."""
+    c = np.cos(poses[..., 2:3])
+    s = np.sin(poses[..., 2:3])
+    x = poses[..., 0:1] + c * points[:, 0] - s * points[:, 1]
+    y = poses[..., 1:2] + s * points[:, 0] + c * points[:, 1]
+    return x, y
+
+
+def score(fields: Fields, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Sum of per-beam scores; poses (N, 3) -> (N,) or (N, K, 3) -> (N, K)."""
+    x, y = _transform(poses, points)
+    return fields.score_at(x, y).sum(axis=-1, dtype=np.float64)
+
+
+def log_likelihood(fields: Fields, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Sum of per-beam log-likelihoods for poses (N, 3) -> (N,)."""
+    x, y = _transform(poses, points)
+    return fields.loglik_at(x, y).sum(axis=-1, dtype=np.float64)
+
+
+def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: float, astep: float,
+               iterations: int, max_steps: int = 200):
+    """gmapping's ScanMatcher::optimize for all particles; returns (poses (N, 3), scores (N,))."""
+    poses = np.array(poses, dtype=float)
+    n = len(poses)
+    current = score(fields, poses, points)
+    best = np.full(n, -np.inf)
+    ldelta = np.full(n, float(lstep))
+    adelta = np.full(n, float(astep))
+    refinement = np.zeros(n, dtype=int)
+    active = np.ones(n, dtype=bool)
+    for _ in range(max_steps):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        refine = best[idx] >= current[idx]
+        refinement[idx] += refine
+        ldelta[idx] = np.where(refine, ldelta[idx] * 0.5, ldelta[idx])
+        adelta[idx] = np.where(refine, adelta[idx] * 0.5, adelta[idx])
+        best[idx] = current[idx]
+        step = np.stack([ldelta[idx], ldelta[idx], adelta[idx]], axis=1)       # (n, 3)
+        cand = poses[idx, None, :] + _MOVES[None, :, :] * step[:, None, :]     # (n, 6, 3)
+        sub = fields.subset(idx) if idx.size < n else fields
+        s = score(sub, cand, points)
+        k = np.argmax(s, axis=1)
+        s_best = s[np.arange(idx.size), k]
+        better = s_best > current[idx]
+        moved = idx[better]
+        poses[moved] = cand[better, k[better]]
+        current[moved] = s_best[better]
+        active[idx] = (current[idx] > best[idx]) | (refinement[idx] < iterations)
+    poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    return poses, current
+
+
+def scan_window(poses: np.ndarray, points: np.ndarray, margin: float):
+    """(xmin, ymin, xmax, ymax) covering the end points of every pose plus ``margin`` [m]."""
+    x, y = _transform(np.asarray(poses, float), points)
+    return (float(x.min()) - margin, float(y.min()) - margin, float(x.max()) + margin,
+            float(y.max()) + margin)
+
+
+def match(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh: float, kernel_size: int,
+          sigma: float, lsigma: float, lstep: float, astep: float, iterations: int, margin: float = 1.0):
+    """Scan-match every particle against its own map.
+
+    Returns (matched poses (N, 3), scores (N,), log-likelihoods at the matched poses (N,)).
+    """
+    poses = np.asarray(poses, dtype=float)
+    if len(points) == 0:
+        return poses.copy(), np.zeros(len(poses)), np.zeros(len(poses))
+    bounds = scan_window(poses, points, margin)
+    fields = build_fields(maps, occ_thresh, kernel_size, sigma, lsigma, bounds)
+    poses, scores = hill_climb(fields, poses, points, lstep, astep, iterations)
+    return poses, scores, log_likelihood(fields, poses, points)
