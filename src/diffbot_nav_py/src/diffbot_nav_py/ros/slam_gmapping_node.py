@@ -1,0 +1,221 @@
+"""``slam_gmapping``: drop-in for gmapping's slam_gmapping node (navstack.md §4).
+
+Subscribes ``scan`` (sensor_msgs/LaserScan) and tf (odom_frame → base_frame at each scan stamp,
+base_frame → the scan's frame); publishes latched ``map`` (nav_msgs/OccupancyGrid) and
+``map_metadata``, latched ``~entropy`` (std_msgs/Float64, when > 0), serves ``dynamic_map``
+(nav_msgs/GetMap) and broadcasts tf ``map_frame → odom_frame`` every
+``transform_publish_period`` stamped now + ``tf_delay`` (like upstream). Private parameters are
+gmapping's (see :class:`diffbot_nav_py.slam.config.GmappingConfig`).
+
+Robustness beyond upstream: scans with another beam count or field of view are used (the beam
+angles are recomputed), a laser mounted rotated or upside down is handled through its full tf
+rotation, a tilted laser is used with a warning instead of refused, scans whose tf is late wait
+up to 0.5 s for it and are then dropped with a throttled warning, scans older than the last
+processed one are dropped, and a clock jump backwards (a bag restarted) restarts the map.
+"""
+from __future__ import annotations
+
+import threading
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+from nav_msgs.srv import GetMap, GetMapResponse
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Float64
+
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.ros import load_config
+
+from ..conversions import occupancy_map_to_msg, strip_frame
+from ..slam.config import GmappingConfig
+from ..slam.rbpf import GridSlam
+from ..slam.scan import LaserGeometry, Scan, laser_geometry
+
+NODE = "slam_gmapping"
+TF_WAIT = 0.5          # s a scan waits for its odometry transform (upstream: tf MessageFilter)
+TILT_WARN = 0.05       # rad of laser tilt above which the scan plane is reported as not level
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
+             tf2_ros.TransformException)
+
+
+class SlamGmappingNode:
+    def __init__(self) -> None:
+        self.config: GmappingConfig = load_config(GmappingConfig, NODE)
+        self.lock = threading.Lock()
+        self.slam = GridSlam(self.config)
+        self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
+        self.map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+        self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
+        self.entropy_pub = rospy.Publisher("~entropy", Float64, queue_size=1, latch=True)
+        self.map_msg: Optional[OccupancyGrid] = None
+        self.map_to_odom = np.zeros(3)
+        self.geometries: Dict[Tuple, LaserGeometry] = {}
+        self.laser_poses: Dict[str, Tuple] = {}
+        self.scan_count = 0
+        self.last_stamp: Optional[rospy.Time] = None
+        self.last_map_stamp: Optional[rospy.Time] = None
+        self.map_thread: Optional[threading.Thread] = None
+        self.last_tf_stamp: Optional[rospy.Time] = None
+        rospy.Service("dynamic_map", GetMap, self.on_dynamic_map)
+        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=5)
+        if self.config.transform_publish_period > 0:
+            self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
+                                        self.publish_transform)
+
+    # tf ------------------------------------------------------------------------------------
+    def _laser_pose(self, frame: str, stamp: rospy.Time):
+        """(translation, quaternion) of the laser in base_frame, looked up once per frame."""
+        if frame in self.laser_poses:
+            return self.laser_poses[frame]
+        base = self.config.base_frame
+        try:
+            t = self.tf_buffer.lookup_transform(base, frame, stamp, rospy.Duration(TF_WAIT))
+        except TF_ERRORS:
+            t = self.tf_buffer.lookup_transform(base, frame, rospy.Time(0))   # latest; raises if none
+        tr, q = t.transform.translation, t.transform.rotation
+        pose = ((tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w))
+        self.laser_poses[frame] = pose
+        rospy.loginfo("%s: laser frame '%s' at (%.3f, %.3f, %.3f) in '%s'", NODE, frame, tr.x, tr.y, tr.z, base)
+        return pose
+
+    def _geometry(self, msg: LaserScan, frame: str) -> LaserGeometry:
+        key = (frame, msg.angle_min, msg.angle_increment, len(msg.ranges))
+        geometry = self.geometries.get(key)
+        if geometry is None:
+            translation, quaternion = self._laser_pose(frame, msg.header.stamp)
+            geometry = laser_geometry(translation, quaternion, msg.angle_min, msg.angle_increment,
+                                      len(msg.ranges))
+            if geometry.tilt > TILT_WARN:
+                rospy.logwarn("%s: laser '%s' is tilted by %.1f deg; its beams are projected on the "
+                              "ground plane (upstream gmapping refuses a laser that is not level)",
+                              NODE, frame, np.degrees(geometry.tilt))
+            if geometry.upside_down:
+                rospy.loginfo("%s: laser '%s' is mounted upside down", NODE, frame)
+            if len(self.geometries) > 16:
+                self.geometries.clear()
+            self.geometries[key] = geometry
+        return geometry
+
+    def _odom_pose(self, stamp: rospy.Time) -> np.ndarray:
+        t = self.tf_buffer.lookup_transform(self.config.odom_frame, self.config.base_frame, stamp,
+                                            rospy.Duration(TF_WAIT))
+        tr = t.transform.translation
+        return np.array([tr.x, tr.y, quaternion_to_yaw(t.transform.rotation)])
+
+    # scans ---------------------------------------------------------------------------------
+    def _reset(self) -> None:
+        self.slam = GridSlam(self.config)
+        self.tf_buffer.clear()
+        self.laser_poses.clear()
+        self.geometries.clear()
+        self.last_stamp = self.last_map_stamp = None
+        self.map_to_odom = np.zeros(3)
+
+    def on_scan(self, msg: LaserScan) -> None:
+        self.scan_count += 1
+        if (self.scan_count - 1) % self.config.throttle_scans:
+            return
+        frame = strip_frame(msg.header.frame_id)
+        if not frame:
+            rospy.logwarn_throttle(5.0, "%s: scan without frame_id ignored", NODE)
+            return
+        n = len(msg.ranges)
+        if n == 0 or not all(np.isfinite([msg.angle_min, msg.angle_increment])) or \
+                (n > 1 and msg.angle_increment == 0.0):
+            rospy.logwarn_throttle(5.0, "%s: malformed scan ignored (%d ranges, angle_min %r, increment %r)",
+                                   NODE, n, msg.angle_min, msg.angle_increment)
+            return
+        stamp = msg.header.stamp
+        # only this callback touches the filter's inputs; the lock guards what other threads read
+        if self.last_stamp is not None and stamp < self.last_stamp:
+            if (self.last_stamp - stamp).to_sec() > 1.0:
+                rospy.logwarn("%s: time jumped back by %.1f s (bag restarted?); starting a new map",
+                              NODE, (self.last_stamp - stamp).to_sec())
+                with self.lock:
+                    self._reset()
+            else:
+                rospy.logwarn_throttle(5.0, "%s: scan older than the last one processed ignored", NODE)
+                return
+        try:
+            geometry = self._geometry(msg, frame)
+            odom = self._odom_pose(stamp)
+        except TF_ERRORS as err:
+            rospy.logwarn_throttle(5.0, "%s: no transform for the scan at %.3f, dropped: %s",
+                                   NODE, stamp.to_sec(), err)
+            return
+        except ValueError as err:
+            rospy.logwarn_throttle(5.0, "%s: bad laser transform: %s", NODE, err)
+            return
+        scan = Scan.from_geometry(geometry, np.asarray(msg.ranges, dtype=float), stamp.to_sec())
+        with self.lock:
+            try:
+                processed = self.slam.process(scan, odom, float(msg.range_min), float(msg.range_max))
+            except ValueError as err:
+                rospy.logwarn_throttle(5.0, "%s: scan not used: %s", NODE, err)
+                return
+            self.last_stamp = stamp
+            if not processed:
+                return
+            self.map_to_odom = self.slam.map_to_odom()
+            entropy = self.slam.entropy
+            rospy.logdebug("%s: update %d, Neff %.1f, entropy %.3f", NODE, self.slam.updates,
+                           self.slam.neff, entropy)
+            publish_map = (self.last_map_stamp is None
+                           or (stamp - self.last_map_stamp).to_sec() > self.config.map_update_interval)
+            occupancy_map = self.slam.occupancy_map() if publish_map else None
+            if publish_map:
+                self.last_map_stamp = stamp
+        if entropy > 0.0:
+            self.entropy_pub.publish(Float64(entropy))
+        if occupancy_map is not None and (self.map_thread is None or not self.map_thread.is_alive()):
+            # the message conversion of a large map takes a while: not in the scan callback
+            self.map_thread = threading.Thread(target=self.publish_map, args=(occupancy_map,), daemon=True)
+            self.map_thread.start()
+
+    # outputs -------------------------------------------------------------------------------
+    def publish_map(self, occupancy_map) -> None:
+        msg = occupancy_map_to_msg(occupancy_map, self.config.map_frame, rospy.Time.now())
+        with self.lock:
+            self.map_msg = msg
+        self.meta_pub.publish(msg.info)
+        self.map_pub.publish(msg)
+        rospy.logdebug("%s: published a %d x %d map", NODE, msg.info.width, msg.info.height)
+
+    def publish_transform(self, _event=None) -> None:
+        now = rospy.Time.now()
+        if now.is_zero():
+            return     # sim time not running yet
+        stamp = now + rospy.Duration(self.config.effective_tf_delay)
+        if self.last_tf_stamp is not None and stamp <= self.last_tf_stamp:
+            if (self.last_tf_stamp - stamp).to_sec() < 1.0:
+                return     # the (sim) clock has not advanced: tf2 would reject a repeated stamp
+        self.last_tf_stamp = stamp
+        with self.lock:
+            x, y, yaw = self.map_to_odom
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.header.frame_id = self.config.map_frame
+        t.child_frame_id = self.config.odom_frame
+        t.transform.translation.x = float(x)
+        t.transform.translation.y = float(y)
+        t.transform.rotation = yaw_to_quaternion(float(yaw))
+        self.tf_broadcaster.sendTransform(t)
+
+    def on_dynamic_map(self, _req) -> GetMapResponse:
+        with self.lock:
+            msg = self.map_msg
+        if msg is None:
+            raise rospy.ServiceException("slam_gmapping has no map yet")
+        return GetMapResponse(map=msg)
+
+
+def main() -> None:
+    rospy.init_node(NODE)
+    SlamGmappingNode()
+    rospy.spin()
