@@ -1,7 +1,7 @@
 # slam_gmapping parameters (diffbot_nav_py/slam_gmapping, drop-in for gmapping's slam_gmapping).
 # The thesis (§1.3.4) runs gmapping with its defaults and gives no values of its own, so every
-# value here is upstream's runtime default (navstack.md §4); they are listed so they can be tuned
-# in one place. Only the frames are this robot's.
+# gmapping value here is upstream's runtime default (navstack.md §4), listed to be tuned in one
+# place. Beyond upstream, one extension is switched on for this robot: priorWeight (below).
 base_frame: base_link
 odom_frame: odom
 map_frame: map
@@ -25,6 +25,10 @@ lsigma: 0.075
 ogain: 3.0
 lskip: 0
 minimumScore: 0.0
+# Extension (node default 0 = upstream): pull the scan match towards the odometry pose. The
+# Kinect's 57° view often holds a single wall, along which gmapping's matcher slides; with 1.0
+# the synthetic narrow-view loop stays at 0.18 m RMSE instead of drifting by metres (docs/slam.md).
+priorWeight: 1.0
 
 # motion model
 srr: 0.1

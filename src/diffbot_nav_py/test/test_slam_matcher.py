@@ -37,9 +37,10 @@ OFFSETS = np.array([[0.0, 0.0, 0.0], [0.08, 0.0, 0.0], [0.0, -0.08, 0.0], [0.0, 
                     [0.06, 0.05, -0.04], [-0.07, 0.06, 0.03]])
 
 
+@pytest.mark.parametrize("prior", [None, (1.0, 0.1, 0.1)])
 @pytest.mark.parametrize("beams,fov", [(180, 2 * np.pi), (360, np.pi), (640, np.radians(57)),
                                        (60, np.radians(57))])
-def test_hill_climb_recovers_known_offsets(beams, fov):
+def test_hill_climb_recovers_known_offsets(beams, fov, prior):
     world, maps = _world_maps(len(OFFSETS))
     # the narrow (Kinect) views look into a corner with a pillar: a single wall would leave the
     # offset along it unobservable
@@ -47,7 +48,7 @@ def test_hill_climb_recovers_known_offsets(beams, fov):
     angles = np.linspace(-fov / 2, fov / 2, beams, endpoint=fov < 2 * np.pi)
     points = _points(world, truth, angles)
     start = truth + OFFSETS
-    matched, scores, loglik = match(maps, start, points, 0.25, 1, 0.05, 0.075, 0.05, 0.05, 5)
+    matched, scores, loglik = match(maps, start, points, 0.25, 1, 0.05, 0.075, 0.05, 0.05, 5, prior=prior)
     err_xy = np.hypot(*(matched[:, :2] - truth[:2]).T)
     err_yaw = np.abs(matched[:, 2] - truth[2])
     assert err_xy.max() < 0.05, err_xy          # within one cell
@@ -79,3 +80,17 @@ def test_hill_climb_leaves_the_pose_when_nothing_matches():
     matched, scores = hill_climb(fields, start, points, 0.05, 0.05, 5)
     np.testing.assert_allclose(matched, start)
     assert np.all(scores == 0)
+
+
+def test_prior_keeps_the_climb_from_sliding_along_a_single_wall():
+    """A view of one straight wall says nothing about the position along it: with the prior the
+    matcher corrects the distance to the wall and leaves the along-wall position alone."""
+    world, maps = _world_maps(1)
+    truth = np.array([3.0, 6.9, np.pi / 2])           # facing the top wall (y = 8) from 1.1 m
+    angles = np.linspace(-0.35, 0.35, 80)
+    points = _points(world, truth, angles)
+    start = truth + np.array([[0.04, -0.06, 0.0]])
+    fields = build_fields(maps, 0.25, 1, 0.05, 0.075, (0, 4, 6, 8.5))
+    with_prior, _ = hill_climb(fields, start, points, 0.05, 0.05, 5, prior=(1.0, 0.05, 0.05))
+    assert abs(with_prior[0, 1] - truth[1]) < 0.03          # distance to the wall corrected
+    assert abs(with_prior[0, 0] - start[0, 0]) < 0.02       # no slide along it

@@ -80,3 +80,33 @@ def test_map_grows_beyond_initial_bounds_and_map_to_odom_is_consistent():
     assert score.precision >= 0.9 and score.recall >= 0.9, score
     # odometry = truth here: the best particle sits at the truth and map->odom is ~identity
     np.testing.assert_allclose(slam.map_to_odom(), [0, 0, 0], atol=0.06)
+
+
+def test_kinect_narrow_field_of_view_with_matcher_prior():
+    """57° and 160 beams to 5 m (the Kinect's fake laser): many views hold one wall only, where
+    gmapping's matcher slides along the wall; with the odometry prior (priorWeight) it does not."""
+    fov = np.radians(57)
+    geometry = laser_geometry((0.1, 0.0, 0.3), (0, 0, 0, 1), -fov / 2, fov / 159, 160)
+    world = room_world()
+    truth = loop_trajectory(0.08, 0.16)
+    rng = np.random.default_rng(1)
+    odom = noisy_odometry(truth, 0.02, 0.02, rng, drift=0.01)
+    ranges = simulate_scans(world, truth, geometry.angles, 5.0, (geometry.x, geometry.y), noise=0.01, rng=rng)
+    results = {}
+    for weight in (0.0, 1.0):
+        cfg = GmappingConfig(particles=20, seed=3, linearUpdate=0.5, angularUpdate=0.3, priorWeight=weight,
+                             xmin=-2, ymin=-2, xmax=14, ymax=10)
+        slam = GridSlam(cfg)
+        for k in range(len(truth)):
+            slam.process(Scan.from_geometry(geometry, ranges[k], stamp=k * 0.2), odom[k], 0.05, 5.0)
+        stamps, poses = slam.trajectory()
+        idx = np.round(stamps / 0.2).astype(int)
+        results[weight] = (rmse(np.hypot(*(poses[:, :2] - truth[idx, :2]).T)),
+                           rmse(np.hypot(*(odom[idx, :2] - truth[idx, :2]).T)), slam.occupancy_map())
+    with_prior, odom_rmse, grid = results[1.0]
+    assert odom_rmse > 0.5
+    # measured: 0.18 m with the prior, over 2 m without (the upstream matcher)
+    assert with_prior < 0.3 and with_prior < 0.5 * results[0.0][0], (with_prior, results[0.0][0])
+    score = map_precision_recall(grid.data == 100, grid.info, world.occupied, world.info, 2.0,
+                                 observed=grid.data >= 0)
+    assert score.precision >= 0.7 and score.recall >= 0.8, score   # measured 0.81 / 0.91

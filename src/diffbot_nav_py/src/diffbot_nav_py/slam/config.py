@@ -57,8 +57,10 @@ class GmappingConfig:
     llsamplestep: float = 0.01
     lasamplerange: float = 0.005
     lasamplestep: float = 0.005
-    # extension: RNG seed for the particle noise; < 0 seeds from the OS (upstream uses time)
-    seed: int = -1
+    # extensions (defaults = upstream behaviour)
+    seed: int = -1                        # RNG seed of the particle noise; < 0 from the OS
+    priorWeight: float = 0.0              # scan matcher's pull towards the odometry pose, in
+    #                                       beams per (deviation / motion-noise std)^2 / 2; 0: off
 
     def __post_init__(self) -> None:
         def need(ok: bool, name: str, what: str) -> None:
@@ -76,6 +78,7 @@ class GmappingConfig:
         need(self.ogain > 0, "ogain", "> 0")
         need(self.lskip >= 0, "lskip", ">= 0")
         need(self.minimumScore >= 0, "minimumScore", ">= 0")
+        need(self.priorWeight >= 0, "priorWeight", ">= 0")
         for name in ("srr", "srt", "str", "stt"):
             need(getattr(self, name) >= 0, name, ">= 0")
         need(self.linearUpdate >= 0, "linearUpdate", ">= 0")

@@ -152,10 +152,25 @@ def log_likelihood(fields: Fields, poses: np.ndarray, points: np.ndarray) -> np.
     return fields.loglik_at(x, y).sum(axis=-1, dtype=np.float64)
 
 
+def _prior_cost(cand: np.ndarray, start: np.ndarray, prior) -> np.ndarray:
+    """0.5·weight·(|Δxy|²/σ_xy² + Δyaw²/σ_yaw²) of candidate poses against their start poses."""
+    weight, sigma_xy, sigma_yaw = prior
+    d = cand - start
+    dyaw = (d[..., 2] + np.pi) % (2 * np.pi) - np.pi
+    return 0.5 * weight * ((d[..., 0] ** 2 + d[..., 1] ** 2) / sigma_xy ** 2 + dyaw ** 2 / sigma_yaw ** 2)
+
+
 def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: float, astep: float,
-               iterations: int, max_steps: int = 200):
-    """gmapping's ScanMatcher::optimize for all particles; returns (poses (N, 3), scores (N,))."""
+               iterations: int, max_steps: int = 200, prior=None):
+    """gmapping's ScanMatcher::optimize for all particles; returns (poses (N, 3), scores (N,)).
+
+    ``prior`` = (weight, sigma_xy [m], sigma_yaw [rad]) (an extension; None = upstream): the
+    climb maximises score − 0.5·weight·(|Δxy|²/σ_xy² + Δyaw²/σ_yaw²), Δ = the move from the start
+    pose, so it no longer slides along a wall or a corridor for a fraction of a beam. The
+    returned scores are the plain scores at the returned poses.
+    """
     poses = np.array(poses, dtype=float)
+    start = poses.copy()
     n = len(poses)
     current = score(fields, poses, points)
     best = np.full(n, -np.inf)
@@ -176,6 +191,8 @@ def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: flo
         cand = poses[idx, None, :] + _MOVES[None, :, :] * step[:, None, :]     # (n, 6, 3)
         sub = fields.subset(idx) if idx.size < n else fields
         s = score(sub, cand, points)
+        if prior is not None:
+            s = s - _prior_cost(cand, start[idx, None, :], prior)
         k = np.argmax(s, axis=1)
         s_best = s[np.arange(idx.size), k]
         better = s_best > current[idx]
@@ -184,6 +201,8 @@ def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: flo
         current[moved] = s_best[better]
         active[idx] = (current[idx] > best[idx]) | (refinement[idx] < iterations)
     poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    if prior is not None:
+        current = score(fields, poses, points)
     return poses, current
 
 
@@ -195,8 +214,9 @@ def scan_window(poses: np.ndarray, points: np.ndarray, margin: float):
 
 
 def match(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh: float, kernel_size: int,
-          sigma: float, lsigma: float, lstep: float, astep: float, iterations: int, margin: float = 1.0):
-    """Scan-match every particle against its own map.
+          sigma: float, lsigma: float, lstep: float, astep: float, iterations: int, margin: float = 1.0,
+          prior=None):
+    """Scan-match every particle against its own map (``prior``: see :func:`hill_climb`).
 
     Returns (matched poses (N, 3), scores (N,), log-likelihoods at the matched poses (N,)).
     """
@@ -205,5 +225,5 @@ def match(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh:
         return poses.copy(), np.zeros(len(poses)), np.zeros(len(poses))
     bounds = scan_window(poses, points, margin)
     fields = build_fields(maps, occ_thresh, kernel_size, sigma, lsigma, bounds)
-    poses, scores = hill_climb(fields, poses, points, lstep, astep, iterations)
+    poses, scores = hill_climb(fields, poses, points, lstep, astep, iterations, prior=prior)
     return poses, scores, log_likelihood(fields, poses, points)

@@ -33,6 +33,9 @@ from .scan import Scan, prepare_scan
 
 log = logging.getLogger(__name__)
 
+MIN_PRIOR_XY = 0.02    # m, floor of the matcher prior's width (priorWeight > 0)
+MIN_PRIOR_YAW = 0.01   # rad
+
 
 @dataclass
 class _Step:
@@ -132,9 +135,15 @@ class GridSlam:
         parents = np.arange(cfg.particles)
         if self.updates > 0:
             points = prepared.hit_points[::cfg.lskip + 1]
+            prior = None
+            if cfg.priorWeight > 0:
+                # width of the pull: the motion model's noise over the motion since the last update
+                sigma_xy = cfg.srr * self.linear_distance + cfg.srt * self.angular_distance + MIN_PRIOR_XY
+                sigma_yaw = cfg.stt * self.angular_distance + cfg.str * self.linear_distance + MIN_PRIOR_YAW
+                prior = (cfg.priorWeight, sigma_xy, sigma_yaw)
             matched, scores, loglik = match(
                 self.maps, self.poses, points, cfg.occ_thresh, cfg.kernelSize, cfg.sigma, cfg.lsigma,
-                cfg.lstep, cfg.astep, cfg.iterations)
+                cfg.lstep, cfg.astep, cfg.iterations, prior=prior)
             good = scores > cfg.minimumScore
             if not good.all():
                 log.debug("scan match score below minimumScore for %d particles", int((~good).sum()))
