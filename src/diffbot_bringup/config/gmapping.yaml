@@ -25,10 +25,12 @@ lsigma: 0.075
 ogain: 3.0
 lskip: 0
 minimumScore: 0.0
-# Extension (node default 0 = upstream): pull the scan match towards the odometry pose. The
-# Kinect's 57° view often holds a single wall, along which gmapping's matcher slides; with 1.0
-# the synthetic narrow-view loop stays at 0.18 m RMSE instead of drifting by metres (docs/slam.md).
+# Extension (node default 0 = upstream): pull the scan match towards each particle's odometry
+# prediction and reject matches that move it more than priorGate motion-noise stds. The Kinect's
+# 57° view often holds a single wall, along which gmapping's matcher slides into mapped cells;
+# with these the simulated Kinect tours drift far less (docs/slam.md, "Kinect").
 priorWeight: 1.0
+priorGate: 3.0
 
 # motion model
 srr: 0.1
@@ -36,7 +38,9 @@ srt: 0.2
 str: 0.1
 stt: 0.2
 
-# update gating and particles
+# update gating and particles. For the Kinect, linearUpdate 0.5 / angularUpdate 0.25 (more
+# overlap between the narrow views) halved the trajectory error in the simulated tours
+# (docs/slam.md); upstream's values are kept here.
 linearUpdate: 1.0
 angularUpdate: 0.5
 temporalUpdate: -1.0

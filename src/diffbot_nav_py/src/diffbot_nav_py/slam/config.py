@@ -61,6 +61,8 @@ class GmappingConfig:
     seed: int = -1                        # RNG seed of the particle noise; < 0 from the OS
     priorWeight: float = 0.0              # scan matcher's pull towards the odometry pose, in
     #                                       beams per (deviation / motion-noise std)^2 / 2; 0: off
+    priorGate: float = 3.0                # with priorWeight > 0: a match moving a particle more than
+    #                                       this many motion-noise stds is rejected; 0: no gate
 
     def __post_init__(self) -> None:
         def need(ok: bool, name: str, what: str) -> None:
@@ -79,6 +81,7 @@ class GmappingConfig:
         need(self.lskip >= 0, "lskip", ">= 0")
         need(self.minimumScore >= 0, "minimumScore", ">= 0")
         need(self.priorWeight >= 0, "priorWeight", ">= 0")
+        need(self.priorGate >= 0, "priorGate", ">= 0")
         for name in ("srr", "srt", "str", "stt"):
             need(getattr(self, name) >= 0, name, ">= 0")
         need(self.linearUpdate >= 0, "linearUpdate", ">= 0")

@@ -164,15 +164,20 @@ def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: flo
                iterations: int, max_steps: int = 200, prior=None):
     """gmapping's ScanMatcher::optimize for all particles; returns (poses (N, 3), scores (N,)).
 
-    ``prior`` = (weight, sigma_xy [m], sigma_yaw [rad]) (an extension; None = upstream): the
-    climb maximises score − 0.5·weight·(|Δxy|²/σ_xy² + Δyaw²/σ_yaw²), Δ = the move from the start
-    pose, so it no longer slides along a wall or a corridor for a fraction of a beam. The
-    returned scores are the plain scores at the returned poses.
+    ``prior`` = (weight, sigma_xy [m], sigma_yaw [rad][, centres (N, 3)]) (an extension; None =
+    upstream): the climb maximises score − 0.5·weight·(|Δxy|²/σ_xy² + Δyaw²/σ_yaw²), Δ = the
+    offset from the centre (default: the start pose), so it no longer slides along a wall or a
+    corridor for a fraction of a beam. The returned scores are the plain scores at the poses.
     """
     poses = np.array(poses, dtype=float)
     start = poses.copy()
+    if prior is not None and len(prior) > 3:
+        start = np.asarray(prior[3], dtype=float)
+        prior = prior[:3]
     n = len(poses)
     current = score(fields, poses, points)
+    if prior is not None:
+        current = current - _prior_cost(poses, start, prior)
     best = np.full(n, -np.inf)
     ldelta = np.full(n, float(lstep))
     adelta = np.full(n, float(astep))

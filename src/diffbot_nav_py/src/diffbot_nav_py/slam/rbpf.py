@@ -140,11 +140,21 @@ class GridSlam:
                 # width of the pull: the motion model's noise over the motion since the last update
                 sigma_xy = cfg.srr * self.linear_distance + cfg.srt * self.angular_distance + MIN_PRIOR_XY
                 sigma_yaw = cfg.stt * self.angular_distance + cfg.str * self.linear_distance + MIN_PRIOR_YAW
-                prior = (cfg.priorWeight, sigma_xy, sigma_yaw)
+                # centred on each particle's odometry prediction (its pose at the last update moved
+                # by the odometry since), not on the noise-sampled pose: where the scan says
+                # nothing (along a wall) the particle stays where the odometry puts it
+                predicted = compose(self.history[-1].poses, relative(self.odom_at_update, odom))
+                prior = (cfg.priorWeight, sigma_xy, sigma_yaw, predicted)
             matched, scores, loglik = match(
                 self.maps, self.poses, points, cfg.occ_thresh, cfg.kernelSize, cfg.sigma, cfg.lsigma,
                 cfg.lstep, cfg.astep, cfg.iterations, prior=prior)
             good = scores > cfg.minimumScore
+            if prior is not None and cfg.priorGate > 0:
+                # a correction beyond priorGate motion-noise stds is a slide, not a fix: keep odometry
+                d = matched - predicted
+                dyaw = (d[:, 2] + np.pi) % (2 * np.pi) - np.pi
+                good &= ((np.hypot(d[:, 0], d[:, 1]) <= cfg.priorGate * sigma_xy)
+                         & (np.abs(dyaw) <= cfg.priorGate * sigma_yaw))
             if not good.all():
                 log.debug("scan match score below minimumScore for %d particles", int((~good).sum()))
             self.poses = np.where(good[:, None], matched, self.poses)
