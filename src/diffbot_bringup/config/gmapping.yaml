@@ -41,8 +41,8 @@ stt: 0.2
 # update gating and particles. For the Kinect, linearUpdate 0.5 / angularUpdate 0.25 (more
 # overlap between the narrow views) halved the trajectory error in the simulated tours
 # (docs/slam.md); upstream's values are kept here.
-linearUpdate: 1.0
-angularUpdate: 0.5
+linearUpdate: 0.5
+angularUpdate: 0.25
 temporalUpdate: -1.0
 resampleThreshold: 0.5
 particles: 30
