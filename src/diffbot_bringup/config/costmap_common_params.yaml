@@ -5,7 +5,8 @@ footprint: [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 obstacle_range: 1.5
 raytrace_range: 3.0
 observation_sources: scan
-scan: {data_type: LaserScan, topic: scan, marking: true, clearing: true, min_obstacle_height: 0.1}
+scan: {data_type: LaserScan, topic: scan, marking: true, clearing: true, min_obstacle_height: 0.1,
+       inf_is_valid: true}   # +Inf = nothing within range: clears (depthimage_to_laserscan use_inf)
 map_type: costmap
 # not in the thesis: costmap_2d's defaults, written out (inflation follows SPEC §5:
 # cost = 252·exp(-cost_scaling_factor·(d - inscribed_radius)))

@@ -49,10 +49,13 @@ particles: 30
 
 # map: initial bounds (the map grows beyond them), resolution, occupancy threshold.
 # A smaller area makes each map message smaller (4000 x 4000 cells at these defaults).
-xmin: -100.0
-ymin: -100.0
-xmax: 100.0
-ymax: 100.0
+# initial map area: upstream's 200 x 200 m (4000 x 4000 cells) made move_base's global
+# costmap on the saved map too slow to plan; 20 x 20 m here, and the map grows when the robot
+# goes beyond it
+xmin: -10.0
+ymin: -10.0
+xmax: 10.0
+ymax: 10.0
 delta: 0.05
 occ_thresh: 0.25
 

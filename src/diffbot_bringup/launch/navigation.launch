@@ -8,6 +8,8 @@
   <arg name="map" default="$(dirname)/../../../maps/$(arg world).yaml" doc="map_server yaml to navigate on"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the Arduino (real robot)"/>
   <arg name="rviz" default="false" doc="start RViz (view_navigation.launch)"/>
+  <arg name="safety" default="true"
+       doc="velocity_smoother + collision_monitor between move_base and the base (docs/safety.md)"/>
 
   <include if="$(arg sim)" file="$(find diffbot_bringup)/launch/sim.launch">
     <arg name="world" value="$(arg world)"/>
@@ -20,7 +22,10 @@
 
   <include file="$(find diffbot_bringup)/launch/amcl.launch"/>
 
+  <!-- with the safety layer: move_base -> cmd_vel_nav -> velocity_smoother -> cmd_vel_smoothed
+       -> collision_monitor -> cmd_vel (the base) -->
   <node pkg="diffbot_nav_py" type="move_base" name="move_base" output="screen">
+    <remap if="$(arg safety)" from="cmd_vel" to="cmd_vel_nav"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/move_base.yaml"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/costmap_common_params.yaml" ns="global_costmap"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/costmap_common_params.yaml" ns="local_costmap"/>
@@ -28,6 +33,19 @@
     <rosparam command="load" file="$(find diffbot_bringup)/config/local_costmap_params.yaml"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/base_local_planner_params.yaml"/>
   </node>
+
+  <group if="$(arg safety)">
+    <node pkg="diffbot_nav_py" type="velocity_smoother" name="velocity_smoother" output="screen">
+      <rosparam command="load" file="$(find diffbot_bringup)/config/velocity_smoother.yaml"/>
+      <remap from="cmd_vel_in" to="cmd_vel_nav"/>
+      <remap from="cmd_vel_out" to="cmd_vel_smoothed"/>
+    </node>
+    <node pkg="diffbot_nav_py" type="collision_monitor" name="collision_monitor" output="screen">
+      <rosparam command="load" file="$(find diffbot_bringup)/config/collision_monitor.yaml"/>
+      <remap from="cmd_vel_in" to="cmd_vel_smoothed"/>
+      <remap from="cmd_vel_out" to="cmd_vel"/>
+    </node>
+  </group>
 
   <include if="$(arg rviz)" file="$(find diffbot_bringup)/launch/view_navigation.launch"/>
 </launch>

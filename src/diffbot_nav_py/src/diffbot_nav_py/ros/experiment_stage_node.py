@@ -236,10 +236,16 @@ class ExperimentStage:
 
     def converge(self, cmd_pub) -> None:
         rospy.wait_for_service("global_localization", 60.0)
-        rospy.ServiceProxy("global_localization", Empty)()
+        # amcl ignores global_localization until it has its map: wait for its first cloud, then
+        # call until the cloud has spread over the map
+        self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
+        for _ in range(20):
+            rospy.ServiceProxy("global_localization", Empty)()
+            rospy.sleep(1.0)
+            if self.latest_cloud is not None and cloud_spread(self.latest_cloud[1])[0] > 1.0:
+                break
         t0 = rospy.get_time()
         rospy.loginfo("experiment: global_localization called; turning in place until the cloud converges")
-        rospy.sleep(1.0)
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
         timeout = float(rospy.get_param("~converge_timeout", 120.0))
