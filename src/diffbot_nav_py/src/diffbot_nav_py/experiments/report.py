@@ -243,7 +243,9 @@ def write_report(out_dir: str, mapping: List[MappingRun], navigation: List[Navig
         plot_errors(run, os.path.join(out_dir, err_png))
         conv = (f"{run.convergence_time:.1f} s" if run.convergence_time is not None else "**did not converge**")
         lines += [f"### World `{run.world_name}`", "",
-                  f"Global localisation from a uniform cloud: converged after {conv}.", "",
+                  f"Global localisation from a uniform cloud: converged after {conv}. AMCL's errors "
+                  "below count from convergence on, against the ground truth carried into the saved "
+                  "map's frame, so they include the SLAM map's own distortion.", "",
                   f"![particle cloud]({cloud_png})", "",
                   "| trajectory | RMSE [m] | max error [m] | yaw RMSE [deg] |", "| --- | --- | --- | --- |"]
         lines += [_error_row(t, run.ground_truth) for t in run.estimates]

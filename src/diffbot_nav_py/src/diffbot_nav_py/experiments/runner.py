@@ -160,7 +160,9 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
         o = to_world(anchor(truth, odom), odom)
         estimates.append(Track("odometry", o[:, 0], o[:, 1:]))
     if len(est):
-        e = to_world(map_in_world, est)
+        # before the cloud converges the estimate is a guess: score AMCL from convergence on
+        converged = result.get("converged_stamp")
+        e = to_world(map_in_world, est if converged is None else est[est[:, 0] >= converged])
         estimates.append(Track("AMCL", e[:, 0], e[:, 1:]))
     clouds = []
     for t, particles in result.get("clouds", []):

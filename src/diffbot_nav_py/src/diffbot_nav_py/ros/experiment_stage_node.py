@@ -265,6 +265,7 @@ class ExperimentStage:
                 next_snapshot += 10.0
             if pos < 0.25 and yaw < 0.25:
                 converged_at = rospy.get_time() - t0
+                self.result["converged_stamp"] = rospy.get_time()
                 break
             rospy.loginfo_throttle(5.0, "experiment: localising: %d particles, spread %.2f m / %.0f deg",
                                    len(cloud[1]), pos, math.degrees(yaw))
