@@ -9,3 +9,11 @@ set +u
 source "$_DIFFBOT_ROOT/devel/setup.bash"
 export ROS_HOME="${ROS_HOME:-$_DIFFBOT_ROOT/build/ros_home}"
 export PYTHONDONTWRITEBYTECODE=1
+# The shared real data (bags, CARMEN logs): ../shared/data beside the repository, as on the
+# development machines; a clone elsewhere finds /work/shared/data, or set DIFFBOT_SHARED_DATA.
+if [ -z "${DIFFBOT_SHARED_DATA:-}" ]; then
+  for _d in "$_DIFFBOT_ROOT/../shared/data" /work/shared/data; do
+    if [ -d "$_d" ]; then export DIFFBOT_SHARED_DATA="$(cd "$_d" && pwd)"; break; fi
+  done
+fi
+export DIFFBOT_SHARED_DATA="${DIFFBOT_SHARED_DATA:-$_DIFFBOT_ROOT/../shared/data}"

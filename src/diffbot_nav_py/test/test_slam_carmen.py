@@ -19,7 +19,7 @@ from diffbot_nav_py.slam import GmappingConfig, GridSlam
 from diffbot_nav_py.slam.carmen import CarmenFormatError, parse_flaser, read_carmen
 from diffbot_nav_py.slam.offline import carmen_frames, relative_pose_errors, run
 
-DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "data", "carmen")
+DATA = os.path.join(os.environ.get("DIFFBOT_SHARED_DATA", os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "data")), "carmen")
 ACES = os.path.join(DATA, "aces-corrected.log.gz")
 
 

@@ -15,7 +15,7 @@ from diffbot_nav_py.slam.offline import read_trajectory_csv
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOOL = os.path.join(HERE, "..", "scripts", "slam_offline")
-SHARED = os.path.join(HERE, "..", "..", "..", "..", "shared", "data")
+SHARED = os.environ.get("DIFFBOT_SHARED_DATA", os.path.join(HERE, "..", "..", "..", "..", "shared", "data"))
 BAG = os.path.join(SHARED, "bags", "test_replay_crash.bag")
 ACES = os.path.join(SHARED, "carmen", "aces-corrected.log.gz")
 PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
