@@ -55,6 +55,23 @@ def rows(result: dict, key: str) -> np.ndarray:
     return np.asarray(result.get(key) or [], dtype=float).reshape(-1, 4)
 
 
+def read_recording(label: str, out: str) -> Optional[Tuple[dict, np.ndarray, list]]:
+    """A stage's recording: (result, ground truth rows, [odometry track in the world]) or None."""
+    if not os.path.exists(out):
+        print(f"[{label}] no recording: the stage failed (see its log)")
+        return None
+    result = json.load(open(out))
+    truth, odom = rows(result, "truth"), rows(result, "odom")
+    if len(truth) < 2:
+        print(f"[{label}] no ground truth recorded")
+        return None
+    estimates = []
+    if len(odom):
+        o = to_world(anchor(truth, odom), odom)
+        estimates.append(Track("odometry", o[:, 0], o[:, 1:]))
+    return result, truth, estimates
+
+
 def run_stage(name: str, launch: str, args: List[str], log_path: str, timeout: float, env: dict) -> int:
     """roslaunch diffbot_bringup <launch> <args>; experiment lines echoed, everything logged."""
     cmd = ["roslaunch", "--screen", "diffbot_bringup", launch] + args
@@ -103,18 +120,11 @@ def mapping_stage(world: str, cfg: dict, maps_dir: str, work: str, env: dict) ->
 
 
 def load_mapping(world: str, out: str, maps_dir: str) -> Optional[MappingRun]:
-    if not os.path.exists(out):
-        print(f"[mapping {world}] no recording: the stage failed (see its log)")
+    recording = read_recording(f"mapping {world}", out)
+    if recording is None:
         return None
-    result = json.load(open(out))
-    truth, odom, est = rows(result, "truth"), rows(result, "odom"), rows(result, "estimate")
-    if len(truth) < 2:
-        print(f"[mapping {world}] no ground truth recorded")
-        return None
-    estimates = []
-    if len(odom):
-        o = to_world(anchor(truth, odom), odom)
-        estimates.append(Track("odometry", o[:, 0], o[:, 1:]))
+    result, truth, estimates = recording
+    est = rows(result, "estimate")
     map_in_world = (0.0, 0.0, 0.0)
     if len(est):
         map_in_world = anchor(truth, est)
@@ -148,17 +158,11 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
     run_stage(f"experiments 2 and 3: navigation in '{world}'", "experiment_navigation.launch",
               [f"world:={world}", f"map:={nav_map}", f"stage_params:={stage}"],
               os.path.join(work, f"navigation_{world}.log"), float(cfg.get("stage_timeout", 2400.0)), env)
-    if not os.path.exists(out):
-        print(f"[navigation {world}] no recording: the stage failed (see its log)")
+    recording = read_recording(f"navigation {world}", out)
+    if recording is None:
         return None
-    result = json.load(open(out))
-    truth, odom, est = rows(result, "truth"), rows(result, "odom"), rows(result, "estimate")
-    if len(truth) < 2:
-        return None
-    estimates = []
-    if len(odom):
-        o = to_world(anchor(truth, odom), odom)
-        estimates.append(Track("odometry", o[:, 0], o[:, 1:]))
+    result, truth, estimates = recording
+    est = rows(result, "estimate")
     if len(est):
         # before the cloud converges the estimate is a guess: score AMCL from convergence on
         converged = result.get("converged_stamp")
