@@ -12,12 +12,14 @@ mapping:
            [2.5, -3.2], [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [-0.6, 0.5], [0.0, 0.0]]
     tour_timeout: 1200
 navigation:
-  # experiments 2 and 3 on the map saved by experiment 1b
-  room_corridor:
+  # experiments 2 and 3 on the map saved by experiment 1a. (The room + corridor map is not used
+  # for navigation: with the Kinect's 57° view the SLAM map of the long corridor comes out too
+  # distorted to plan on — see the report and docs/slam.md.)
+  lobby:
     goals:
-      - {name: "room to corridor", x: 2.5, y: -3.2, yaw: 0.0}
-      - {name: "corridor end", x: 12.0, y: -3.2, yaw: 3.14159}
-    # experiment 3: on the way back a person steps onto the path 1.2 m ahead of the robot
-    obstacle_goal: {name: "back past a person", x: 4.0, y: -3.3, yaw: 3.14159}
-    goal_timeout: 400
+      - {name: "east corridor", x: 9.0, y: 1.0, yaw: 0.0}
+      - {name: "by the bench", x: 5.5, y: -1.3, yaw: 3.14159}
+    # experiment 3: on the way a person steps onto the path 1.2 m ahead of the robot
+    obstacle_goal: {name: "past a person", x: 0.5, y: 3.0, yaw: 3.14159}
+    goal_timeout: 300
     converge_timeout: 120
