@@ -93,7 +93,8 @@ def test_rviz_configs_have_the_displays_and_tools(name):
 
 
 def test_every_world_loads_and_starts_free():
-    worlds = glob.glob(os.path.join(ROOT, "maps", "*.yaml"))
+    # the worlds, not the maps the main job saves beside them (maps/<world>_slam.yaml)
+    worlds = [w for w in glob.glob(os.path.join(ROOT, "maps", "*.yaml")) if not w.endswith("_slam.yaml")]
     names = {os.path.basename(w)[:-5] for w in worlds}
     assert {"lobby", "room_corridor", "office_loop", "open_hall"} <= names
     for path in worlds:
