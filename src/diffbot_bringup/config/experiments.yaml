@@ -12,9 +12,9 @@ mapping:
            [2.5, -3.2], [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [-0.6, 0.5], [0.0, 0.0]]
     tour_timeout: 1200
 navigation:
-  # experiments 2 and 3 on the map saved by experiment 1a. (The room + corridor map is not used
-  # for navigation: with the Kinect's 57° view the SLAM map of the long corridor comes out too
-  # distorted to plan on — see the report and docs/slam.md.)
+  # experiments 2 and 3 on the map saved by experiment 1a. (On the room + corridor map, global
+  # localisation through the Kinect's 57° view converged to a wrong pose in the cluttered room in
+  # our run, and the goals after it were unreachable: see docs/experiments.md.)
   lobby:
     goals:
       - {name: "east corridor", x: 9.0, y: 1.0, yaw: 0.0}
