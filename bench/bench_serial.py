@@ -19,13 +19,7 @@ from diffbot_base import protocol as p
 THESIS_FRAMES_PER_S = 20.0   # 10 Hz rpm + 10 Hz cmd_vel
 
 
-def _best(fn, repeats: int = 5) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from timing import best_time as _best  # noqa: E402  (bench/ is on sys.path, see run.py)
 
 
 def _rpm_stream(n: int) -> bytes:

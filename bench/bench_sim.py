@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import time
 
 import numpy as np
 
@@ -26,13 +25,7 @@ LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 ORIGIN = np.array([1.0, 2.5, 0.375])
 
 
-def _best(fn, repeats: int = 5) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from timing import best_time as _best  # noqa: E402  (bench/ is on sys.path, see run.py)
 
 
 def _world() -> World:
