@@ -90,6 +90,64 @@ def test_dijkstra_is_optimal_and_astar_matches(seed):
         assert result.path[-1].tolist() == [2.75, 2.75, 0.5]
 
 
+def scipy_potential(costs, start):
+    """The previous implementation's search (scipy's C heap Dijkstra on the explicit 8-connected
+    graph, entering a cell costs step · cost, no corner cutting): the oracle for the wavefront."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+    h, w = costs.shape
+    pas = costs < COST_OBS
+    rows, cols, weights = [], [], []
+    for r in range(h):
+        for c in range(w):
+            for dr, dc in DIRECTIONS:
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < h and 0 <= nc < w) or not pas[nr, nc]:
+                    continue
+                if dr and dc and not (pas[r + dr, c] and pas[r, c + dc]):
+                    continue
+                rows.append(r * w + c)
+                cols.append(nr * w + nc)
+                weights.append(math.hypot(dr, dc) * float(costs[nr, nc]))
+    g = sp.csr_matrix((weights, (rows, cols)), shape=(h * w, h * w))
+    return dijkstra(g, directed=True, indices=start[0] * w + start[1]).reshape(h, w)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_wavefront_potential_equals_scipy_dijkstra_exactly(seed):
+    rng = np.random.default_rng(100 + seed)
+    cm = Costmap2D(GridInfo(0.1, 40, 33))
+    cm.data[...] = rng.integers(0, 253, size=cm.data.shape)
+    cm.data[rng.random(cm.data.shape) < 0.1 + 0.05 * seed] = LETHAL_OBSTACLE
+    cm.data[rng.random(cm.data.shape) < 0.05] = NO_INFORMATION
+    planner = NavfnPlanner(NavfnConfig(allow_unknown=bool(seed % 2)))
+    start = (int(rng.integers(1, 32)), int(rng.integers(1, 39)))
+    costs = planner.planning_costs(cm, start)
+    ref = scipy_potential(costs, start)
+    full, _ = search(costs, start, None)
+    assert np.array_equal(full, ref)                 # bit-identical, inf where unreachable
+    reachable = np.argwhere(np.isfinite(ref) & (ref > 0))
+    for goal in map(tuple, reachable[rng.choice(len(reachable), 5)]):
+        pot, _ = search(costs, start, goal, use_dijkstra=True)
+        assert pot[goal] == ref[goal]
+        done = np.isfinite(pot)
+        assert np.array_equal(pot[done], ref[done]) and (ref[~done] >= ref[goal]).all()
+        pot_a, _ = search(costs, start, goal, use_dijkstra=False)
+        assert pot_a[goal] == ref[goal]
+        assert np.array_equal(pot_a[np.isfinite(pot_a)], ref[np.isfinite(pot_a)])
+
+
+def test_astar_plans_where_the_heuristic_is_exact():
+    # on an empty map the octile heuristic equals the remaining cost along the diagonal: its
+    # rounding must not cut the optimal path out of the potential the path is extracted from
+    empty = Costmap2D(GridInfo(0.05, 150, 120))
+    plans = [NavfnPlanner(NavfnConfig(use_dijkstra=d)).make_plan(empty, (0.3, 0.4), (6.9, 5.6, 0.0))
+             for d in (True, False)]
+    assert plans[0].ok and plans[1].ok
+    assert plans[1].cost == plans[0].cost
+    assert len(plans[1].path) == len(plans[0].path)
+
+
 def test_plan_through_the_gap_of_a_wall():
     cm = Costmap2D(GridInfo(0.05, 100, 100))
     cm.data[50, :] = LETHAL_OBSTACLE
