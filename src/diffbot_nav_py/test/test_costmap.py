@@ -246,3 +246,46 @@ def test_tracking_unknown_keeps_unknown_map_cells():
     assert costmap.master.cost_at(0.2, 0.2) == NO_INFORMATION
     assert costmap.master.cost_at(1.0, 1.0) == FREE_SPACE
     assert costmap.inscribed_radius == costmap.circumscribed_radius == 0.2
+
+
+def reference_footprint_cost(costmap, footprint, x, y, yaw):
+    """The previous footprint_cost (polygon case: clip every outline point into a 1-cell frame):
+    the oracle for the faster version (wide frame, clamped centres, np.take)."""
+    from diffbot_nav_py.costmap.footprint import outline_points
+    info = costmap.info
+    h, w = info.height, info.width
+    inv = 1.0 / info.resolution
+    gx = (np.asarray(x, dtype=float) - info.origin_x) * inv
+    gy = (np.asarray(y, dtype=float) - info.origin_y) * inv
+    outline = (outline_points(np.asarray(footprint, float), info.resolution) * inv).astype(np.float32)
+    cos = np.cos(yaw).astype(np.float32)[..., None]
+    sin = np.sin(yaw).astype(np.float32)[..., None]
+    fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
+    fy = (gy.astype(np.float32) + 1.0)[..., None] + sin * outline[:, 0] + cos * outline[:, 1]
+    padded = np.pad(costmap.data, 1, constant_values=NO_INFORMATION).ravel()
+    with np.errstate(invalid="ignore"):
+        oc = np.clip(fx.astype(np.int32), 0, w + 1)
+        orr = np.clip(fy.astype(np.int32), 0, h + 1)
+    ocost = padded[orr * (w + 2) + oc]
+    return ocost.max(-1).astype(float), ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_footprint_cost_equals_the_previous_implementation(seed):
+    from diffbot_nav_py.costmap.collision import footprint_cost
+    rng = np.random.default_rng(seed)
+    cm = Costmap2D(GridInfo(0.05, 80 + seed, 60 + 2 * seed, origin_x=-1.3 * seed, origin_y=0.7))
+    cm.data[...] = rng.integers(0, 256, size=cm.data.shape)
+    footprint = ([[-0.16, -0.135], [-0.16, 0.135], [0.16, 0.135], [0.16, -0.135]] if seed % 2
+                 else [[0.1, 0.0], [0.4, 0.2], [0.4, -0.2]])         # one that does not hold the centre
+    x = rng.uniform(-8, 8, 4000) + cm.info.origin_x + 2             # many poses partly or far off the map
+    y = rng.uniform(-6, 8, 4000)
+    yaw = rng.uniform(-7, 7, 4000)
+    x[:3], y[3], yaw[4] = np.nan, np.nan, np.nan
+    x[5], y[6] = np.inf, -np.inf
+    cost, hit = footprint_cost(cm, footprint, x, y, yaw)
+    ref_cost, ref_hit = reference_footprint_cost(cm, footprint, x, y, yaw)
+    assert_array_equal(cost, ref_cost)
+    assert_array_equal(hit, ref_hit)
+    assert hit[:7].all() and (cost[:7] == NO_INFORMATION).all()
+    assert 0 < hit.mean() < 1

@@ -206,6 +206,33 @@ def _empty_local(n=100, res=0.05):
     return Costmap2D(GridInfo(res, n, n, -n * res / 2 - res / 2, -n * res / 2 - res / 2))
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_hop_distance_and_roots_equal_a_plain_fifo_bfs(seed):
+    from collections import deque
+    rng = np.random.default_rng(seed)
+    h, w = 30 + seed, 40
+    blocked = rng.random((h, w)) < 0.15 + 0.1 * seed
+    nb, _ = MapGrid._edges(blocked)
+    sources = rng.choice(h * w, 1 + 7 * seed)
+    dist, roots = MapGrid.hop_distance(nb, sources, with_roots=True)
+    # oracle: FIFO BFS from the sorted sources, neighbours up, down, left, right (scipy's order)
+    ref = np.full(h * w, np.inf)
+    ref_root = np.arange(h * w)
+    queue = deque()
+    for s in np.unique(sources):
+        ref[s], ref_root[s] = 0, s
+        queue.append(s)
+    while queue:
+        u = queue.popleft()
+        for v in nb[u]:
+            if not np.isfinite(ref[v]):
+                ref[v], ref_root[v] = ref[u] + 1, ref_root[u]
+                queue.append(v)
+    assert np.array_equal(dist, ref)
+    assert np.array_equal(roots[np.isfinite(ref)], ref_root[np.isfinite(ref)])
+    assert np.array_equal(MapGrid.hop_distance(nb, sources[-1:]), MapGrid.hop_distance(nb, sources[-1:], True)[0])
+
+
 def test_straight_corridor_gives_forward_motion():
     lp = LocalPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
     cm = _empty_local()
@@ -231,6 +258,44 @@ def test_obstacle_ahead_is_not_driven_into():
     assert not (best[0] > 0.1 and abs(best[2]) < 0.05)      # not straight on at speed
     straight = np.flatnonzero((ro.samples[:, 0] == ro.samples[:, 0].max()) & (ro.samples[:, 2] == 0))
     assert (ro.cost[straight] == -1).all()                   # the straight rollout collides
+
+
+def loop_simulate(config, pose, vel, samples, steps):
+    """The previous step-by-step rollout loop (upstream's order): the oracle for simulate()."""
+    c = config
+    S = int(steps.max())
+    dt = c.sim_time / steps
+    K = len(samples)
+    acc = np.array([c.acc_lim_x, c.acc_lim_y, c.acc_lim_theta])
+    poses = np.empty((K, S, 3))
+    x, y, th = np.full(K, float(pose[0])), np.full(K, float(pose[1])), np.full(K, float(pose[2]))
+    v = np.tile(np.asarray(vel, dtype=float), (K, 1))
+    for i in range(S):
+        poses[:, i, 0], poses[:, i, 1], poses[:, i, 2] = x, y, th
+        active = i < steps
+        dv = samples - v
+        lim = acc[None, :] * dt[:, None]
+        v = np.where(np.abs(dv) < lim, samples, v + np.sign(dv) * lim)
+        nx = x + (v[:, 0] * np.cos(th) + v[:, 1] * np.cos(math.pi / 2 + th)) * dt
+        ny = y + (v[:, 0] * np.sin(th) + v[:, 1] * np.sin(math.pi / 2 + th)) * dt
+        nth = th + v[:, 2] * dt
+        x, y, th = np.where(active, nx, x), np.where(active, ny, y), np.where(active, nth, th)
+    return poses
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_vectorised_rollouts_equal_the_step_loop_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    config = THESIS if seed % 2 == 0 else TrajectoryPlannerConfig(acc_lim_y=float(seed > 2), holonomic_robot=True)
+    tp = TrajectoryPlanner(config, FOOTPRINT, 0.135, 0.22)
+    samples = np.column_stack([rng.uniform(-0.6, 0.6, 300), rng.choice([0.0, 0.1, -0.3], 300),
+                               rng.uniform(-1.2, 1.2, 300)])
+    samples[:20] = [0.0, 0.0, 0.0]                 # no motion, and samples equal to the velocity
+    vel = (float(rng.uniform(-0.2, 0.2)), 0.1 if seed > 2 else 0.0, float(rng.uniform(-0.3, 0.3)))
+    samples[20:30] = vel
+    pose = tuple(rng.uniform(-5, 5, 3))
+    poses, steps, dt = tp.simulate(pose, vel, samples)
+    assert np.array_equal(poses, loop_simulate(config, pose, vel, samples, steps))
 
 
 def test_rollouts_respect_velocity_and_acceleration_limits():

@@ -1,6 +1,7 @@
 """Footprint collision checks on a costmap for many poses at once (no ROS)."""
 from __future__ import annotations
 
+import math
 from typing import Tuple
 
 import numpy as np
@@ -29,16 +30,31 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
         return cost.astype(float), (cost >= INSCRIBED_INFLATED_OBSTACLE) | ~inside
     # float32 cell units; +1 then truncation = floor for everything >= -1 (the rest is off the map)
     outline = (outline_points(fp, info.resolution) * inv).astype(np.float32)
+    # the grid is framed by m >= 2·(outline radius + 2) cells of NO_INFORMATION, and centres are
+    # clamped to within half that of the map: a clamped pose lies wholly off the map (all its
+    # cells are the frame, as before), any other lands in the grid without clipping each point
+    half = int(math.ceil(float(np.abs(outline).max(initial=0.0)) * math.sqrt(2.0))) + 2
+    m = 2 * half
     yaw = np.asarray(yaw, dtype=float)
+    nan = np.isnan(gx) | np.isnan(gy) | ~np.isfinite(yaw)
+    if nan.any():                        # an undefined pose is off the map (as before: the frame)
+        gx, gy, yaw = np.where(nan, -half, gx), np.where(nan, -half, gy), np.where(nan, 0.0, yaw)
+    gx = np.clip(gx, -half, w + half)
+    gy = np.clip(gy, -half, h + half)
     cos = np.cos(yaw).astype(np.float32)[..., None]
     sin = np.sin(yaw).astype(np.float32)[..., None]
-    fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
-    fy = (gy.astype(np.float32) + 1.0)[..., None] + sin * outline[:, 0] + cos * outline[:, 1]
-    # gather from the grid framed by one row/column of NO_INFORMATION: coordinates clipped into
-    # the frame land on it when they are off the map (fx, fy < 0 truncate to 0 = the frame too)
-    padded = np.pad(costmap.data, 1, constant_values=NO_INFORMATION).ravel()
-    oc = np.clip(fx.astype(np.int32), 0, w + 1)
-    orr = np.clip(fy.astype(np.int32), 0, h + 1)
-    ocost = padded[orr * (w + 2) + oc]
-    collides = ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
-    return ocost.max(-1).astype(float), collides
+    fx = cos * outline[:, 0]
+    fx += (gx.astype(np.float32) + 1.0)[..., None]
+    fx -= sin * outline[:, 1]
+    fy = sin * outline[:, 0]
+    fy += (gy.astype(np.float32) + 1.0)[..., None]
+    fy += cos * outline[:, 1]
+    framed = np.pad(costmap.data, m, constant_values=NO_INFORMATION).ravel()
+    # truncation toward zero: (+1 padded) column t is map column t - 1, frame for t <= 0 or t > w
+    idx = fy.astype(np.int32)
+    idx *= w + 2 * m
+    idx += fx.astype(np.int32)
+    idx += (m - 1) * (w + 2 * m) + (m - 1)
+    cost = np.take(framed, idx, mode="clip").max(-1)     # "clip": NaN poses hit the frame
+    # lethal (254) or unknown (255) anywhere on the outline <=> the highest outline cost >= 254
+    return cost.astype(float), cost >= LETHAL_OBSTACLE

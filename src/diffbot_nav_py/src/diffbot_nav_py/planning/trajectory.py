@@ -156,7 +156,9 @@ class MapGrid:
 
         scipy's C breadth-first search from a virtual node linked to every source gives the BFS
         tree; depths (and, with ``with_roots``, the source each cell descends from) come from
-        pointer jumping over the predecessors (log2(depth) numpy passes).
+        pointer jumping over the predecessors (log2(depth) numpy passes), done on the cells'
+        positions in the BFS order: parents come before children there and the last cell is
+        the deepest, so one scalar test tells when every cell points at its source.
         """
         n = nb.shape[0]
         sources = np.unique(sources).astype(np.int32)
@@ -165,18 +167,26 @@ class MapGrid:
         g = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
         order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
         pred[sources] = sources                 # the sources are the roots (not the virtual node)
-        anc = np.where(pred >= 0, pred, np.arange(n + 1))
-        depth = (anc != np.arange(n + 1)).astype(np.int64)
+        pred[n] = n
+        m = order.size
+        ar = np.arange(m, dtype=np.int32)
+        pos = np.empty(n + 1, dtype=np.int32)
+        pos[order] = ar
+        anc = pos[pred[order]]                  # parent's position, roots point at themselves
+        depth = (anc != ar).astype(np.int32)
         while True:
-            nxt = anc[anc]
-            if np.array_equal(nxt, anc):
+            last = anc[-1]
+            if anc[last] == last:
                 break
-            depth = depth + depth[anc]
-            anc = nxt
-        reached = np.zeros(n + 1, dtype=bool)
-        reached[order] = True
-        dist = np.where(reached, depth, np.inf)[:n]
-        return (dist, anc[:n]) if with_roots else dist
+            depth += depth[anc]
+            anc = anc[anc]
+        dist = np.full(n + 1, np.inf)
+        dist[order] = depth
+        if not with_roots:
+            return dist[:n]
+        roots = np.arange(n + 1)
+        roots[order] = order[anc]
+        return dist[:n], roots[:n]
 
     def compute(self, costmap: Costmap2D, targets: np.ndarray,
                 extra_blocked: Optional[np.ndarray] = None,
@@ -220,7 +230,8 @@ def densify(plan_xy: np.ndarray, resolution: float) -> np.ndarray:
         return plan_xy
     seg = np.diff(plan_xy, axis=0)
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / resolution).astype(int))
-    t = np.concatenate([np.arange(k) / k for k in n])
+    first = np.repeat(np.cumsum(n) - n, n)            # index of each segment's first point
+    t = (np.arange(first.size) - first) / np.repeat(n, n)   # j / k for j = 0..k-1, as per segment
     base = np.repeat(plan_xy[:-1], n, axis=0)
     step = np.repeat(seg, n, axis=0)
     return np.vstack([base + t[:, None] * step, plan_xy[-1:]])
@@ -286,7 +297,15 @@ class TrajectoryPlanner:
         return np.maximum(n, 1)
 
     def simulate(self, pose, vel, samples: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Poses (K, S, 3) evaluated at each step (upstream's order: check, then accelerate, move)."""
+        """Poses (K, S, 3) evaluated at each step (upstream's order: check, then accelerate, move).
+
+        Upstream's step loop, vectorised over the steps too: before a sample's velocity is
+        reached it changes by exactly ±acc·dt per step, so the velocities are a running sum
+        (np.add.accumulate adds in sequence, like the loop) until the first step that snaps to
+        the sample; positions and yaw are running sums of the per-step increments (0 once a
+        rollout has run its own step count). Same float operations in the same order as the
+        loop: the poses are bit-identical to it (tested).
+        """
         c = self.config
         samples = np.asarray(samples, dtype=float).reshape(-1, 3)
         steps = self.num_steps(samples)
@@ -294,23 +313,33 @@ class TrajectoryPlanner:
         dt = c.sim_time / steps
         K = len(samples)
         acc = np.array([c.acc_lim_x, c.acc_lim_y, c.acc_lim_theta])
+        lim = acc[None, :] * dt[:, None]
+        v0 = np.broadcast_to(np.asarray(vel, dtype=float), (K, 3))
+        run = np.empty((K, S + 1, 3))                 # v0, v0 ± lim, (v0 ± lim) ± lim, ...
+        run[:, 0] = v0
+        run[:, 1:] = (np.sign(samples - v0) * lim)[:, None, :]
+        np.add.accumulate(run, axis=1, out=run)
+        snapped = np.abs(samples[:, None, :] - run[:, :S]) < lim[:, None, :]
+        np.logical_or.accumulate(snapped, axis=1, out=snapped)
+        v = np.where(snapped, samples[:, None, :], run[:, 1:])    # velocity used in step i
+        active = np.arange(S)[None, :] < steps[:, None]
+        dtc = dt[:, None]
         poses = np.empty((K, S, 3))
-        x = np.full(K, float(pose[0]))
-        y = np.full(K, float(pose[1]))
-        th = np.full(K, float(pose[2]))
-        v = np.tile(np.asarray(vel, dtype=float), (K, 1))
-        for i in range(S):                      # loop over time steps, vectorised over samples
-            poses[:, i, 0], poses[:, i, 1], poses[:, i, 2] = x, y, th
-            active = i < steps
-            dv = samples - v
-            lim = acc[None, :] * dt[:, None]
-            v = np.where(np.abs(dv) < lim, samples, v + np.sign(dv) * lim)
-            nx = x + (v[:, 0] * np.cos(th) + v[:, 1] * np.cos(math.pi / 2 + th)) * dt
-            ny = y + (v[:, 0] * np.sin(th) + v[:, 1] * np.sin(math.pi / 2 + th)) * dt
-            nth = th + v[:, 2] * dt
-            x = np.where(active, nx, x)
-            y = np.where(active, ny, y)
-            th = np.where(active, nth, th)
+        th = poses[..., 2]
+        th[:, 0] = float(pose[2])
+        th[:, 1:] = np.where(active, v[..., 2] * dtc, 0.0)[:, :-1]
+        np.add.accumulate(th, axis=1, out=th)
+        # without sideways velocity (any differential drive) vy·cos(π/2 + θ) is ±0 and adding
+        # it changes nothing: skip those two trigonometric passes
+        strafe = bool(np.any(v[..., 1] != 0.0))
+        for j, trig in enumerate((np.cos, np.sin)):
+            step = v[..., 0] * trig(th)
+            if strafe:
+                step = step + v[..., 1] * trig(math.pi / 2 + th)
+            out = poses[..., j]
+            out[:, 0] = float(pose[j])
+            out[:, 1:] = np.where(active, step * dtc, 0.0)[:, :-1]
+            np.add.accumulate(out, axis=1, out=out)
         return poses, steps, dt
 
     def score(self, costmap: Costmap2D, poses: np.ndarray, steps: np.ndarray, dt: np.ndarray) -> np.ndarray:
