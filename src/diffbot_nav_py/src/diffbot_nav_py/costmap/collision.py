@@ -35,26 +35,31 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
     # cells are the frame, as before), any other lands in the grid without clipping each point
     half = int(math.ceil(float(np.abs(outline).max(initial=0.0)) * math.sqrt(2.0))) + 2
     m = 2 * half
-    yaw = np.asarray(yaw, dtype=float)
+    shape = np.broadcast(gx, gy, np.asarray(yaw)).shape
+    gx, gy = np.broadcast_to(gx, shape).ravel(), np.broadcast_to(gy, shape).ravel()
+    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), shape).ravel()
     nan = np.isnan(gx) | np.isnan(gy) | ~np.isfinite(yaw)
     if nan.any():                        # an undefined pose is off the map (as before: the frame)
         gx, gy, yaw = np.where(nan, -half, gx), np.where(nan, -half, gy), np.where(nan, 0.0, yaw)
     gx = np.clip(gx, -half, w + half)
     gy = np.clip(gy, -half, h + half)
-    cos = np.cos(yaw).astype(np.float32)[..., None]
-    sin = np.sin(yaw).astype(np.float32)[..., None]
-    fx = cos * outline[:, 0]
-    fx += (gx.astype(np.float32) + 1.0)[..., None]
-    fx -= sin * outline[:, 1]
-    fy = sin * outline[:, 0]
-    fy += (gy.astype(np.float32) + 1.0)[..., None]
-    fy += cos * outline[:, 1]
+    cos = np.cos(yaw).astype(np.float32)
+    sin = np.sin(yaw).astype(np.float32)
+    ox, oy = outline[:, 0:1], outline[:, 1:2]
+    # (outline points, poses) arrays: the same float32 operations as the pose-major layout,
+    # but contiguous along the poses (several times faster, the max over points a row max)
+    fx = ox * cos
+    fx += gx.astype(np.float32) + 1.0
+    fx -= oy * sin
+    fy = ox * sin
+    fy += gy.astype(np.float32) + 1.0
+    fy += oy * cos
     framed = np.pad(costmap.data, m, constant_values=NO_INFORMATION).ravel()
     # truncation toward zero: (+1 padded) column t is map column t - 1, frame for t <= 0 or t > w
     idx = fy.astype(np.int32)
     idx *= w + 2 * m
     idx += fx.astype(np.int32)
     idx += (m - 1) * (w + 2 * m) + (m - 1)
-    cost = np.take(framed, idx, mode="clip").max(-1)     # "clip": NaN poses hit the frame
+    cost = np.take(framed, idx, mode="clip").max(0).reshape(shape)
     # lethal (254) or unknown (255) anywhere on the outline <=> the highest outline cost >= 254
     return cost.astype(float), cost >= LETHAL_OBSTACLE

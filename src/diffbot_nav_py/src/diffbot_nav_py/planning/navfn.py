@@ -119,7 +119,7 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     wp = w + 2
     n = (h + 2) * wp
     wt = step_weights(costs).reshape(n, 8)
-    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.int32)
+    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.int64)
     d = np.full(n, np.inf)
     s = (start[0] + 1) * wp + start[1] + 1
     g = -1
@@ -132,10 +132,10 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
         cols = np.arange(wp)[None, :] - 1
         heur = (COST_NEUTRAL * octile(rows, cols, goal[0], goal[1])).ravel()
     in_open = np.zeros(n, dtype=bool)
-    stamp = np.zeros(n, dtype=np.int32)
-    counter = np.arange(n, dtype=np.int32)
+    stamp = np.zeros(n, dtype=np.int64)
+    counter = np.arange(n, dtype=np.int64)
     d[s] = 0.0
-    open_ = np.array([s], dtype=np.int32)
+    open_ = np.array([s], dtype=np.int64)
     in_open[s] = True
     fmin = np.inf
     # Dijkstra: a band of one cheapest step expands only final cells (each cell once). A*'s

@@ -156,9 +156,7 @@ class MapGrid:
 
         scipy's C breadth-first search from a virtual node linked to every source gives the BFS
         tree; depths (and, with ``with_roots``, the source each cell descends from) come from
-        pointer jumping over the predecessors (log2(depth) numpy passes), done on the cells'
-        positions in the BFS order: parents come before children there and the last cell is
-        the deepest, so one scalar test tells when every cell points at its source.
+        pointer jumping over the predecessors (log2(depth) numpy passes).
         """
         n = nb.shape[0]
         sources = np.unique(sources).astype(np.int32)
@@ -167,26 +165,18 @@ class MapGrid:
         g = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
         order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
         pred[sources] = sources                 # the sources are the roots (not the virtual node)
-        pred[n] = n
-        m = order.size
-        ar = np.arange(m, dtype=np.int32)
-        pos = np.empty(n + 1, dtype=np.int32)
-        pos[order] = ar
-        anc = pos[pred[order]]                  # parent's position, roots point at themselves
-        depth = (anc != ar).astype(np.int32)
+        anc = np.where(pred >= 0, pred, np.arange(n + 1))
+        depth = (anc != np.arange(n + 1)).astype(np.int64)
         while True:
-            last = anc[-1]
-            if anc[last] == last:
+            nxt = anc[anc]
+            if np.array_equal(nxt, anc):
                 break
-            depth += depth[anc]
-            anc = anc[anc]
-        dist = np.full(n + 1, np.inf)
-        dist[order] = depth
-        if not with_roots:
-            return dist[:n]
-        roots = np.arange(n + 1)
-        roots[order] = order[anc]
-        return dist[:n], roots[:n]
+            depth = depth + depth[anc]
+            anc = nxt
+        reached = np.zeros(n + 1, dtype=bool)
+        reached[order] = True
+        dist = np.where(reached, depth, np.inf)[:n]
+        return (dist, anc[:n]) if with_roots else dist
 
     def compute(self, costmap: Costmap2D, targets: np.ndarray,
                 extra_blocked: Optional[np.ndarray] = None,
@@ -254,12 +244,25 @@ class TrajectoryPlanner:
         self.escaping = False
         self.escape_pose = (0.0, 0.0, 0.0)
         self.prev_xy = (0.0, 0.0)
+        self._cells_key = None
+        self._cells = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
 
     def reset_oscillation(self) -> None:
         self.stuck_left = self.stuck_right = False
         self.rotating_left = self.rotating_right = False
         self.strafe_left = self.strafe_right = False
         self.stuck_left_strafe = self.stuck_right_strafe = False
+
+    def footprint_cells(self, info, pose) -> Tuple[np.ndarray, np.ndarray]:
+        """(cols, rows) of the cells under the footprint at ``pose`` (read-only; the last result is
+        kept: one control cycle asks for the same pose several times)."""
+        key = (info, float(pose[0]), float(pose[1]), float(pose[2]), self.footprint.tobytes())
+        if self._cells_key != key:
+            cols, rows = polygon_cells(info, place(self.footprint, *key[1:4]))
+            cols.setflags(write=False)
+            rows.setflags(write=False)
+            self._cells_key, self._cells = key, (cols, rows)
+        return self._cells
 
     # map grids --------------------------------------------------------------------------------
     def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray,
@@ -280,7 +283,7 @@ class TrajectoryPlanner:
         arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) / costmap.resolution
         unblock = None
         if pose is not None and len(self.footprint) >= 3:
-            cols_fp, rows_fp = polygon_cells(costmap.info, place(self.footprint, *pose))
+            cols_fp, rows_fp = self.footprint_cells(costmap.info, pose)
             # inscribed (and globally blocked) cells under the robot open; lethal ones stay shut, or
             # the wavefront would leak through an obstacle the footprint overlaps
             keep = costmap.data[rows_fp, cols_fp] != LETHAL_OBSTACLE
@@ -446,23 +449,23 @@ class TrajectoryPlanner:
         dvx = (max_vx - min_vx) / (nvx - 1) if nvx > 1 else 0.0
         dvth = (max_vth - min_vth) / (nth - 1) if nth > 1 else 0.0
         vxs = min_vx + dvx * np.arange(nvx)
-        samples = []
-        if not self.escaping:
+        fwd = np.zeros((0 if self.escaping else nvx * nth, 3))
+        if not self.escaping:                    # upstream order: per vx straight first, then the arcs
             ths = min_vth + dvth * np.arange(nth - 1)
-            for vx in vxs:                       # upstream order: straight first, then the arcs
-                samples.append((vx, 0.0, 0.0))
-                samples.extend((vx, 0.0, t) for t in ths)
-        n_fwd = len(samples)
+            fwd[:, 0] = np.repeat(vxs, nth)
+            fwd[:, 2] = np.tile(np.concatenate([[0.0], ths]), nvx)
+        n_fwd = len(fwd)
         strafe = c.strafe_samples if c.holonomic_robot and not self.escaping else []
-        samples.extend((0.0, vy, 0.0) for vy in strafe)
-        n_str = len(samples)
+        n_str = n_fwd + len(strafe)
         raw_th = min_vth + dvth * np.arange(nth)
         limited = np.where(raw_th > 0, np.maximum(raw_th, c.min_in_place_vel_theta),
                            np.minimum(raw_th, -c.min_in_place_vel_theta))
-        samples.extend((0.0, 0.0, t) for t in limited)
-        n_rot = len(samples)
-        samples.append((c.escape_vel, 0.0, 0.0))
-        samples = np.asarray(samples, dtype=float)
+        n_rot = n_str + nth
+        samples = np.zeros((n_rot + 1, 3))
+        samples[:n_fwd] = fwd
+        samples[n_fwd:n_str, 1] = strafe
+        samples[n_str:n_rot, 2] = limited
+        samples[n_rot, 0] = c.escape_vel
         ro = self.rollouts(costmap, pose, vel, samples)
         cost = ro.cost
         best, best_cost = -1, -1.0
@@ -481,17 +484,21 @@ class TrajectoryPlanner:
                 if (vy > 0 and not self.stuck_left_strafe) or (vy < 0 and not self.stuck_right_strafe):
                     best, best_cost = k, float(cost[k])
         heading_dist = math.inf
+        # goal distance heading_lookahead ahead of each in-place rotation's end pose (inf off the map)
+        rot = np.arange(n_str, n_rot)
+        end = ro.poses[rot, ro.steps[rot] - 1]
+        ac, ar, ain = costmap.world_to_map(end[:, 0] + c.heading_lookahead * np.cos(end[:, 2]),
+                                           end[:, 1] + c.heading_lookahead * np.sin(end[:, 2]))
+        aheads = (np.where(ain, self.goal_dist[np.where(ain, ar, 0), np.where(ain, ac, 0)], np.inf).tolist()
+                  if self.goal_dist is not None else [math.inf] * len(rot))
         for i, k in enumerate(range(n_str, n_rot)):   # in-place rotations toward open space
             raw = raw_th[i]
             if not (cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0 or samples[best, 1] != 0.0)
                     and (raw > dvth or raw < -dvth)):
                 continue
-            ex, ey, eth = ro.poses[k, ro.steps[k] - 1]
-            ax, ay = ex + c.heading_lookahead * math.cos(eth), ey + c.heading_lookahead * math.sin(eth)
-            ac, ar, ain = costmap.world_to_map(ax, ay)
-            if not bool(ain) or self.goal_dist is None:
+            ahead = aheads[i]
+            if ahead == math.inf:
                 continue
-            ahead = float(self.goal_dist[ar, ac])
             if ahead < heading_dist:
                 if raw < 0 and not self.stuck_left:
                     best, best_cost, heading_dist = k, float(cost[k]), ahead
@@ -608,7 +615,7 @@ class LocalPlanner:
         cost = global_costmap.cost_at(gx, gy, outside=0)
         blocked = (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
         if pose is not None and len(self.planner.footprint) >= 3:
-            cols, rows = polygon_cells(info, place(self.planner.footprint, *pose))
+            cols, rows = self.planner.footprint_cells(info, pose)
             blocked[rows, cols] = False
         return blocked
 
@@ -669,10 +676,9 @@ class LocalPlanner:
         inscribed: the obstacle layer clears the footprint at the pose of its last update, and a
         robot that moved since (or stands flush against an obstacle) must still be allowed to
         move away; moves into the obstacle still hit the lethal cells beyond the footprint."""
-        fp = place(self.planner.footprint, pose[0], pose[1], pose[2]) if len(self.planner.footprint) >= 3 else None
-        if fp is None:
+        if len(self.planner.footprint) < 3:
             return costmap
-        cols, rows = polygon_cells(costmap.info, fp)
+        cols, rows = self.planner.footprint_cells(costmap.info, pose)
         under = costmap.data[rows, cols]
         if not np.any((under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)):
             return costmap
