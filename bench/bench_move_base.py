@@ -7,9 +7,6 @@ local cycle <= 10 ms, local costmap update <= 10 ms).
 """
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 import yaml
 
@@ -19,17 +16,14 @@ from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.grid import GridInfo
 from diffbot_nav_py.planning.navfn import NavfnConfig, NavfnPlanner
 from diffbot_nav_py.planning.trajectory import LocalPlanner, TrajectoryPlannerConfig
+from timing import best_time
 
 FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 
 
 def _best(fn, repeats=5) -> float:
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best * 1000.0
+    """Best of ``repeats`` wall times [ms] (bench/timing.py: the least disturbed run)."""
+    return best_time(fn, repeats) * 1000.0
 
 
 def _office(n: int) -> Costmap2D:

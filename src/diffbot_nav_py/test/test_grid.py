@@ -120,3 +120,60 @@ def test_distance_field():
     assert_allclose(d[0, 1], 0.5 * math.hypot(2, 2))
     assert_allclose(distance_field(occ, 0.5, max_dist=0.6).max(), 0.6)
     assert np.isinf(distance_field(np.zeros((3, 3), bool), 0.1)).all()
+
+
+def stepwise_trace_rays(info, x0, y0, x1, y1):
+    """The previous trace_rays loop (subset of still-active rays each step, argsort at the end):
+    the oracle for the masked, table-based traversal."""
+    from diffbot_nav_py.grid import _dda_setup
+    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
+    ddx, ddy = x1 - x0, y1 - y0
+    length = np.hypot(ddx, ddy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx = np.where(length > 0, ddx / length, 1.0)
+        dy = np.where(length > 0, ddy / length, 0.0)
+    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
+    end_c, end_r = info.world_to_cell(x1, y1)
+    ray = np.arange(x0.size)
+    remaining = np.abs(end_c - col) + np.abs(end_r - row)
+    out_c, out_r, out_i = [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros(0, int)]
+    active = remaining > 0
+    while True:
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        c, r = col[idx], row[idx]
+        inb = info.in_bounds(c, r)
+        out_c.append(c[inb])
+        out_r.append(r[inb])
+        out_i.append(ray[idx][inb])
+        along_c = t_max_c[idx] < t_max_r[idx]
+        col[idx] = c + np.where(along_c, step_c[idx], 0)
+        row[idx] = r + np.where(along_c, 0, step_r[idx])
+        t_max_c[idx] += np.where(along_c, t_delta_c[idx], 0.0)
+        t_max_r[idx] += np.where(along_c, 0.0, t_delta_r[idx])
+        remaining[idx] -= 1
+        active[idx] = (remaining[idx] > 0) & ~((col[idx] == end_c[idx]) & (row[idx] == end_r[idx]))
+    cols, rows, rays = np.concatenate(out_c), np.concatenate(out_r), np.concatenate(out_i)
+    order = np.argsort(rays, kind="stable")
+    return cols[order], rows[order], rays[order]
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_trace_rays_equals_the_stepwise_traversal(seed):
+    rng = np.random.default_rng(seed)
+    info = GridInfo(0.05 * (1 + seed % 3), 50 + seed, 40 + 2 * seed, origin_x=-0.7 * seed, origin_y=0.3 * (seed % 5))
+    n = 20000 if seed == 11 else int(rng.integers(1, 700))     # seed 11: several chunks of rays
+    x0, y0 = rng.uniform(-3, 5, n), rng.uniform(-3, 5, n)
+    x1, y1 = x0 + rng.normal(0, 2, n), y0 + rng.normal(0, 2, n)
+    if seed % 4 == 0:                          # zero-length, axis-aligned, on a cell boundary
+        x1[:3] = x0[:3]
+        y1[1] = y0[1]
+        x0[3] = np.floor(x0[3] / info.resolution) * info.resolution + info.origin_x
+    if seed % 5 == 0:                          # one origin (a scan)
+        x0[:], y0[:] = 0.5, 0.5
+    got = trace_rays(info, x0, y0, x1, y1)
+    want = stepwise_trace_rays(info, x0, y0, x1, y1)
+    for g, w in zip(got, want):
+        assert_array_equal(g, w)
+    assert got[0].size > 0

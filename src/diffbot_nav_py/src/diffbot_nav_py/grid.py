@@ -239,33 +239,52 @@ def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, 
         dy = np.where(length > 0, ddy / length, 0.0)
     col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
     end_c, end_r = info.world_to_cell(x1, y1)
-    ray = np.arange(x0.size)
     # a segment crosses at most |d cols| + |d rows| boundaries; stop there even if rounding differs
     remaining = np.abs(end_c - col) + np.abs(end_r - row)
-    out_c, out_r, out_i = [], [], []
-    active = remaining > 0
-    while True:
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        c, r = col[idx], row[idx]
-        inb = info.in_bounds(c, r)
-        out_c.append(c[inb])
-        out_r.append(r[inb])
-        out_i.append(ray[idx][inb])
-        along_c = t_max_c[idx] < t_max_r[idx]
-        col[idx] = c + np.where(along_c, step_c[idx], 0)
-        row[idx] = r + np.where(along_c, 0, step_r[idx])
-        t_max_c[idx] += np.where(along_c, t_delta_c[idx], 0.0)
-        t_max_r[idx] += np.where(along_c, 0.0, t_delta_r[idx])
-        remaining[idx] -= 1
-        active[idx] = (remaining[idx] > 0) & ~((col[idx] == end_c[idx]) & (row[idx] == end_r[idx]))
-    if not out_c:
+    # one numpy step per boundary over all rays (masked, no per-step subsetting); the cells are
+    # kept in (step, ray) tables and read out ray by ray at the end, in chunks of rays that keep
+    # the tables small
+    n = x0.size
+    steps = int(remaining.max(initial=0))
+    chunk = max(1, (1 << 22) // max(steps, 1))      # rays per chunk: tables of <= 4M cells
+    out = []
+    for a in range(0, n, chunk):
+        s = slice(a, min(a + chunk, n))
+        out.append(_dda_cells(info, col[s], row[s], step_c[s], step_r[s], t_max_c[s], t_max_r[s],
+                              t_delta_c[s], t_delta_r[s], end_c[s], end_r[s], remaining[s], a))
+    if not out:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty.copy(), empty.copy()
-    cols, rows, rays = np.concatenate(out_c), np.concatenate(out_r), np.concatenate(out_i)
-    order = np.argsort(rays, kind="stable")
-    return cols[order], rows[order], rays[order]
+    return tuple(np.concatenate(parts) for parts in zip(*out))
+
+
+def _dda_cells(info, col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r,
+               end_c, end_r, remaining, first_ray):
+    """trace_rays' traversal for one chunk of rays: (cols, rows, ray_index) in ray order."""
+    col, row, t_max_c, t_max_r, remaining = col.copy(), row.copy(), t_max_c.copy(), t_max_r.copy(), remaining.copy()
+    active = remaining > 0
+    steps = int(remaining.max(initial=0))
+    cells_c = np.empty((steps, col.size), dtype=np.int64)
+    cells_r = np.empty((steps, col.size), dtype=np.int64)
+    seen = np.zeros((steps, col.size), dtype=bool)
+    k = 0
+    while k < steps and active.any():
+        cells_c[k], cells_r[k], seen[k] = col, row, active
+        along_c = t_max_c < t_max_r
+        on_c = along_c & active
+        on_r = active & ~along_c
+        col += step_c * on_c
+        row += step_r * on_r
+        t_max_c += np.where(on_c, t_delta_c, 0.0)
+        t_max_r += np.where(on_r, t_delta_r, 0.0)
+        remaining -= active
+        active &= (remaining > 0) & ((col != end_c) | (row != end_r))
+        k += 1
+    seen = seen[:k].T                      # (ray, step): read out ray by ray, steps in order
+    cols, rows = cells_c[:k].T[seen], cells_r[:k].T[seen]
+    rays = np.nonzero(seen)[0] + first_ray
+    inb = info.in_bounds(cols, rows)
+    return cols[inb], rows[inb], rays[inb]
 
 
 def distance_field(occupied: np.ndarray, resolution: float, max_dist: float | None = None) -> np.ndarray:

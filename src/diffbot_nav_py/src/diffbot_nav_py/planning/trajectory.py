@@ -145,10 +145,12 @@ class MapGrid:
                 nbs.append(np.where(ok, nb, idx).ravel())
             if len(cls._BASE) > 4:
                 cls._BASE.clear()
-            cls._BASE[blocked.shape] = (np.stack(nbs, 1).astype(np.int32),
+            base = np.stack(nbs, 1)
+            # int32 for the graph, intp to gather with (numpy converts int32 indices each time)
+            cls._BASE[blocked.shape] = (base.astype(np.int32), base.astype(np.intp),
                                         np.arange(n, dtype=np.int32)[:, None], idx)
-        base, self_idx, idx = cls._BASE[blocked.shape]
-        return np.where(blocked.ravel()[base], self_idx, base), idx
+        base, base_intp, self_idx, idx = cls._BASE[blocked.shape]
+        return np.where(blocked.ravel()[base_intp], self_idx, base), idx
 
     @staticmethod
     def hop_distance(nb: np.ndarray, sources: np.ndarray, with_roots: bool = False):
@@ -318,13 +320,20 @@ class TrajectoryPlanner:
         acc = np.array([c.acc_lim_x, c.acc_lim_y, c.acc_lim_theta])
         lim = acc[None, :] * dt[:, None]
         v0 = np.broadcast_to(np.asarray(vel, dtype=float), (K, 3))
-        run = np.empty((K, S + 1, 3))                 # v0, v0 ± lim, (v0 ± lim) ± lim, ...
-        run[:, 0] = v0
-        run[:, 1:] = (np.sign(samples - v0) * lim)[:, None, :]
-        np.add.accumulate(run, axis=1, out=run)
-        snapped = np.abs(samples[:, None, :] - run[:, :S]) < lim[:, None, :]
-        np.logical_or.accumulate(snapped, axis=1, out=snapped)
-        v = np.where(snapped, samples[:, None, :], run[:, 1:])    # velocity used in step i
+        v = np.empty((3, K, S))                       # velocity used in step i, per component
+        for j in range(3):
+            s, lj = samples[:, j:j + 1], lim[:, j:j + 1]
+            if np.all(s == v0[:, j:j + 1]):           # already there: the loop keeps it
+                v[j] = s
+                continue
+            run = np.empty((K, S + 1))                # v0, v0 ± lim, (v0 ± lim) ± lim, ...
+            run[:, 0] = v0[:, j]
+            run[:, 1:] = np.sign(s - v0[:, j:j + 1]) * lj
+            np.add.accumulate(run, axis=1, out=run)
+            snapped = np.abs(s - run[:, :S]) < lj
+            np.logical_or.accumulate(snapped, axis=1, out=snapped)
+            np.copyto(v[j], np.where(snapped, s, run[:, 1:]))
+        v = np.moveaxis(v, 0, -1)
         active = np.arange(S)[None, :] < steps[:, None]
         dtc = dt[:, None]
         poses = np.empty((K, S, 3))
@@ -362,7 +371,8 @@ class TrajectoryPlanner:
         inside = (ci >= 0) & (ci < w) & (ri >= 0) & (ri < h)
         col = np.clip(ci, 0, w - 1)
         row = np.clip(ri, 0, h - 1)
-        centre = flat_data[row * w + col].astype(float)
+        cell = row * w + col
+        centre = flat_data.take(cell).astype(float)
         # only the steps each rollout really simulates (rollouts have different step counts)
         fcost = np.zeros((K, S))
         hit = np.zeros((K, S), dtype=bool)
@@ -374,8 +384,10 @@ class TrajectoryPlanner:
         impossible = float(n_cells)
         if self.path_dist is None:
             return np.full(K, -2.0)
-        pd = self.path_dist[row, col]
-        gd = self.goal_dist[row, col]
+        if self.path_dist.shape == (h, w):
+            pd, gd = self.path_dist.ravel().take(cell), self.goal_dist.ravel().take(cell)
+        else:
+            pd, gd = self.path_dist[row, col], self.goal_dist[row, col]
         last = steps - 1
         k = np.arange(K)
         if c.simple_attractor and self.final_goal is not None:
