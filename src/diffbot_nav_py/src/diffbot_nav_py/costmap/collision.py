@@ -41,8 +41,8 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
     nan = np.isnan(gx) | np.isnan(gy) | ~np.isfinite(yaw)
     if nan.any():                        # an undefined pose is off the map (as before: the frame)
         gx, gy, yaw = np.where(nan, -half, gx), np.where(nan, -half, gy), np.where(nan, 0.0, yaw)
-    gx = np.clip(gx, -half, w + half)
-    gy = np.clip(gy, -half, h + half)
+    gx = np.minimum(np.maximum(gx, -half), w + half)     # = np.clip, without its overhead
+    gy = np.minimum(np.maximum(gy, -half), h + half)
     cos = np.cos(yaw).astype(np.float32)
     sin = np.sin(yaw).astype(np.float32)
     ox, oy = outline[:, 0:1], outline[:, 1:2]

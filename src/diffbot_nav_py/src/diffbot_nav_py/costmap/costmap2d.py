@@ -60,8 +60,8 @@ class Costmap2D:
         col, row = self.info.world_to_cell(x, y)
         inside = self.info.in_bounds(col, row)
         if self.info.width and self.info.height:
-            col = np.clip(col, 0, self.info.width - 1)
-            row = np.clip(row, 0, self.info.height - 1)
+            col = np.minimum(np.maximum(col, 0), self.info.width - 1)   # = np.clip, cheaper
+            row = np.minimum(np.maximum(row, 0), self.info.height - 1)
         return col, row, inside
 
     def cost_at(self, x, y, outside: int = NO_INFORMATION) -> np.ndarray:

@@ -209,7 +209,7 @@ class MapGrid:
             remaining = np.full(n, np.inf)
             remaining_per_cell = arc[-1] - arc                       # per target, in cells
             np.minimum.at(remaining, flat, remaining_per_cell)
-            goal = path + np.where(np.isfinite(path), remaining[np.clip(roots, 0, n - 1)], np.inf)
+            goal = path + np.where(np.isfinite(path), remaining[np.minimum(np.maximum(roots, 0), n - 1)], np.inf)
         else:
             goal = self.hop_distance(nb, flat[-1:])
         return (np.where(np.isfinite(path), path, unreached).reshape(h, w),
@@ -369,8 +369,8 @@ class TrajectoryPlanner:
         ci = np.floor(gx).astype(np.int64)
         ri = np.floor(gy).astype(np.int64)
         inside = (ci >= 0) & (ci < w) & (ri >= 0) & (ri < h)
-        col = np.clip(ci, 0, w - 1)
-        row = np.clip(ri, 0, h - 1)
+        col = np.minimum(np.maximum(ci, 0), w - 1)      # = np.clip, without its overhead
+        row = np.minimum(np.maximum(ri, 0), h - 1)
         cell = row * w + col
         centre = flat_data.take(cell).astype(float)
         # only the steps each rollout really simulates (rollouts have different step counts)
