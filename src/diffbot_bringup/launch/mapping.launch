@@ -4,6 +4,7 @@
          rosrun diffbot_nav_py map_saver -f ~/mymap
      (docs/slam.md). -->
 <launch>
+  <include file="$(find diffbot_bringup)/launch/machines.launch"/>
   <arg name="sim" default="false" doc="true: the simulated robot instead of the real one"/>
   <arg name="world" default="lobby" doc="simulated world (maps/WORLD.yaml), used when sim:=true"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the Arduino (real robot)"/>
@@ -16,10 +17,10 @@
     <arg name="port" value="$(arg port)"/>
   </include>
 
-  <node pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping" output="screen">
+  <node pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping" machine="laptop" output="screen">
     <rosparam command="load" file="$(find diffbot_bringup)/config/gmapping.yaml"/>
   </node>
 
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" machine="laptop"
         args="-d $(find diffbot_bringup)/rviz/mapping.rviz"/>
 </launch>

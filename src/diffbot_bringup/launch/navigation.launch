@@ -3,6 +3,7 @@
      configuration in config/. Goals: RViz "2D Nav Goal" (move_base_simple/goal) or the
      move_base action. -->
 <launch>
+  <include file="$(find diffbot_bringup)/launch/machines.launch"/>
   <arg name="sim" default="false" doc="true: the simulated robot in a world of maps/"/>
   <arg name="world" default="lobby" doc="simulation world (maps/WORLD.yaml)"/>
   <arg name="map" default="$(dirname)/../../../maps/$(arg world).yaml" doc="map_server yaml to navigate on"/>
@@ -18,13 +19,13 @@
     <arg name="port" value="$(arg port)"/>
   </include>
 
-  <node pkg="diffbot_nav_py" type="map_server" name="map_server" args="$(arg map)" output="screen"/>
+  <node pkg="diffbot_nav_py" type="map_server" name="map_server" machine="laptop" args="$(arg map)" output="screen"/>
 
   <include file="$(find diffbot_bringup)/launch/amcl.launch"/>
 
   <!-- with the safety layer: move_base -> cmd_vel_nav -> velocity_smoother -> cmd_vel_smoothed
        -> collision_monitor -> cmd_vel (the base) -->
-  <node pkg="diffbot_nav_py" type="move_base" name="move_base" output="screen">
+  <node pkg="diffbot_nav_py" type="move_base" name="move_base" machine="laptop" output="screen">
     <remap if="$(arg safety)" from="cmd_vel" to="cmd_vel_nav"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/move_base.yaml"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/costmap_common_params.yaml" ns="global_costmap"/>
@@ -35,12 +36,12 @@
   </node>
 
   <group if="$(arg safety)">
-    <node pkg="diffbot_nav_py" type="velocity_smoother" name="velocity_smoother" output="screen">
+    <node pkg="diffbot_nav_py" type="velocity_smoother" name="velocity_smoother" machine="robot" output="screen">
       <rosparam command="load" file="$(find diffbot_bringup)/config/velocity_smoother.yaml"/>
       <remap from="cmd_vel_in" to="cmd_vel_nav"/>
       <remap from="cmd_vel_out" to="cmd_vel_smoothed"/>
     </node>
-    <node pkg="diffbot_nav_py" type="collision_monitor" name="collision_monitor" output="screen">
+    <node pkg="diffbot_nav_py" type="collision_monitor" name="collision_monitor" machine="robot" output="screen">
       <rosparam command="load" file="$(find diffbot_bringup)/config/collision_monitor.yaml"/>
       <remap from="cmd_vel_in" to="cmd_vel_smoothed"/>
       <remap from="cmd_vel_out" to="cmd_vel"/>
