@@ -119,7 +119,7 @@ class AmclNode:
         else:
             threading.Thread(target=self.request_map, daemon=True).start()
         rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=1 << 22)
-        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans)
+        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans, reset=True)
 
     # ------------------------------------------------------------------ map
     def request_map(self) -> None:

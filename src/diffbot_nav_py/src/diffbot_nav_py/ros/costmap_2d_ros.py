@@ -82,10 +82,10 @@ class Costmap2DROS:
                       self.costmap.circumscribed_radius)
         self.update_timer = None
         if self.config.update_frequency > 0:
-            self.update_timer = rospy.Timer(rospy.Duration(1.0 / self.config.update_frequency), self.update)
+            self.update_timer = rospy.Timer(rospy.Duration(1.0 / self.config.update_frequency), self.update, reset=True)
         self.publish_timer = None
         if self.config.publish_frequency > 0:
-            self.publish_timer = rospy.Timer(rospy.Duration(1.0 / self.config.publish_frequency), self.publish)
+            self.publish_timer = rospy.Timer(rospy.Duration(1.0 / self.config.publish_frequency), self.publish, reset=True)
 
     # inputs -------------------------------------------------------------------------------------
     def on_footprint(self, msg: Polygon) -> None:

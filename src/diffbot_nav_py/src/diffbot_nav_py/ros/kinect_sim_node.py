@@ -86,7 +86,7 @@ class SensorNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
 
     def on_pose(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation

@@ -25,7 +25,7 @@ class TeleopTwistJoyNode:
         self.pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
         rospy.Subscriber("joy", Joy, self.on_joy, queue_size=1)
         if self.config.joy_timeout > 0:
-            rospy.Timer(rospy.Duration(0.5 * self.config.joy_timeout), self.on_timer)
+            rospy.Timer(rospy.Duration(0.5 * self.config.joy_timeout), self.on_timer, reset=True)
 
     def stop(self) -> None:
         self.pub.publish(Twist())
