@@ -86,7 +86,13 @@ class SensorNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
+        self.timer = None
+
+    def start(self) -> "SensorNode":
+        """Start rendering: only once the subclass has made its publishers (a timer started in
+        __init__ fired before them, died on the AttributeError, and the sensor stayed silent)."""
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
+        return self
 
     def on_pose(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -127,7 +133,13 @@ class SensorNode:
         """True while someone listens (rendering costs CPU; nobody listening, nothing drawn)."""
         return True
 
-    def on_timer(self, _event) -> None:
+    def on_timer(self, event) -> None:
+        try:
+            self.tick()
+        except Exception as err:   # noqa: BLE001 - an exception here would end rospy's timer thread
+            rospy.logerr_throttle(5.0, "%s: frame not rendered: %r", self.name, err)
+
+    def tick(self) -> None:
         if not self.wanted():
             return
         if self.mount is None and not self.lookup_mount():
@@ -204,11 +216,11 @@ class LidarSimNode(SensorNode):
 
 def main() -> None:
     rospy.init_node("kinect_sim")
-    KinectSimNode()
+    KinectSimNode().start()
     rospy.spin()
 
 
 def main_lidar() -> None:
     rospy.init_node("lidar_sim")
-    LidarSimNode()
+    LidarSimNode().start()
     rospy.spin()
