@@ -49,16 +49,31 @@ def main() -> int:
     goals = result.get("goals", [])
     reached = sum(g["status"] == "reached" for g in goals)
     start, end = result.get("stats_start", {}), result.get("stats_end", {})
+    # memory after the warm-up (the first sample past a tenth of the run): caches, costmaps and
+    # the first plans are allocated by then, so growth from there on is what a leak would show
+    samples = result.get("stats_samples", [])
+    warm_t, warm = next(((t, s) for t, s in samples if t >= 0.1 * result.get("duration", 0.0)),
+                        (0.0, start))
     lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})", "",
              f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
              f"--seed {args.seed}`", "",
              f"Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
              f"collisions {result.get('collisions', 0)}.", "",
-             "| node | CPU s (start → end) | RSS MiB start | RSS MiB end | growth |", "| --- | --- | --- | --- | --- |"]
+             f"Resident memory of each node at the start, after the warm-up (t = {warm_t:.0f} s) and at "
+             "the end; growth is end minus warm-up.", "",
+             "| node | CPU s (start → end) | RSS MiB start | RSS MiB warm | RSS MiB end | growth |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    worst = 0.0
     for node in sorted(end):
         c0, m0 = start.get(node, (float("nan"), float("nan")))
+        mw = warm.get(node, (float("nan"), float("nan")))[1]
         c1, m1 = end[node]
-        lines.append(f"| {node} | {c0:.0f} → {c1:.0f} | {m0:.1f} | {m1:.1f} | {m1 - m0:+.1f} |")
+        worst = max(worst, m1 - mw)
+        lines.append(f"| {node} | {c0:.0f} → {c1:.0f} | {m0:.1f} | {mw:.1f} | {m1:.1f} | {m1 - mw:+.1f} |")
+    if len(samples) > 2:
+        lines += ["", "Memory over time (MiB, sum over nodes): " + ", ".join(
+            f"{t:.0f} s: {sum(v[1] for v in s.values()):.0f}" for t, s in samples[::max(1, len(samples) // 12)])]
+    lines += ["", f"Largest growth after the warm-up: {worst:+.1f} MiB."]
     text = "\n".join(lines) + "\n"
     print("\n" + text)
     with open(os.path.join(HERE, f"soak_{args.world}.md"), "w") as f:

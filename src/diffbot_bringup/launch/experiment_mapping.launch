@@ -4,7 +4,8 @@
 <launch>
   <arg name="world"/>
   <arg name="operator_params" doc="yaml with the operator's waypoints"/>
-  <arg name="stage_params" doc="yaml with experiment_stage's parameters"/>
+  <arg name="stage" default="true" doc="false: no experiment_stage (the e2e rostests run the stage in their test node)"/>
+  <arg name="stage_params" default="" doc="yaml with experiment_stage's parameters"/>
   <include file="$(find diffbot_bringup)/launch/mapping.launch">
     <arg name="sim" value="true"/>
     <arg name="world" value="$(arg world)"/>
@@ -13,7 +14,7 @@
     <remap from="pose" to="base_pose_ground_truth"/>
     <rosparam command="load" file="$(arg operator_params)"/>
   </node>
-  <node pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
+  <node if="$(arg stage)" pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
     <rosparam command="load" file="$(arg stage_params)"/>
   </node>
 </launch>

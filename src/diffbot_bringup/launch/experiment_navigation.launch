@@ -4,13 +4,14 @@
 <launch>
   <arg name="world"/>
   <arg name="map" doc="the saved SLAM map (yaml)"/>
-  <arg name="stage_params"/>
+  <arg name="stage" default="true" doc="false: no experiment_stage (the e2e rostests run the stage in their test node)"/>
+  <arg name="stage_params" default=""/>
   <include file="$(find diffbot_bringup)/launch/navigation.launch">
     <arg name="sim" value="true"/>
     <arg name="world" value="$(arg world)"/>
     <arg name="map" value="$(arg map)"/>
   </include>
-  <node pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
+  <node if="$(arg stage)" pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
     <rosparam command="load" file="$(arg stage_params)"/>
     <!-- the turn for global localisation goes through the safety layer like move_base's commands -->
     <param name="cmd_vel_topic" value="cmd_vel_nav"/>

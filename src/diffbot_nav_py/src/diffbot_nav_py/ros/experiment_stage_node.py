@@ -12,8 +12,10 @@ Private parameters:
 - navigation: ``~map_in_world`` [x, y, yaw] (the saved map's frame in the world: the SLAM map
   starts where the robot started), ``~goals`` (list of {name, x, y, yaw} in the world),
   ``~obstacle_goal`` ({name, x, y, yaw}, or empty), ``~obstacle_ahead`` [m] (1.2),
-  ``~obstacle_radius`` [m] (0.2), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
-  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~plan_topic``.
+  ``~obstacle_radius`` [m] (0.2), ``~obstacle_after`` [m] (0.3), ``~obstacle_bearing`` [deg] (20), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
+  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~plan_topic``,
+  ``~localize``: ``global`` (global_localization, then turn until converged) or
+  ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says);
 Times are ROS (simulated) seconds; all progress goes to the log.
 """
 from __future__ import annotations
@@ -289,7 +291,10 @@ class ExperimentStage:
             rospy.logerr("experiment: no move_base action server")
             self.result["notes"].append("move_base never came up")
             return
-        self.converge(cmd_pub)
+        if rospy.get_param("~localize", "global") == "global":
+            self.converge(cmd_pub)
+        else:          # "initial_pose": amcl starts from its initial_pose_* (the robot's true start)
+            rospy.loginfo("experiment: starting from amcl's initial pose (no global localisation)")
         goals = []
         for goal in rospy.get_param("~goals", []):
             goals.append(self.run_goal(client, goal, map_in_world))
@@ -299,15 +304,26 @@ class ExperimentStage:
         self.result["goals"] = goals
 
     def run_obstacle(self, client, goal: dict, map_in_world) -> dict:
-        """Experiment 3: once a plan exists, a person steps onto it ~1.2 m ahead of the robot."""
+        """Experiment 3: a person steps onto the plan ~1.2 m ahead of the moving robot (once it has
+        driven ``~obstacle_after`` m towards the goal, at a point within ``~obstacle_bearing``
+        degrees of its heading: in front of it, as the thesis's person did)."""
         ahead = float(rospy.get_param("~obstacle_ahead", 1.2))
         radius = float(rospy.get_param("~obstacle_radius", 0.2))
+        min_driven = float(rospy.get_param("~obstacle_after", 0.3))
+        max_bearing = math.radians(float(rospy.get_param("~obstacle_bearing", 20.0)))
         pub = rospy.Publisher("sim/obstacle", Marker, queue_size=1, latch=True)
         placed = {}
+
+        with self.lock:
+            start_index = len(self.truth)
 
         def place():
             if placed or self.latest_plan is None or len(self.latest_plan) < 2:
                 return None
+            with self.lock:
+                driven = path_length(np.array(self.truth[start_index:]).reshape(-1, 4)[:, 1:])
+            if driven < min_driven:
+                return None               # the person steps in front of a robot under way
             plan = compose(map_in_world, np.column_stack([self.latest_plan, np.zeros(len(self.latest_plan))]))
             truth = self.truth_now()
             start = int(np.argmin(np.hypot(plan[:, 0] - truth[0], plan[:, 1] - truth[1])))
@@ -317,6 +333,9 @@ class ExperimentStage:
                 return None               # too close to the goal for the experiment: wait for more plan
             i = start + int(np.searchsorted(along, ahead))
             x, y = float(plan[i, 0]), float(plan[i, 1])
+            bearing = math.atan2(y - truth[1], x - truth[0]) - truth[2]
+            if abs(math.atan2(math.sin(bearing), math.cos(bearing))) > max_bearing:
+                return None               # in front of the robot, where its Kinect looks
             m = Marker()
             m.header.frame_id = "map"
             m.header.stamp = rospy.Time.now()
@@ -360,12 +379,14 @@ class ExperimentStage:
         self.result["stats_start"] = node_stats()
         t0 = rospy.get_time()
         goals = []
+        samples = self.result["stats_samples"] = [(0.0, self.result["stats_start"])]
         while not rospy.is_shutdown() and rospy.get_time() - t0 < duration:
             i = rng.integers(len(rows))
             x, y = world.info.cell_to_world(cols[i], rows[i])
             goal = {"name": f"random {len(goals) + 1}", "x": float(x), "y": float(y),
                     "yaw": float(rng.uniform(-math.pi, math.pi))}
             goals.append(self.run_goal(client, goal, (0.0, 0.0, 0.0)))
+            samples.append((rospy.get_time() - t0, node_stats()))   # memory over time
             rospy.loginfo("experiment: soak: %.0f of %.0f s, %d goals, %d reached, %d collisions",
                           rospy.get_time() - t0, duration, len(goals),
                           sum(g["status"] == "reached" for g in goals), self.collisions)
