@@ -9,8 +9,14 @@ update_min_d: 0.1            # [m] per axis; the Kinect sees little, so update o
 update_min_a: 0.15           # [rad]
 resample_interval: 1
 transform_tolerance: 0.2     # [s] Wi-Fi between the Pi (odometry) and the laptop (amcl)
-recovery_alpha_slow: 0.001   # augmented MCL on: recovers after wheel slip / kidnapping
-recovery_alpha_fast: 0.1
+# augmented MCL off (upstream's code defaults are 0.001 / 0.1): through the Kinect's 57 deg view
+# a wall or a corner looks alike in many places, so the random poses it injects whenever the
+# scan likelihood dips (a person steps in, the view faces an open area) often out-score the
+# true pose; in our lobby runs the estimate jumped 10 m within 12 s of a known start.
+# Global localisation is the global_localization service; a kidnapped robot needs these on
+# (the kidnapping rostest sets 0.001 / 0.1).
+recovery_alpha_slow: 0.0
+recovery_alpha_fast: 0.0
 gui_publish_rate: 10.0
 save_pose_rate: 0.5
 use_map_topic: false
