@@ -9,8 +9,9 @@ from numpy.testing import assert_allclose
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from amcl_fixtures import room_map, simulate_scan  # noqa: E402
 
-from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, circular_mean, cluster_labels,  # noqa: E402
-                                         count_bins, estimate, weighted_stats)
+from diffbot_nav_py.amcl import cluster  # noqa: E402
+from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, Bins, bin_keys, circular_mean,  # noqa: E402
+                                         cluster_labels, count_bins, estimate, weighted_stats)
 from diffbot_nav_py.amcl.filter import ParticleFilter, kld_limit, low_variance_indices  # noqa: E402
 from diffbot_nav_py.amcl.sensor import LaserModelParams, MapModel, prepare_scan  # noqa: E402
 
@@ -127,6 +128,52 @@ def test_heaviest_cluster_wins_and_cov_is_its_own():
     far = poses.copy()
     far[300:, 0] += 1000.0
     assert cluster_labels(far)[1] == 2
+
+
+def same_partition(a, b):
+    """True when two labelings group the poses identically (label numbers may differ)."""
+    pairs = np.unique(np.column_stack([a, b]), axis=0)
+    return len(pairs) == len(np.unique(a)) == len(np.unique(b))
+
+
+def test_every_labelling_path_groups_the_bins_identically():
+    # blobs at random places and headings (some straddling ±pi, some spread over every heading):
+    # the rotated dense grid, the dense grid merged across the wrap and the sparse graph agree
+    rng = np.random.default_rng(4)
+    for trial in range(40):
+        parts = []
+        for _ in range(rng.integers(1, 6)):
+            m = int(rng.integers(20, 400))
+            spread = rng.choice([0.05, 0.3, 1.0])
+            yaw_spread = rng.choice([0.05, 0.4, 4.0])
+            parts.append(np.column_stack([rng.uniform(0, 8) + spread * rng.standard_normal(m),
+                                          rng.uniform(0, 6) + spread * rng.standard_normal(m),
+                                          rng.uniform(-math.pi, math.pi) + yaw_spread * rng.standard_normal(m)]))
+        poses = np.vstack(parts)
+        poses[:, 2] = np.angle(np.exp(1j * poses[:, 2]))
+        bins = Bins.of(poses)
+        labels, count = cluster_labels(poses, bins)
+        sparse, sparse_count = cluster._sparse_labels(bins.kx, bins.ky, bins.kt)
+        merged, merged_count = cluster._dense_labels(bins.kx - bins.x0, bins.ky - bins.y0, bins.kt, bins.nx, bins.ny)
+        assert count == sparse_count == merged_count, trial
+        assert same_partition(labels, sparse) and same_partition(labels, merged), trial
+        # the estimate with precomputed bins equals the one without
+        w = rng.random(len(poses))
+        a, b = estimate(poses, w, bins), estimate(poses, w)
+        assert_allclose(a.mean, b.mean)
+        assert_allclose(a.cov, b.cov)
+
+
+def test_first_occurrences_mark_the_first_pose_of_each_bin():
+    rng = np.random.default_rng(5)
+    for scale in (0.5, 3.0, 400.0):        # radix-sorted dense box, large dense box, sparse box
+        poses = np.column_stack([scale * rng.standard_normal(3000), scale * rng.standard_normal(3000),
+                                 rng.uniform(-math.pi, math.pi, 3000)])
+        _, first = np.unique(bin_keys(poses), return_index=True)
+        expected = np.zeros(3000, dtype=bool)
+        expected[first] = True
+        assert np.array_equal(Bins.of(poses).first_occurrences(), expected)
+        assert np.array_equal(Bins.of(poses).prefix(1000).first_occurrences(), expected[:1000])
 
 
 def drive(pf, start, steps, rng, angles, rmax=8.0, turn=0.25, step=0.1):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy import ndimage
@@ -24,6 +24,7 @@ _OFFSET = 1 << 20                  # keeps x/y bin numbers non-negative in the p
 _SHIFT_Y = 64
 _SHIFT_X = 64 * (1 << 21)
 # half of the 26 neighbour offsets: the graph is undirected, so each touching pair is found once
+_STRUCTURE = np.ones((3, 3, 3), dtype=bool)
 _NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)])
 
 
@@ -31,8 +32,9 @@ def bin_indices(poses: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(kx, ky, kyaw) bin numbers of (N, 3) poses; kyaw in [0, 36)."""
     kx = np.floor(poses[:, 0] / BIN_XY).astype(np.int64)
     ky = np.floor(poses[:, 1] / BIN_XY).astype(np.int64)
-    kt = np.floor(poses[:, 2] / BIN_YAW).astype(np.int64) % YAW_BINS
-    return kx, ky, kt
+    kt = np.floor(poses[:, 2] / BIN_YAW)
+    kt -= YAW_BINS * np.floor(kt / YAW_BINS)   # % 36 in floating point (exact for integers)
+    return kx, ky, kt.astype(np.int64)
 
 
 def _pack(kx, ky, kt) -> np.ndarray:
@@ -50,31 +52,109 @@ def count_bins(poses: np.ndarray) -> int:
 
 
 DENSE_LIMIT = 400_000  # bins in the bounding box up to which clustering labels a dense grid
+_RADIX_LIMIT = 1 << 16  # dense boxes this small sort their bin numbers as uint16 (radix sort)
 
 
-def cluster_labels(poses: np.ndarray) -> Tuple[np.ndarray, int]:
+@dataclass
+class Bins:
+    """The histogram bins of a particle set, computed once and shared by KLD and clustering.
+
+    kx, ky, kt: bin numbers per pose (kt in [0, 36)); x0, y0, nx, ny: the bounding box of
+    kx, ky; dense: each pose's bin as a flat index into the (nx, ny, 36) box (yaw fastest), or
+    None when the box has more than DENSE_LIMIT bins.
+    """
+
+    kx: np.ndarray
+    ky: np.ndarray
+    kt: np.ndarray
+    x0: int
+    y0: int
+    nx: int
+    ny: int
+    dense: Optional[np.ndarray]
+
+    @classmethod
+    def of(cls, poses: np.ndarray) -> "Bins":
+        kx, ky, kt = bin_indices(poses)
+        if kx.size == 0:
+            return cls(kx, ky, kt, 0, 0, 0, 0, np.zeros(0, dtype=np.int64))
+        x0, y0 = int(kx.min()), int(ky.min())
+        nx, ny = int(kx.max()) - x0 + 1, int(ky.max()) - y0 + 1
+        dense = None
+        if nx * ny * YAW_BINS <= DENSE_LIMIT:
+            dense = ((kx - x0) * ny + (ky - y0)) * YAW_BINS + kt
+        return cls(kx, ky, kt, x0, y0, nx, ny, dense)
+
+    @property
+    def size(self) -> int:
+        return int(self.kx.size)
+
+    def prefix(self, n: int) -> "Bins":
+        """The bins of the first n poses (same box: it may be larger than theirs)."""
+        return Bins(self.kx[:n], self.ky[:n], self.kt[:n], self.x0, self.y0, self.nx, self.ny,
+                    None if self.dense is None else self.dense[:n])
+
+    def first_occurrences(self) -> np.ndarray:
+        """Bool mask: pose i is the first (lowest index) of its bin."""
+        n = self.size
+        mask = np.zeros(n, dtype=bool)
+        if n == 0:
+            return mask
+        if self.dense is not None and self.nx * self.ny * YAW_BINS <= _RADIX_LIMIT:
+            keys = self.dense.astype(np.uint16)
+        else:
+            keys = _pack(self.kx, self.ky, self.kt)
+        order = np.argsort(keys, kind="stable")  # stable: equal bins keep their pose order
+        ordered = keys[order]
+        starts = np.empty(n, dtype=bool)
+        starts[0] = True
+        np.not_equal(ordered[1:], ordered[:-1], out=starts[1:])
+        mask[order[starts]] = True
+        return mask
+
+
+def cluster_labels(poses: np.ndarray, bins: Optional[Bins] = None) -> Tuple[np.ndarray, int]:
     """Cluster number of every pose and the number of clusters (touching bins merge).
 
-    Dense path: label the bounding box of the occupied bins (x, y, all 36 yaw bins) with
-    scipy.ndimage.label (26-connectivity), then merge labels that touch across the yaw wrap.
-    Sparse path for huge boxes: look up the neighbours of every occupied bin in the sorted
-    bin keys and take the connected components of that graph.
+    Dense path: label the bounding box of the occupied bins with scipy.ndimage.label
+    (26-connectivity). When some yaw bin is empty everywhere (any cloud that is not spread over
+    every heading) the yaw axis is rotated so that this bin is the last one: no cluster can then
+    cross the ±pi wrap and the labels are final. Otherwise labels that touch across the wrap are
+    merged. Sparse path for huge boxes: look up the neighbours of every occupied bin in the
+    sorted bin keys and take the connected components of that graph. ``bins`` (Bins.of(poses))
+    may be passed when already known.
     """
     n = poses.shape[0]
     if n == 0:
         return np.zeros(0, dtype=np.int64), 0
-    kx, ky, kt = bin_indices(poses)
-    x0, y0 = int(kx.min()), int(ky.min())
-    nx, ny = int(kx.max()) - x0 + 1, int(ky.max()) - y0 + 1
-    if nx * ny * YAW_BINS <= DENSE_LIMIT:
-        return _dense_labels(kx - x0, ky - y0, kt, nx, ny)
-    return _sparse_labels(kx, ky, kt)
+    if bins is None:
+        bins = Bins.of(poses)
+    if bins.dense is None:
+        return _sparse_labels(bins.kx, bins.ky, bins.kt)
+    kt = bins.kt
+    empty = np.flatnonzero(np.bincount(kt, minlength=YAW_BINS) == 0)
+    if empty.size == 0:
+        return _dense_labels(bins.kx - bins.x0, bins.ky - bins.y0, kt, bins.nx, bins.ny)
+    shift = int(empty[0]) + 1          # yaw bin empty[0] becomes the last one (35)
+    kt = np.take((np.arange(YAW_BINS) - shift) % YAW_BINS, kt)
+    nt = int(kt.max()) + 1             # only the yaw bins in use
+    flat = bins.dense - bins.kt        # = (x, y) cell * 36
+    if nt != YAW_BINS:
+        flat //= YAW_BINS
+        flat *= nt
+    flat += kt
+    grid = np.zeros((bins.nx, bins.ny, nt), dtype=bool)
+    grid.ravel()[flat] = True
+    lab, count = ndimage.label(grid, structure=_STRUCTURE)
+    labels = np.take(lab.ravel(), flat)
+    labels -= 1
+    return labels, int(count)
 
 
 def _dense_labels(ix, iy, kt, nx, ny) -> Tuple[np.ndarray, int]:
     grid = np.zeros((nx, ny, YAW_BINS), dtype=bool)
     grid[ix, iy, kt] = True
-    lab, count = ndimage.label(grid, structure=np.ones((3, 3, 3), dtype=bool))
+    lab, count = ndimage.label(grid, structure=_STRUCTURE)
     first, last = lab[:, :, 0], np.pad(lab[:, :, -1], 1)
     src, dst = [], []
     for di in (-1, 0, 1):
@@ -175,30 +255,44 @@ def _stats_from_sums(w, sx, sy, sc, ss, sxx, sxy, syy) -> Tuple[np.ndarray, np.n
     return mean, cov
 
 
-def estimate(poses: np.ndarray, weights: np.ndarray) -> Estimate:
+def estimate(poses: np.ndarray, weights: np.ndarray, bins: Optional[Bins] = None) -> Estimate:
     """Heaviest-cluster mean/covariance and whole-set statistics of a weighted particle set.
 
-    All clusters' weighted sums come from one np.bincount each (x, y, cos, sin, x², xy, y²);
-    positions are taken relative to the weighted centre first, so the covariances lose no
-    precision far from the map origin.
+    The clusters' weights come from one np.bincount; the heaviest cluster's and the whole set's
+    weighted sums (x, y, cos, sin, x², xy, y²) from one (2, N) @ (N, 7) product. Positions are
+    taken relative to the weighted centre first, so the covariances lose no precision far from
+    the map origin. ``bins`` (Bins.of(poses)) may be passed when already known.
     """
-    labels, count = cluster_labels(poses)
+    labels, count = cluster_labels(poses, bins)
     total = float(weights.sum())
     if count == 0 or total <= 0.0:
         mean, cov = weighted_stats(poses, weights)
         return Estimate(mean, cov, 0.0, mean, cov, count)
-    w = weights / total
-    centre = w @ poses[:, :2]
-    x = poses[:, 0] - centre[0]
-    y = poses[:, 1] - centre[1]
-    wc = w * np.cos(poses[:, 2])
-    ws = w * np.sin(poses[:, 2])
-    wx, wy = w * x, w * y
-    sums = [np.bincount(labels, weights=v, minlength=count)
-            for v in (w, wx, wy, wc, ws, wx * x, wx * y, wy * y)]
-    best = int(np.argmax(sums[0]))
-    mean, cov = _stats_from_sums(*(float(v[best]) for v in sums))
-    set_mean, set_cov = _stats_from_sums(*(float(v.sum()) for v in sums))
+    n = poses.shape[0]
+    w = np.empty((2, n))
+    np.divide(weights, total, out=w[0])
+    if count == 1:
+        best, share = 0, 1.0
+        w[1] = w[0]
+    else:
+        cluster_w = np.bincount(labels, weights=w[0], minlength=count)
+        best = int(np.argmax(cluster_w))
+        share = float(cluster_w[best])
+        np.multiply(w[0], labels == best, out=w[1])
+    centre = w[0] @ poses[:, :2]
+    f = np.empty((n, 7))
+    np.subtract(poses[:, 0], centre[0], out=f[:, 0])
+    np.subtract(poses[:, 1], centre[1], out=f[:, 1])
+    np.cos(poses[:, 2], out=f[:, 2])
+    np.sin(poses[:, 2], out=f[:, 3])
+    np.multiply(f[:, 0], f[:, 0], out=f[:, 4])
+    np.multiply(f[:, 0], f[:, 1], out=f[:, 5])
+    np.multiply(f[:, 1], f[:, 1], out=f[:, 6])
+    sums = w @ f                      # row 0: the whole set, row 1: the heaviest cluster
+    sums_set = (float(w[0].sum()),) + tuple(float(v) for v in sums[0])
+    sums_best = (share,) + tuple(float(v) for v in sums[1])
+    mean, cov = _stats_from_sums(*sums_best)
+    set_mean, set_cov = _stats_from_sums(*sums_set)
     mean[:2] += centre
     set_mean[:2] += centre
-    return Estimate(mean, cov, float(sums[0][best]), set_mean, set_cov, count)
+    return Estimate(mean, cov, share, set_mean, set_cov, count)

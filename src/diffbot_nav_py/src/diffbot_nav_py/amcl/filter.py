@@ -15,13 +15,13 @@ normalised (logsumexp = 0). Randomness comes from the injected ``numpy.random.Ge
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
 from diffbot_base.kinematics import wrap_angle
 
-from .cluster import Estimate, bin_keys, estimate
+from .cluster import Bins, Estimate, estimate
 from .motion import sample_motion
 from .sensor import LaserData, LaserModelParams, MapModel, log_likelihood
 
@@ -44,12 +44,23 @@ def kld_limit(k, kld_err: float, kld_z: float, min_particles: int, max_particles
 
 
 def low_variance_indices(weights: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Systematic resampling: ``count`` indices drawn with one random offset (searchsorted)."""
+    """Systematic resampling: ``count`` indices drawn with one random offset u.
+
+    Position j = (u + j)/count picks the first particle whose cumulative weight exceeds it, so
+    particle i is drawn c_i − c_(i−1) times with c_i = clip(ceil(cum_i·count − u), 0, count):
+    one np.repeat instead of a binary search per draw.
+    """
     cum = np.cumsum(weights)
-    cum /= cum[-1]
-    positions = (rng.random() + np.arange(count)) / count
-    idx = np.searchsorted(cum, positions, side="right")
-    return np.minimum(idx, weights.size - 1)
+    cum *= count / cum[-1]
+    u = rng.random()
+    cum -= u
+    np.ceil(cum, out=cum)
+    np.minimum(cum, count, out=cum)
+    np.maximum(cum, 0, out=cum)
+    c = cum.astype(np.int64)
+    c[-1] = count
+    counts = np.diff(c, prepend=0)
+    return np.repeat(np.arange(weights.size), counts)
 
 
 class ParticleFilter:
@@ -79,6 +90,8 @@ class ParticleFilter:
         # w_avg as upstream (sum of w_i p_i over N: shrinks with N) or as Prob. Rob. (the mean
         # likelihood, independent of N)
         self.upstream_w_avg = False
+        # the histogram bins of the particles as resample() left them (reused by estimate())
+        self._bins: Optional[Tuple[np.ndarray, Bins]] = None
 
     @classmethod
     def from_config(cls, mmap: MapModel, cfg, rng: np.random.Generator) -> "ParticleFilter":
@@ -97,9 +110,11 @@ class ParticleFilter:
         """Normalised weights (sum 1)."""
         return np.exp(self.log_weights)
 
-    def _set(self, particles: np.ndarray) -> None:
-        particles[:, 2] = wrap_angle(particles[:, 2])
+    def _set(self, particles: np.ndarray, wrapped: bool = False) -> None:
+        if not wrapped:
+            particles[:, 2] = wrap_angle(particles[:, 2])
         self.particles = particles
+        self._bins = None
         self.log_weights = np.full(particles.shape[0], -math.log(particles.shape[0]))
         self.log_w_slow = self.log_w_fast = None
         self.n_effective = float(particles.shape[0])
@@ -136,6 +151,7 @@ class ParticleFilter:
     # ------------------------------------------------------------------ updates
     def motion_update(self, delta: Sequence[float], old_odom_yaw: float) -> None:
         """Move every particle by the odometric delta (dx, dy, dyaw) measured from old_odom_yaw."""
+        self._bins = None
         sample_motion(self.particles, delta, old_odom_yaw, self.odom_model, self.alphas, self.rng)
 
     def sensor_update(self, scan: LaserData) -> float:
@@ -185,23 +201,24 @@ class ParticleFilter:
             return False
         m = self.max_particles
         w_diff = self.recovery_probability
-        candidates = self.particles[low_variance_indices(self.weights, m, self.rng)]
-        candidates = candidates[self.rng.permutation(m)]
+        idx = low_variance_indices(self.weights, m, self.rng)
+        candidates = np.take(self.particles, idx[self.rng.permutation(m)], axis=0)
         if w_diff > 0.0:
             inject = self.rng.random(m) < w_diff
             if inject.any():
                 candidates[inject] = self.uniform_poses(int(inject.sum()))
         # sequential KLD stopping: k(n) = bins occupied by the first n candidates
-        _, first = np.unique(bin_keys(candidates), return_index=True)
-        is_first = np.zeros(m, dtype=bool)
-        is_first[first] = True
-        bins_so_far = np.cumsum(is_first)
+        bins = Bins.of(candidates)
+        bins_so_far = np.cumsum(bins.first_occurrences())
         # the bound for every k once, then looked up per prefix length
-        limits = kld_limit(np.arange(first.size + 1), self.kld_err, self.kld_z, self.min_particles, m)[bins_so_far]
+        limits = kld_limit(np.arange(int(bins_so_far[-1]) + 1), self.kld_err, self.kld_z,
+                           self.min_particles, m)[bins_so_far]
         over = np.flatnonzero(np.arange(1, m + 1) > limits)
         n = int(over[0]) + 1 if over.size else m
         slow, fast = self.log_w_slow, self.log_w_fast
-        self._set(candidates[:n].copy())
+        # candidates are copies of wrapped particles or uniform poses in [-pi, pi): no wrap
+        self._set(candidates[:n].copy() if n < m else candidates, wrapped=True)
+        self._bins = (self.particles, bins.prefix(n))
         if w_diff <= 0.0:  # upstream resets the averages only after an injection
             self.log_w_slow, self.log_w_fast = slow, fast
         return True
@@ -211,10 +228,19 @@ class ParticleFilter:
         if self.count == 0:
             self.converged = False
             return False
-        mean = self.particles[:, :2].mean(axis=0)
-        self.converged = bool(np.all(np.abs(self.particles[:, :2] - mean) <= CONVERGED_DISTANCE))
+        self.converged = True
+        for axis in (0, 1):
+            # |p - mean| <= d for every particle  <=>  max - mean <= d and mean - min <= d
+            v = self.particles[:, axis]
+            mean = v.mean()
+            if not (v.max() - mean <= CONVERGED_DISTANCE and mean - v.min() <= CONVERGED_DISTANCE):
+                self.converged = False
+                break
         return self.converged
 
     def estimate(self) -> Estimate:
         """Heaviest-cluster mean and covariance (and whole-set statistics)."""
-        return estimate(self.particles, self.weights)
+        bins = None
+        if self._bins is not None and self._bins[0] is self.particles:
+            bins = self._bins[1]
+        return estimate(self.particles, self.weights, bins)

@@ -68,7 +68,8 @@ def sample_motion(particles: np.ndarray, delta: Sequence[float], old_yaw: float,
         heading = yaw + rot1_hat
         particles[:, 0] += trans_hat * np.cos(heading)
         particles[:, 1] += trans_hat * np.sin(heading)
-        particles[:, 2] = wrap_angle(yaw + rot1_hat + rot2_hat)
+        heading += rot2_hat
+        particles[:, 2] = wrap_angle(heading)
     elif model in ("omni", "omni-corrected"):
         sd_trans = a3 * trans ** 2 + a1 * dyaw ** 2
         sd_rot = a4 * dyaw ** 2 + a2 * trans ** 2

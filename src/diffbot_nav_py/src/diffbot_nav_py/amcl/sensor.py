@@ -239,50 +239,59 @@ def endpoint_cells(particles: np.ndarray, scan_r: np.ndarray, scan_b: np.ndarray
                    info: GridInfo, out: Optional[np.ndarray] = None) -> np.ndarray:
     """Flat indices, shape (B, N), into the padded (H+2, W+2) table of every beam end point.
 
-    The layout is beams x particles so that every numpy loop runs along the N particles. Cell
-    coordinates are offset by +1 for the padding, so truncation to int is the floor for every
-    cell that matters; anything left of or below the map (negative, read as a huge unsigned
-    number) and anything right of or above it is clamped onto the off-map border by one
-    np.minimum. Scratch buffers are reused between calls (the result too, unless ``out``).
+    The layout is beams x particles so that every numpy loop runs along the N particles. In
+    cell units, beam k of particle i ends at column cx_i + ex_k·c_i − ey_k·s_i and row
+    cy_i + ey_k·c_i + ex_k·s_i (c, s: cosine and sine of the laser heading; ex, ey: the end
+    point in the laser frame): both for all beams are one float32 (2B, 4) @ (4, N) product.
+    Cell coordinates are offset by +1 for the padding, so truncation to int is the floor for
+    every cell that matters; anything left of or below the map (negative, read as a huge
+    unsigned number) and anything right of or above it is clamped onto the off-map border by
+    one np.minimum. Scratch buffers are reused between calls (the result too, unless ``out``).
     """
     h, w = info.shape
     n, b = particles.shape[0], scan_r.size
     lx, ly, lyaw = laser_pose
-    if lx == 0.0 and ly == 0.0:
-        x, y = particles[:, 0], particles[:, 1]
-    else:
-        x, y, _ = _laser_poses(particles, (lx, ly, 0.0))
     inv = 1.0 / info.resolution
-    yaw32 = particles[:, 2].astype(np.float32)
+    ws = _WORKSPACE
+    basis = ws.get("basis", (4, n), np.float32)    # rows: c, s, cx, cy per particle
+    c, s = basis[0], basis[1]
+    # the heading in its own buffer: numpy's SIMD sin/cos are ~10x slower when input and
+    # output are rows of one array (its overlap check then takes the slow path)
+    yaw32 = ws.get("yaw", (n,), np.float32)
+    np.copyto(yaw32, particles[:, 2], casting="same_kind")
     if lyaw != 0.0:
         yaw32 += np.float32(lyaw)
-    c, s = np.cos(yaw32), np.sin(yaw32)
-    cx = ((x - info.origin_x) * inv + 1.0).astype(np.float32)
-    cy = ((y - info.origin_y) * inv + 1.0).astype(np.float32)
-    ex = (scan_r * np.cos(scan_b) * inv).astype(np.float32)[:, None]
-    ey = (scan_r * np.sin(scan_b) * inv).astype(np.float32)[:, None]
-    ws = _WORKSPACE
-    col = ws.get("col", (b, n), np.float32)
-    row = ws.get("row", (b, n), np.float32)
-    tmp = ws.get("tmp", (b, n), np.float32)
-    ci = ws.get("ci", (b, n), np.int32)
-    ri = ws.get("ri", (b, n), np.int32) if out is None else out
-    np.multiply(ex, c, out=col)
-    np.multiply(ey, s, out=tmp)
-    np.subtract(col, tmp, out=col)
-    np.add(col, cx, out=col)
-    np.multiply(ex, s, out=row)
-    np.multiply(ey, c, out=tmp)
-    np.add(row, tmp, out=row)
-    np.add(row, cy, out=row)
-    np.copyto(ci, col, casting="unsafe")
-    np.copyto(ri, row, casting="unsafe")
-    cu, ru = ci.view(np.uint32), ri.view(np.uint32)
-    np.minimum(cu, np.uint32(w + 1), out=cu)
-    np.minimum(ru, np.uint32(h + 1), out=ru)
-    np.multiply(ru, np.uint32(w + 2), out=ru)
-    np.add(ru, cu, out=ru)
-    return ru
+    np.cos(yaw32, out=c)
+    np.sin(yaw32, out=s)
+    cx = (particles[:, 0] - info.origin_x) * inv + 1.0
+    cy = (particles[:, 1] - info.origin_y) * inv + 1.0
+    if lx != 0.0 or ly != 0.0:                    # the laser's position: base pose ⊕ offset
+        if lyaw != 0.0:
+            yaw32 = particles[:, 2].astype(np.float32)
+            cb, sb = np.cos(yaw32), np.sin(yaw32)
+        else:
+            cb, sb = c, s
+        cx += cb * np.float32(lx * inv) - sb * np.float32(ly * inv)
+        cy += sb * np.float32(lx * inv) + cb * np.float32(ly * inv)
+    basis[2] = cx
+    basis[3] = cy
+    ex = scan_r * np.cos(scan_b) * inv
+    ey = scan_r * np.sin(scan_b) * inv
+    coeff = np.zeros((2 * b, 4), dtype=np.float32)
+    coeff[:b, 0], coeff[:b, 1], coeff[:b, 2] = ex, -ey, 1.0    # column
+    coeff[b:, 0], coeff[b:, 1], coeff[b:, 3] = ey, ex, 1.0     # row
+    coords = ws.get("coords", (2 * b, n), np.float32)
+    np.matmul(coeff, basis, out=coords)
+    cells = ws.get("cells", (2 * b, n), np.int32)
+    np.copyto(cells, coords, casting="unsafe")
+    cu = cells.view(np.uint32)
+    bound = np.empty((2 * b, 1), dtype=np.uint32)   # (an array bound is faster than a scalar)
+    bound[:b], bound[b:] = w + 1, h + 1
+    np.minimum(cu, bound, out=cu)
+    result = (ws.get("result", (b, n), np.int32) if out is None else out).view(np.uint32)
+    np.multiply(cu[b:], np.uint32(w + 2), out=result)
+    np.add(result, cu[:b], out=result)
+    return result
 
 
 def _lookup(table: np.ndarray, cells: np.ndarray, name: str) -> np.ndarray:
@@ -298,8 +307,9 @@ def likelihood_field(particles: np.ndarray, scan: LaserData, mmap: MapModel,
         return np.zeros(particles.shape[0])
     table = mmap.padded_table("cube", params, scan.range_max).ravel()
     cells = endpoint_cells(particles, r, b, scan.laser_pose, mmap.info)
-    p = _lookup(table, cells, "values").sum(axis=0, dtype=np.float64)
-    return np.log1p(p)
+    # float32 sum of at most a few hundred terms in [0, 1]: ~1e-7 relative, far below the noise
+    p = _lookup(table, cells, "values").sum(axis=0)
+    return np.log1p(p.astype(np.float64))
 
 
 def likelihood_field_prob(particles: np.ndarray, scan: LaserData, mmap: MapModel,
