@@ -36,3 +36,10 @@ odom_frame_id: odom
 base_frame_id: base_link
 global_frame_id: map
 tf_broadcast: true
+# diffbot extension (not in upstream amcl): follow the odometry's own covariance. base_controller
+# publishes x/y variance 1e-3 m^2 while moving and inflates it x1000 when wheels and gyro disagree
+# (slip, use_imu); amcl then multiplies its motion noise std by sqrt(var / 1e-3), at most 10x, so
+# the cloud spreads instead of trusting bad odometry. Subscribes to `odom` (remap if needed).
+use_odom_covariance: true
+odom_covariance_nominal: 0.001    # [m^2]
+odom_covariance_max_scale: 10.0

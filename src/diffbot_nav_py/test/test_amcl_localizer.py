@@ -155,3 +155,58 @@ def test_global_localization_resets_the_odometry_reference():
     # the first scan after re-initialisation updates and publishes without any motion
     out = loc.process_scan((0.05, 0, 0), scan_at((3.05, 2.2, 0.0)))
     assert out.updated and out.publish_pose
+
+
+BLIND = np.full(ANGLES.size, 8.0)   # every beam at range_max: the laser model weighs nothing
+
+
+def cloud_after_drive(var_xy, steps=5, **kw):
+    """Drive 0.25 m steps with blind scans, reporting odometry x/y variance var_xy before each."""
+    kw = {"use_odom_covariance": True, "odom_model_type": "diff-corrected", "odom_alpha1": 0.005,
+          "odom_alpha2": 0.005, "odom_alpha3": 0.005, "odom_alpha4": 0.005, "initial_cov_xx": 1e-8,
+          "initial_cov_yy": 1e-8, "initial_cov_aa": 1e-8, "resample_interval": 1,
+          "min_particles": 3000, "max_particles": 3000, **kw}
+    loc = make(**kw)
+    scan = prepare_scan(BLIND, ANGLES, 0.05, 8.0)
+    loc.process_scan((0.0, 0.0, 0.0), scan)
+    for k in range(1, steps + 1):
+        assert loc.set_odometry_covariance(var_xy, var_xy)
+        assert loc.process_scan((0.25 * k, 0.0, 0.0), scan).updated
+    return loc, loc.filter.particles
+
+
+def test_a_larger_odometry_covariance_spreads_the_cloud_after_the_same_motion():
+    _, nominal = cloud_after_drive(1e-3)            # base_controller's covariance while moving
+    _, resting = cloud_after_drive(1e-9)            # smaller than nominal: never narrower
+    loc, doubtful = cloud_after_drive(16e-3)        # 16x the variance: 4x the noise std
+    _, slipping = cloud_after_drive(1.0)            # base_controller's x1000 on slip: bounded at 10
+    assert loc.last_noise_scale == 4.0
+    assert np.array_equal(resting, nominal)         # same seed, factor 1: the very same particles
+    for cloud, k in ((doubtful, 4.0), (slipping, 10.0)):
+        assert_allclose(cloud[:, 2].std(), k * nominal[:, 2].std(), rtol=0.08)
+        assert cloud[:, 0].std() > 0.8 * k * nominal[:, 0].std()
+        assert np.hypot(*cloud[:, :2].std(axis=0)) > 0.8 * k * np.hypot(*nominal[:, :2].std(axis=0))
+    # the option off (upstream behaviour): the reported covariance changes nothing
+    _, ignored = cloud_after_drive(1.0, use_odom_covariance=False)
+    assert np.array_equal(ignored, nominal)
+
+
+def test_odometry_covariance_peak_between_updates_counts_and_bad_values_are_refused():
+    loc = make(use_odom_covariance=True, odom_covariance_max_scale=5.0)
+    scan = prepare_scan(BLIND, ANGLES, 0.05, 8.0)
+    loc.process_scan((0.0, 0.0, 0.0), scan)
+    loc.set_odometry_covariance(0.1, 1e-3)          # a slip report between two updates ...
+    loc.set_odometry_covariance(1e-3, 1e-3)         # ... then nominal again before the scan
+    loc.process_scan((0.3, 0.0, 0.0), scan)
+    assert loc.last_noise_scale == 5.0              # sqrt(100) = 10, bounded at 5
+    loc.process_scan((0.6, 0.0, 0.0), scan)
+    assert loc.last_noise_scale == 1.0              # the next interval starts from the latest report
+    loc.set_odometry_covariance(4e-3, 0.0)
+    loc.process_scan((0.9, 0.0, 0.0), scan)
+    assert loc.last_noise_scale == pytest.approx(2.0)
+    for bad in ((math.nan, 1e-3), (1e-3, math.inf), (-1.0, 1e-3)):
+        assert not loc.set_odometry_covariance(*bad)
+    with pytest.raises(ValueError, match="odom_covariance_nominal"):
+        AmclConfig(odom_covariance_nominal=0.0)
+    with pytest.raises(ValueError, match="odom_covariance_max_scale"):
+        AmclConfig(odom_covariance_max_scale=0.5)

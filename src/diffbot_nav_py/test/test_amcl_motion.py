@@ -83,3 +83,17 @@ def test_yaw_is_wrapped():
     p = run("diff", (0.0, 0.0, 0.5), (0,) * 5, start=(0.0, 0.0, 3.0))
     assert -math.pi <= p[0, 2] < math.pi
     assert_allclose(p[0, 2], 3.5 - 2 * math.pi, atol=1e-12)
+
+
+def test_noise_scale_multiplies_every_standard_deviation():
+    # diffbot extension (use_odom_covariance): k times the std, the mean unchanged
+    for model, delta in (("diff-corrected", (0.5, 0.0, 0.2)), ("diff", (0.5, 0.0, 0.2)),
+                         ("omni-corrected", (0.5, 0.1, 0.2))):
+        alphas = (0.01, 0.01, 0.02, 0.01, 0.01)
+        base = run(model, delta, alphas)
+        particles = np.tile(np.zeros(3), (N, 1))
+        sample_motion(particles, delta, 0.0, model, alphas, np.random.default_rng(1), noise_scale=3.0)
+        assert_allclose(particles[:, 2].std(), 3.0 * base[:, 2].std(), rtol=0.02)
+        assert_allclose(particles[:, 2].mean(), base[:, 2].mean(), atol=3e-3)
+        # x: translation noise (plus a second-order heading term)
+        assert_allclose(particles[:, 0].std(), 3.0 * base[:, 0].std(), rtol=0.1)

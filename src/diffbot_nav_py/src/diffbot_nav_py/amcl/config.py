@@ -82,6 +82,13 @@ class AmclConfig:
     publish_cluster_covariance: bool = False  # amcl_pose covariance of the heaviest cluster
                                           # instead of the whole set (upstream: whole set)
     restore_defaults: bool = False        # dynamic_reconfigure flag of upstream; accepted, no effect
+    # diffbot extension: trust the odometry as much as it says (base_controller inflates its
+    # covariance on wheel slip); the motion noise standard deviations are multiplied by
+    # clamp(sqrt(max(var_x, var_y) / odom_covariance_nominal), 1, odom_covariance_max_scale)
+    use_odom_covariance: bool = False     # subscribe to `odom` (nav_msgs/Odometry) for pose.covariance
+    odom_covariance_nominal: float = 1e-3  # [m^2] x/y variance at which the alphas apply as given
+                                          # (base_controller's value while moving), > 0
+    odom_covariance_max_scale: float = 10.0  # upper bound of the factor on the noise std, >= 1
 
     def __post_init__(self) -> None:
         def bad(name: str, what: str) -> ValueError:
@@ -108,6 +115,10 @@ class AmclConfig:
                      "beam_skip_error_threshold"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise bad(name, "in [0, 1]")
+        if not self.odom_covariance_nominal > 0:
+            raise bad("odom_covariance_nominal", "> 0")
+        if not self.odom_covariance_max_scale >= 1.0:
+            raise bad("odom_covariance_max_scale", ">= 1")
         if self.resample_interval < 1:
             raise bad("resample_interval", ">= 1")
         if self.laser_max_beams < 2:

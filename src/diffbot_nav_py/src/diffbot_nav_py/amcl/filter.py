@@ -39,7 +39,8 @@ def kld_limit(k, kld_err: float, kld_z: float, min_particles: int, max_particles
     b = 2.0 / (9.0 * km1)
     x = 1.0 - b + np.sqrt(b) * kld_z
     n = np.ceil(km1 / (2.0 * kld_err) * x * x * x)
-    n = np.where(k_arr <= 1.0, max_particles, np.clip(n, min_particles, max_particles)).astype(np.int64)
+    n = np.minimum(np.maximum(n, min_particles), max_particles)  # (np.clip is slower)
+    n = np.where(k_arr <= 1.0, max_particles, n).astype(np.int64)
     return int(n) if n.ndim == 0 else n
 
 
@@ -59,7 +60,9 @@ def low_variance_indices(weights: np.ndarray, count: int, rng: np.random.Generat
     np.maximum(cum, 0, out=cum)
     c = cum.astype(np.int64)
     c[-1] = count
-    counts = np.diff(c, prepend=0)
+    counts = np.empty_like(c)
+    counts[0] = c[0]
+    np.subtract(c[1:], c[:-1], out=counts[1:])
     return np.repeat(np.arange(weights.size), counts)
 
 
@@ -149,10 +152,14 @@ class ParticleFilter:
         self._set(self.uniform_poses(self.max_particles))
 
     # ------------------------------------------------------------------ updates
-    def motion_update(self, delta: Sequence[float], old_odom_yaw: float) -> None:
-        """Move every particle by the odometric delta (dx, dy, dyaw) measured from old_odom_yaw."""
+    def motion_update(self, delta: Sequence[float], old_odom_yaw: float, noise_scale: float = 1.0) -> None:
+        """Move every particle by the odometric delta (dx, dy, dyaw) measured from old_odom_yaw.
+
+        ``noise_scale`` multiplies the motion noise standard deviations (1 = the alphas as given).
+        """
         self._bins = None
-        sample_motion(self.particles, delta, old_odom_yaw, self.odom_model, self.alphas, self.rng)
+        sample_motion(self.particles, delta, old_odom_yaw, self.odom_model, self.alphas, self.rng,
+                      noise_scale)
 
     def sensor_update(self, scan: LaserData) -> float:
         """Weight the particles by a scan; returns w_avg (the mean unnormalised weight)."""

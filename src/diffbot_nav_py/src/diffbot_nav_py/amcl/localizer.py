@@ -9,6 +9,12 @@ resamples. The pose (heaviest cluster) is published on resampling or a forced pu
 the map->odom correction it implies is kept and re-sent by the node on every scan.
 
 Poses are (x, y, yaw) tuples [m, m, rad]; odometry poses are odom->base at the scan stamp.
+
+diffbot extension (``use_odom_covariance``): the node passes the x/y pose variances of every
+odometry message to ``set_odometry_covariance``; each motion update multiplies the motion noise
+standard deviations by the largest factor clamp(sqrt(max(var_x, var_y) / nominal), 1, max_scale)
+reported since the previous update (so a short slip between two updates is not missed), and the
+next interval starts from the latest report. Without reports the factor is 1 (upstream).
 """
 from __future__ import annotations
 
@@ -72,6 +78,9 @@ class Localizer:
         self.map_odom: Optional[Pose2D] = None
         self.last_estimate: Optional[Estimate] = None
         self.updates = 0
+        self.odom_noise_latest = 1.0      # factor from the latest odometry covariance
+        self.odom_noise_peak = 1.0        # largest factor since the last motion update
+        self.last_noise_scale = 1.0       # the factor the last motion update used
 
     # ---------------------------------------------------------------- map and (re)initialisation
     def set_map(self, occupancy_map: OccupancyMap) -> List[str]:
@@ -131,6 +140,25 @@ class Localizer:
         """Update the filter with the next scan even without motion."""
         self.force_update = True
 
+    # ---------------------------------------------------------------- odometry covariance
+    def odom_noise_scale(self, var_x: float, var_y: float) -> float:
+        """Factor on the motion noise std for odometry x/y pose variances [m²] (1 when off)."""
+        cfg = self.config
+        if not cfg.use_odom_covariance:
+            return 1.0
+        ratio = max(var_x, var_y) / cfg.odom_covariance_nominal
+        return float(min(cfg.odom_covariance_max_scale, max(1.0, math.sqrt(ratio))))
+
+    def set_odometry_covariance(self, var_x: float, var_y: float) -> bool:
+        """The odometry's current x/y pose variances [m²]; False (ignored) unless finite, >= 0."""
+        var_x, var_y = float(var_x), float(var_y)
+        if not (math.isfinite(var_x) and math.isfinite(var_y) and var_x >= 0.0 and var_y >= 0.0):
+            return False
+        k = self.odom_noise_scale(var_x, var_y)
+        self.odom_noise_latest = k
+        self.odom_noise_peak = max(self.odom_noise_peak, k)
+        return True
+
     # ---------------------------------------------------------------- per scan
     def process_scan(self, odom_pose: Sequence[float], scan: LaserData) -> ScanOutcome:
         """One scan with the odometry pose (odom->base) at its stamp."""
@@ -152,7 +180,9 @@ class Localizer:
                          or abs(delta[2]) > cfg.update_min_a or self.force_update)
             self.force_update = False
             if do_update:
-                self.filter.motion_update(delta, self.odom_ref[2])
+                self.last_noise_scale = self.odom_noise_peak
+                self.odom_noise_peak = self.odom_noise_latest
+                self.filter.motion_update(delta, self.odom_ref[2], self.last_noise_scale)
         if do_update:
             self.filter.sensor_update(scan)
             self.odom_ref = odom_pose

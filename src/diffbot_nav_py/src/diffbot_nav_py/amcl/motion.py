@@ -38,15 +38,21 @@ def _fold(angle: float) -> float:
 
 
 def sample_motion(particles: np.ndarray, delta: Sequence[float], old_yaw: float, model: str,
-                  alphas: Sequence[float], rng: np.random.Generator) -> np.ndarray:
+                  alphas: Sequence[float], rng: np.random.Generator,
+                  noise_scale: float = 1.0) -> np.ndarray:
     """Apply the odometric motion ``delta`` = (dx, dy, dyaw) to every particle, with noise.
 
     ``delta`` is new odometry pose minus old one in the odometry frame, ``old_yaw`` the old
     odometry yaw [rad] (needed to express the translation in the robot frame). ``alphas`` are
-    odom_alpha1..5. Returns ``particles`` (modified in place).
+    odom_alpha1..5. ``noise_scale`` (>= 0, 1 = upstream) multiplies every noise standard
+    deviation (diffbot: the odometry reports itself less reliable, e.g. wheel slip). Returns
+    ``particles`` (modified in place).
     """
     a1, a2, a3, a4, a5 = (float(a) for a in alphas)
     dx, dy, dyaw = (float(d) for d in delta)
+    k = float(noise_scale)
+    if not k >= 0.0:
+        raise ValueError(f"noise_scale must be >= 0, got {noise_scale!r}")
     n = particles.shape[0]
     if n == 0:
         return particles
@@ -61,6 +67,7 @@ def sample_motion(particles: np.ndarray, delta: Sequence[float], old_yaw: float,
         sd_rot2 = a1 * rot2_n ** 2 + a2 * trans ** 2
         if model == "diff-corrected":
             sd_rot1, sd_trans, sd_rot2 = np.sqrt(sd_rot1), np.sqrt(sd_trans), np.sqrt(sd_rot2)
+        sd_rot1, sd_trans, sd_rot2 = sd_rot1 * k, sd_trans * k, sd_rot2 * k
         noise = rng.standard_normal((3, n))
         rot1_hat = rot1 - sd_rot1 * noise[0]
         trans_hat = trans - sd_trans * noise[1]
@@ -76,6 +83,7 @@ def sample_motion(particles: np.ndarray, delta: Sequence[float], old_yaw: float,
         sd_strafe = a1 * dyaw ** 2 + a5 * trans ** 2
         if model == "omni-corrected":
             sd_trans, sd_rot, sd_strafe = np.sqrt(sd_trans), np.sqrt(sd_rot), np.sqrt(sd_strafe)
+        sd_trans, sd_rot, sd_strafe = sd_trans * k, sd_rot * k, sd_strafe * k
         noise = rng.standard_normal((3, n))
         bearing = float(np.arctan2(dy, dx) - old_yaw) + yaw
         cs, sn = np.cos(bearing), np.sin(bearing)

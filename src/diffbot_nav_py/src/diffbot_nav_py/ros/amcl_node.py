@@ -5,6 +5,9 @@ with ~use_map_topic, ``map`` (else calls ``static_map`` until it answers); publi
 ``amcl_pose`` (latched), ``particlecloud`` (latched) and ``/diagnostics``; broadcasts
 map -> odom post-dated by ~transform_tolerance on every scan; offers ``global_localization``,
 ``request_nomotion_update`` and ``set_map``. Parameters: upstream amcl's, see AmclConfig.
+diffbot extension: with ~use_odom_covariance it also subscribes ``odom`` (nav_msgs/Odometry) and
+widens its motion noise while the odometry reports a larger x/y pose covariance than nominal
+(base_controller inflates it on wheel slip).
 """
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped, TransformStamped
-from nav_msgs.msg import OccupancyGrid
+from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.srv import GetMap, SetMap, SetMapResponse
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
@@ -118,8 +121,15 @@ class AmclNode:
             rospy.loginfo("amcl: subscribed to map topic")
         else:
             threading.Thread(target=self.request_map, daemon=True).start()
+        self.odom_scaled = False          # the last odometry covariance widened the motion noise
+        self.odom_cov_received = False
+        if cfg.use_odom_covariance:
+            rospy.Subscriber("odom", Odometry, self.on_odom, queue_size=20)
+            rospy.loginfo("amcl: use_odom_covariance: motion noise follows the pose covariance on %s "
+                          "(nominal %g m^2, at most %gx)", rospy.resolve_name("odom"),
+                          cfg.odom_covariance_nominal, cfg.odom_covariance_max_scale)
         rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=1 << 22)
-        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans)
+        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans, reset=True)
 
     # ------------------------------------------------------------------ map
     def request_map(self) -> None:
@@ -218,6 +228,27 @@ class AmclNode:
         (rospy.loginfo if ok else rospy.logwarn)("amcl: %s", message)
         if ok:
             self.publish_cloud(force=True)
+
+    # ------------------------------------------------------------------ odometry covariance
+    def on_odom(self, msg: Odometry) -> None:
+        c = msg.pose.covariance
+        var_x, var_y = c[0], c[7]
+        with self.lock:
+            ok = self.localizer.set_odometry_covariance(var_x, var_y)
+            scale = self.localizer.odom_noise_latest
+        if not ok:
+            rospy.logwarn_throttle(10.0, "amcl: odometry pose covariance x/y (%r, %r) on %s is not "
+                                   "finite and >= 0; ignored", var_x, var_y, rospy.resolve_name("odom"))
+            return
+        self.odom_cov_received = True
+        scaled = scale > 1.0
+        if scaled != self.odom_scaled:
+            self.odom_scaled = scaled
+            if scaled:
+                rospy.logwarn("amcl: odometry reports x/y variance %.3g / %.3g m^2 (nominal %g): "
+                              "motion noise x%.1f", var_x, var_y, self.config.odom_covariance_nominal, scale)
+            else:
+                rospy.loginfo("amcl: odometry covariance back to nominal: motion noise x1")
 
     # ------------------------------------------------------------------ scans
     def laser_pose(self, frame: str):
@@ -371,6 +402,8 @@ class AmclNode:
         status.values = [KeyValue(k, f"{v:g}") for k, v in zip(
             ("std_x", "std_y", "std_yaw", "std_warn_level_x", "std_warn_level_y", "std_warn_level_yaw"),
             std + levels)]
+        if cfg.use_odom_covariance:
+            status.values.append(KeyValue("odom_noise_scale", f"{self.localizer.last_noise_scale:g}"))
         msg = DiagnosticArray()
         msg.header.stamp = now
         msg.status = [status]
@@ -378,6 +411,9 @@ class AmclNode:
 
     def check_scans(self, _event=None) -> None:
         idle = (rospy.Time.now() - self.last_scan_wall).to_sec()
+        if self.config.use_odom_covariance and not self.odom_cov_received:
+            rospy.logwarn("amcl: use_odom_covariance is set but nothing arrived on %s: the motion "
+                          "noise stays as the alphas say", rospy.resolve_name("odom"))
         if idle > NO_SCAN_WARNING:
             rospy.logwarn("amcl: no laser scan received (and thus no pose updates have been published) "
                           "for %.1f seconds. Verify that data is being published on the %s topic.",
