@@ -12,3 +12,17 @@ def best_time(fn, repeats: int = 5) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def best_cpu_time(fn, repeats: int = 5) -> float:
+    """Shortest CPU time [s] of this process over ``repeats`` calls of ``fn()``.
+
+    CPU time (time.process_time) is less inflated than wall time by the other users of a shared
+    machine; it counts every thread of the process (e.g. a multithreaded BLAS).
+    """
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best

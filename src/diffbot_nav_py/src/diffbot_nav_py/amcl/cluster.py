@@ -155,6 +155,9 @@ def _dense_labels(ix, iy, kt, nx, ny) -> Tuple[np.ndarray, int]:
     grid = np.zeros((nx, ny, YAW_BINS), dtype=bool)
     grid[ix, iy, kt] = True
     lab, count = ndimage.label(grid, structure=_STRUCTURE)
+    labels = lab[ix, iy, kt].astype(np.int64) - 1
+    if count <= 1:                     # one cluster (e.g. a uniform cloud): nothing to merge
+        return labels, int(count)
     first, last = lab[:, :, 0], np.pad(lab[:, :, -1], 1)
     src, dst = [], []
     for di in (-1, 0, 1):
@@ -164,8 +167,7 @@ def _dense_labels(ix, iy, kt, nx, ny) -> Tuple[np.ndarray, int]:
             src.append(first[touch])
             dst.append(other[touch])
     src, dst = np.concatenate(src), np.concatenate(dst)
-    labels = lab[ix, iy, kt].astype(np.int64) - 1
-    if src.size:
+    if np.any(src != dst):
         graph = coo_matrix((np.ones(src.size, dtype=np.int8), (src - 1, dst - 1)),
                            shape=(count, count)).tocsr()
         count, merged = connected_components(graph, directed=False)
