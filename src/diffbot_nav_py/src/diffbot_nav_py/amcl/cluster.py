@@ -23,8 +23,8 @@ YAW_BINS = 36                      # 2 pi / 10 degrees
 _OFFSET = 1 << 20                  # keeps x/y bin numbers non-negative in the packed key
 _SHIFT_Y = 64
 _SHIFT_X = 64 * (1 << 21)
+_STRUCTURE = np.ones((3, 3, 3), dtype=bool)  # 26-connectivity for ndimage.label
 # half of the 26 neighbour offsets: the graph is undirected, so each touching pair is found once
-_STRUCTURE = np.ones((3, 3, 3), dtype=bool)
 _NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)])
 
 

@@ -93,7 +93,8 @@ class ParticleFilter:
         # w_avg as upstream (sum of w_i p_i over N: shrinks with N) or as Prob. Rob. (the mean
         # likelihood, independent of N)
         self.upstream_w_avg = False
-        # the histogram bins of the particles as resample() left them (reused by estimate())
+        # the histogram bins of the particles as resample() left them, reused by estimate();
+        # dropped by _set and motion_update (whoever edits particles in place must drop it too)
         self._bins: Optional[Tuple[np.ndarray, Bins]] = None
 
     @classmethod
