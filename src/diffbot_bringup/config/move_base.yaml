@@ -1,7 +1,7 @@
 # move_base's own parameters. The thesis sets none, so these are upstream's runtime defaults
 # (navstack.md §9), except controller_frequency: 10 Hz leaves the pure-Python controller
-# (about 30 ms per cycle at the thesis sampling, see bench/bench_move_base.py) room on the
-# robot laptop.
+# (about 10 ms per cycle at the thesis sampling on a quiet machine, see docs/move_base.md)
+# room on the robot laptop.
 base_global_planner: navfn/NavfnROS
 base_local_planner: base_local_planner/TrajectoryPlannerROS
 controller_frequency: 10.0
