@@ -165,3 +165,38 @@ def test_goal_waits_for_the_map():
     w.t = 10.0
     out = w.run(90.0)
     assert out is not None and out.outcome == "succeeded"
+
+
+def test_planner_frequency_replans_around_a_person_on_the_plan():
+    """With planner_frequency > 0 (our move_base.yaml), a person who steps onto the plan once the
+    robot drives is planned around: a new global plan clears the person, the robot follows it
+    without touching them and reaches the goal. With planner_frequency 0 the first plan is kept."""
+    data, info = room()
+    data[40, 58:72] = 100                              # the lower half: a 4 m x 2 m hall
+    px, py, radius = 1.9, 1.0, 0.2
+    for pf in (1.0, 0.0):
+        w = World(data.copy(), info, (0.5, 1.0, 0.0),
+                  MoveBaseConfig(controller_frequency=10.0, planner_frequency=pf,
+                                 oscillation_timeout=20.0, oscillation_distance=0.2))
+        w.mb.set_goal((3.5, 1.0, 0.0), 0.0)
+        plans = []
+        w.run(1.0)
+        assert w.mb.plan is not None and abs(w.mb.plan[:, 1] - py).max() < 0.05   # straight through
+        cx, cy = info.cell_to_world(*np.meshgrid(np.arange(info.width), np.arange(info.height)))
+        w.occ |= np.hypot(cx - px, cy - py) <= radius  # the person steps in 1.4 m ahead
+        closest, out = math.inf, None
+        for _ in range(400):
+            out = w.run(0.1)
+            closest = min(closest, math.hypot(w.pose[0] - px, w.pose[1] - py))
+            if w.mb.plan is not None and (not plans or plans[-1] is not w.mb.plan):
+                plans.append(w.mb.plan)
+            if out is not None or (pf == 0.0 and w.t > 6.0):
+                break
+        clear = [p for p in plans if np.hypot(p[:, 0] - px, p[:, 1] - py).min() > radius + 0.1]
+        if pf == 0.0:
+            assert len(plans) == 1 and not clear
+            continue
+        assert clear, "no plan around the person"
+        assert out is not None and out.outcome == "succeeded", (w.pose, w.mb.state, w.t)
+        assert closest > radius + 0.125, closest       # the robot's half width: no contact
+        assert math.hypot(w.pose[0] - 3.5, w.pose[1] - 1.0) <= 0.25
