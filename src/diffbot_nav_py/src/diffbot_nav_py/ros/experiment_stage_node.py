@@ -13,7 +13,8 @@ Private parameters:
   starts where the robot started), ``~goals`` (list of {name, x, y, yaw} in the world),
   ``~obstacle_goal`` ({name, x, y, yaw}, or empty), ``~obstacle_ahead`` [m] (1.2),
   ``~obstacle_radius`` [m] (0.2), ``~obstacle_after`` [m] (0.3), ``~obstacle_bearing`` [deg] (20), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
-  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~plan_topic``,
+  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~converge_turn_rate``
+  [rad/s] (0.3), ``~converge_min_turn`` [rad] (2 pi: turn at least this much), ``~plan_topic``,
   ``~localize``: ``global`` (global_localization, then turn until converged) or
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says);
 Times are ROS (simulated) seconds; all progress goes to the log.
@@ -255,6 +256,12 @@ class ExperimentStage:
         twist = Twist()
         twist.angular.z = float(rospy.get_param("~converge_turn_rate", 0.3))
         next_snapshot = t0 + 5.0
+        # a cloud can collapse on a look-alike place within a quarter turn of a 57 degree view:
+        # convergence counts only once the robot has turned ~converge_min_turn (a full turn) and
+        # so has shown amcl the whole room
+        min_turn = float(rospy.get_param("~converge_min_turn", 2.0 * math.pi))
+        with self.lock:
+            odom_start = len(self.odom)
         while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
             cmd_pub.publish(twist)
             rospy.sleep(0.2)
@@ -265,7 +272,10 @@ class ExperimentStage:
             if rospy.get_time() >= next_snapshot and len(self.clouds) < 3:
                 self.clouds.append(cloud)
                 next_snapshot += 10.0
-            if pos < 0.25 and yaw < 0.25:
+            with self.lock:
+                yaws = np.array([row[3] for row in self.odom[odom_start:]])
+            turned = float(np.abs(np.diff(np.unwrap(yaws))).sum()) if len(yaws) > 1 else 0.0
+            if pos < 0.25 and yaw < 0.25 and turned >= min_turn:
                 converged_at = rospy.get_time() - t0
                 self.result["converged_stamp"] = rospy.get_time()
                 break
