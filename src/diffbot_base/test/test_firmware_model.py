@@ -128,3 +128,25 @@ def test_config_validation():
         FirmwareConfig(loop_time=0.0)
     with pytest.raises(ValueError, match="motor_noise"):
         FirmwareConfig(motor_noise=-1.0)
+
+
+def test_reset_restarts_counters_and_loop_without_an_rpm_spike():
+    model = FirmwareModel()
+    drive(model, 0.3, 0.0, 3.0)
+    assert all(w.motor_turns > 10 for w in model.wheels)   # the counters are far from zero
+    t_reset = model.time
+    model.reset(t_reset)
+    assert model.setpoints == (0.0, 0.0) and model.last_cmd_time is None
+    assert all(w.duty == 0 and w.counts(model.config) == 0 for w in model.wheels)
+    coasting = model.true_rpm
+    assert all(r > 10 for r in coasting)                  # physics goes on: the wheels coast
+    samples = model.advance(t_reset + 1.0)
+    assert 9 <= len(samples) <= 10
+    assert samples[0].dt == pytest.approx(model.config.loop_time)
+    # the first loop measures what the wheel did since the reset: no jump from the old counts
+    for s in samples:
+        assert 0.0 <= s.left <= coasting[0] + 2.0 and 0.0 <= s.right <= coasting[1] + 2.0
+    assert all(abs(r) < 1.0 for r in model.true_rpm)      # motors off: the wheels stop
+    # a command after the reboot drives again
+    samples = drive(model, 0.2, 0.0, t_reset + 2.0)
+    assert samples[-1].left > 10 and samples[-1].right > 10

@@ -8,11 +8,15 @@
   <arg name="map" default="$(dirname)/../../../maps/$(arg world).yaml" doc="map_server yaml to navigate on"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the Arduino (real robot)"/>
   <arg name="rviz" default="false" doc="start RViz (view_navigation.launch)"/>
+  <arg name="sensor" default="kinect" doc="sim: kinect (depth image -> scan) or lidar (360° preset)"/>
+  <arg name="real_time_factor" default="1.0" doc="sim: simulated seconds per wall second"/>
   <arg name="safety" default="true"
        doc="velocity_smoother + collision_monitor between move_base and the base (docs/safety.md)"/>
 
   <include if="$(arg sim)" file="$(find diffbot_bringup)/launch/sim.launch">
     <arg name="world" value="$(arg world)"/>
+    <arg name="sensor" value="$(arg sensor)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
   </include>
   <include unless="$(arg sim)" file="$(find diffbot_bringup)/launch/robot.launch">
     <arg name="port" value="$(arg port)"/>

@@ -171,3 +171,24 @@ def test_simulator_holds_wheel_speeds_until_the_timeout():
         SimWorldConfig()
     with pytest.raises(ValueError, match="finite"):
         sim.set_wheel_rpm(float("inf"), 0.0)
+
+
+def test_forced_slip_on_one_wheel_turns_the_robot_then_the_model_returns():
+    robot = SimulatedRobot(room(8.0), RobotConfig(max_accel=10.0))
+    rpm = speed_to_rpm(0.2)
+    robot.set_slip(0.5, 0.0)                           # the left wheel spins on a wet patch
+    for _ in range(50):                                # 1 s
+        robot.step(rpm, rpm, 0.02)
+    s = robot.state
+    # ground speeds 0.1 and 0.2 m/s: a turn to the left at 0.1 / 0.23 rad/s, 0.15 m/s forward
+    assert s.omega == pytest.approx(0.1 / 0.23, rel=1e-6)
+    assert s.v == pytest.approx(0.15, rel=1e-6)
+    assert s.yaw == pytest.approx(0.1 / 0.23, rel=0.05)
+    robot.set_slip(None)                               # off the patch: no slip (slip=False)
+    robot.step(rpm, rpm, 0.02)
+    assert robot.state.slip_left == robot.state.slip_right == 0.0
+    assert robot.state.omega == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ValueError):
+        robot.set_slip(1.5, 0.0)
+    with pytest.raises(ValueError):
+        robot.set_slip(float("nan"))

@@ -160,6 +160,22 @@ class FirmwareModel:
         self.last_cmd_time = self.time
         self.watchdog_tripped = False
 
+    def reset(self, t: float) -> None:
+        """The MCU restarts at time ``t`` [s] (reset button, brown-out, watchdog reboot): no
+        set-point, no command seen yet, PIDs cleared, motors off, and the encoder counters start
+        again at zero; the wheels themselves coast on (their speed is physics, not firmware)."""
+        self.advance(t)
+        self.setpoints = (0.0, 0.0)
+        self.last_cmd_time = None
+        self.watchdog_tripped = False
+        for wheel, pid in zip(self.wheels, self.pids):
+            pid.reset()
+            wheel.duty = 0
+            wheel.motor_turns = 0.0       # the counter restarts at 0 where the shaft stands
+        self.last_counts = [0, 0]
+        self.last_tick = self.time
+        self.next_tick = self.time + self.config.loop_time
+
     def set_load(self, left: float, right: float) -> None:
         """Per-wheel load/slip fraction in [0, 1] (0 = free rolling)."""
         for wheel, load in zip(self.wheels, (left, right)):

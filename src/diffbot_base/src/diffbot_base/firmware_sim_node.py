@@ -15,7 +15,11 @@ Directly on ROS (not through the link), for the simulated world:
   (50 Hz);
 - sub ``sim/wheel_load`` (geometry_msgs/Vector3, x left, y right: load/slip fraction 0..1);
 - srv ``~unplug`` (std_srvs/SetBool): true pulls the "USB cable" (pty and symlink removed, the
-  device powers off), false plugs it back (a new pty behind the same symlink, device rebooted).
+  device powers off), false plugs it back (a new pty behind the same symlink, device rebooted);
+- srv ``~reset`` (std_srvs/Empty): the MCU reboots with the cable in (reset button, brown-out):
+  the port stays, the device forgets its rosserial configuration and waits silently for the
+  host's topic request, the encoder counters restart at zero, the motors are off until the next
+  cmd_vel.
 
 Private parameters: ``~port`` (/tmp/diffbot_firmware_sim), ``~wheel_rpm_rate`` (50 Hz), and every
 field of :class:`~diffbot_base.firmware_model.FirmwareConfig` (noise: ``~motor_noise``,
@@ -32,7 +36,7 @@ from dataclasses import dataclass
 
 import rospy
 from geometry_msgs.msg import Twist, Vector3, Vector3Stamped
-from std_srvs.srv import SetBool, SetBoolResponse
+from std_srvs.srv import Empty, EmptyResponse, SetBool, SetBoolResponse
 
 from .firmware_model import FirmwareConfig, FirmwareModel
 from .pty_link import PtyDevice
@@ -80,6 +84,7 @@ class FirmwareSimNode:
         self.wheel_pub = rospy.Publisher("sim/wheel_rpm", Vector3Stamped, queue_size=10)
         rospy.Subscriber("sim/wheel_load", Vector3, self.on_load, queue_size=1)
         rospy.Service("~unplug", SetBool, self.on_unplug)
+        rospy.Service("~reset", Empty, self.on_reset)
         rospy.on_shutdown(self.pty.close)
         self.io_thread = threading.Thread(target=self.io_loop, name="firmware_sim_io", daemon=True)
         self.io_thread.start()
@@ -99,6 +104,15 @@ class FirmwareSimNode:
             self.link.reset()
             rospy.logwarn("firmware_sim: USB cable plugged back (%s -> %s)", self.sim.port, name)
             return SetBoolResponse(True, "plugged")
+
+    def on_reset(self, _req) -> EmptyResponse:
+        with self.lock:
+            self.model.reset(self.model_clock())
+            self.pending = []
+            self.link.reset()
+        rospy.logwarn("firmware_sim: firmware reset (MCU rebooted, port %s kept): encoder "
+                      "counters at zero, waiting for the host's topic request", self.sim.port)
+        return EmptyResponse()
 
     def io_loop(self) -> None:
         """Serial side on wall time: bytes in, protocol duties, bytes out."""

@@ -24,6 +24,10 @@ class SerialNodeConfig:
     reset_delay: float = 2.0            # wait after opening before the second request-topics [s]
     reopen_interval: float = 0.25       # retry period while the port is missing [s]
     service_timeout: float = 5.0        # device service server must answer within this [s]
+    # a configured ros_lib device sends at least a time request every 2.5 s: silence longer than
+    # this means it rebooted (it then waits, silent, for a topic request) -> request topics [s];
+    # 0 disables (then only sync_timeout applies, as upstream)
+    silence_timeout: float = 3.0
 
     def __post_init__(self) -> None:
         if not self.port:
@@ -31,6 +35,8 @@ class SerialNodeConfig:
         for name in ("baud", "sync_timeout", "reopen_interval", "service_timeout"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
+        if not self.silence_timeout >= 0:
+            raise ValueError(f"parameter 'silence_timeout' must be >= 0, got {self.silence_timeout!r}")
         if self.reset_delay < 0:
             raise ValueError(f"parameter 'reset_delay' must be >= 0, got {self.reset_delay!r}")
 

@@ -4,7 +4,8 @@
 Private parameters: ``~port`` (/dev/ttyUSB0; a first command-line argument overrides it, as
 upstream), ``~baud`` (57600), ``~fix_pyserial_for_test`` (false), and beyond upstream
 ``~sync_timeout`` (15 s), ``~reset_delay`` (2 s), ``~reopen_interval`` (0.25 s),
-``~service_timeout`` (5 s). Topics, services, parameters and logs are whatever the device
+``~service_timeout`` (5 s), ``~silence_timeout`` (3 s: a device silent this long after it had
+talked has rebooted; topics are requested again at once instead of after ``~sync_timeout``). Topics, services, parameters and logs are whatever the device
 negotiates. See docs/hardware.md for the behaviour and the upstream defects it avoids.
 """
 from __future__ import annotations
@@ -88,6 +89,9 @@ class SerialNode:
         self.second_request_due: Optional[float] = None
         self.last_unknown_request = 0.0
         self.last_sync_lost = "never"
+        self.last_frame: Optional[float] = None     # monotonic time of the last good frame
+        self.silent_since: Optional[float] = None   # device went silent (reset?) at this time
+        self.last_silence_request = 0.0
         self.shutting_down = False
         self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         rospy.on_shutdown(self.on_shutdown)
@@ -123,6 +127,8 @@ class SerialNode:
         rospy.loginfo("serial_node: connected to %s at %d baud", cfg.port, cfg.baud)
         self.open_time = time.monotonic()
         self.last_sync = self.open_time
+        self.last_frame = None
+        self.silent_since = None
         self.request_topics()
         # a Mega resets when the port opens (DTR): ask again once its bootloader is done
         self.second_request_due = self.open_time + cfg.reset_delay
@@ -215,6 +221,7 @@ class SerialNode:
                 negotiated = bool(self.publishers or self.handlers)
             if not negotiated:
                 self.request_topics()
+        self.check_silence(now)
         if now - self.last_sync > self.config.sync_timeout:
             if self.synced:
                 rospy.logerr("serial_node: lost sync with device, restarting...")
@@ -226,6 +233,25 @@ class SerialNode:
             self.diagnose(DiagnosticStatus.ERROR, "no sync with device")
             self.last_sync = now
             self.request_topics()
+
+    def check_silence(self, now: float) -> None:
+        """A device that talked and then fell silent has rebooted (ros_lib waits, silent, for a
+        topic request after a reset) or hung: say so and request topics every silence_timeout."""
+        timeout = self.config.silence_timeout
+        if timeout <= 0 or self.last_frame is None or now - self.last_frame <= timeout:
+            return
+        if now - self.last_silence_request < timeout:
+            return
+        self.last_silence_request = now
+        if self.silent_since is None:
+            self.silent_since = self.last_frame
+            rospy.logwarn("serial_node: no data from the device for %.1f s (reset or hang?); "
+                          "requesting topics to re-sync", now - self.last_frame)
+            self.diagnose(DiagnosticStatus.WARN, "device silent")
+        else:
+            rospy.logwarn_throttle(10.0, "serial_node: device still silent after %.1f s; "
+                                   "requesting topics again", now - self.silent_since)
+        self.request_topics()
 
     def on_parse_error(self, err: p.ParseError) -> None:
         if err.kind == p.BAD_VERSION:
@@ -252,6 +278,13 @@ class SerialNode:
     # -- device frames -----------------------------------------------------------------------
     def dispatch(self, frame: p.Frame) -> None:
         self.good_frames += 1
+        now = time.monotonic()
+        if self.silent_since is not None:
+            rospy.logwarn("serial_node: device talks again after %.1f s of silence; re-synced",
+                          now - self.silent_since)
+            self.diagnose(DiagnosticStatus.OK, "re-synced after device silence")
+            self.silent_since = None
+        self.last_frame = now
         tid = frame.topic_id
         try:
             if tid == p.ID_TIME:

@@ -2,8 +2,12 @@
 
 Subscribes ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped: x left, y right true wheel speed
 [rpm], from firmware_sim) and ``sim/obstacle`` (visualization_msgs/Marker: ADD a CYLINDER or
-CUBE to place or move an obstacle, DELETE, DELETEALL). Publishes ``base_pose_ground_truth``
-(nav_msgs/Odometry in ``~global_frame``), ``sim/collision`` (std_msgs/Bool, latched, on change),
+CUBE to place or move an obstacle, DELETE, DELETEALL) and ``sim/slip`` (geometry_msgs/Vector3:
+x left, y right forced slip fraction in [0, 0.95], a wet patch for fault tests; a negative x
+returns to the configured slip model). Publishes ``base_pose_ground_truth``
+(nav_msgs/Odometry in ``~global_frame``), ``gyro`` (geometry_msgs/Vector3, z the true yaw rate
+plus ``~gyro_bias`` and white noise ``~gyro_noise`` [rad/s], with the ground truth: the input of
+base_controller's ``use_imu``), ``sim/collision`` (std_msgs/Bool, latched, on change),
 ``sim/obstacles`` (visualization_msgs/MarkerArray, latched: the full set) and, when
 ``/use_sim_time`` is true, ``/clock`` at ``~real_time_factor``. Services ``sim/clear_obstacles``
 and ``sim/reset`` (std_srvs/Empty). See docs/simulation.md for the parameters.
@@ -18,7 +22,8 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty, EmptyResponse
-from geometry_msgs.msg import Vector3Stamped
+import numpy as np
+from geometry_msgs.msg import Vector3, Vector3Stamped
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
@@ -57,6 +62,9 @@ class SimWorldNode:
         self.obstacles_pub = rospy.Publisher("sim/obstacles", MarkerArray, queue_size=1, latch=True)
         rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, self.on_wheel_rpm, queue_size=20)
         rospy.Subscriber("sim/obstacle", Marker, self.on_obstacle, queue_size=20)
+        rospy.Subscriber("sim/slip", Vector3, self.on_slip, queue_size=5)
+        self.gyro_pub = rospy.Publisher("gyro", Vector3, queue_size=10)
+        self.gyro_rng = np.random.default_rng(self.config.seed + 1)
         rospy.Service("sim/clear_obstacles", Empty, self.on_clear)
         rospy.Service("sim/reset", Empty, self.on_reset)
         self.last_collision = None
@@ -78,6 +86,18 @@ class SimWorldNode:
                 self.sim.set_wheel_rpm(msg.vector.x, msg.vector.y)
             except ValueError as err:
                 rospy.logwarn_throttle(2.0, "sim_world: sim/wheel_rpm: %s", err)
+
+    def on_slip(self, msg: Vector3) -> None:
+        with self.lock:
+            try:
+                self.sim.robot.set_slip(None if msg.x < 0 else msg.x, None if msg.x < 0 else msg.y)
+            except ValueError as err:
+                rospy.logwarn("sim_world: sim/slip refused: %s", err)
+                return
+        if msg.x < 0:
+            rospy.loginfo("sim_world: forced slip off (back to the configured slip model)")
+        else:
+            rospy.logwarn("sim_world: forced wheel slip left %.2f, right %.2f", msg.x, msg.y)
 
     def on_obstacle(self, marker: Marker) -> None:
         frame = marker.header.frame_id.strip("/")
@@ -131,6 +151,11 @@ class SimWorldNode:
         odom.twist.twist.linear.x = s.v
         odom.twist.twist.angular.z = s.omega
         self.gt_pub.publish(odom)
+        gyro = Vector3()
+        gyro.z = s.omega + self.config.gyro_bias
+        if self.config.gyro_noise > 0:
+            gyro.z += self.config.gyro_noise * float(self.gyro_rng.standard_normal())
+        self.gyro_pub.publish(gyro)
         if s.in_collision != self.last_collision:
             if s.in_collision:
                 rospy.logwarn("sim_world: collision with %s at (%.2f, %.2f); the robot stopped "

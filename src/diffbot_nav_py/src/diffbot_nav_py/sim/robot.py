@@ -112,7 +112,19 @@ class SimulatedRobot:
         self.state = RobotState()
         self.state.slip_left = self.state.slip_right = config.slip_mean if config.slip else 0.0
         self.events: List[Tuple[float, float, str]] = []   # (x, y, what) of each contact
+        self.forced_slip: Optional[Tuple[float, float]] = None  # set_slip(): overrides the model
         self.reset(pose)
+
+    def set_slip(self, left: Optional[float], right: Optional[float] = None) -> None:
+        """Force the wheels' slip fractions (a wet or loose patch, for fault tests) from now on;
+        ``set_slip(None)`` returns to the configured model (random with ``slip``, else none)."""
+        if left is None:
+            self.forced_slip = None
+            return
+        values = (float(left), float(left if right is None else right))
+        if not all(math.isfinite(v) and 0.0 <= v <= 0.95 for v in values):
+            raise ValueError(f"slip fractions must lie in [0, 0.95], got {values!r}")
+        self.forced_slip = values
 
     def reset(self, pose: Tuple[float, float, float]) -> None:
         """Teleport the robot (it stops)."""
@@ -135,6 +147,9 @@ class SimulatedRobot:
 
     def _update_slip(self, dt: float) -> None:
         cfg, s = self.config, self.state
+        if self.forced_slip is not None:
+            s.slip_left, s.slip_right = self.forced_slip
+            return
         if not cfg.slip:
             s.slip_left = s.slip_right = 0.0
             return

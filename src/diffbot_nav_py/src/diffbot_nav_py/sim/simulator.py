@@ -34,7 +34,9 @@ class SimWorldConfig:
     start_time: float = 0.0            # simulated time of the first tick [s] >= 0
     global_frame: str = "map"          # frame of the ground truth (the world)
     base_frame: str = "base_link"      # child frame of the ground truth
-    seed: int = 0                      # random seed of the slip
+    seed: int = 0                      # random seed of the slip (and of the gyro noise)
+    gyro_bias: float = 0.01            # simulated gyro: constant yaw-rate bias [rad/s]
+    gyro_noise: float = 0.005          # simulated gyro: white noise std [rad/s] >= 0
 
     def __post_init__(self) -> None:
         if not self.world:
@@ -43,6 +45,9 @@ class SimWorldConfig:
                      "wheel_rpm_timeout"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
+        if not (self.gyro_noise >= 0 and math.isfinite(self.gyro_bias)):
+            raise ValueError(f"parameters 'gyro_noise' must be >= 0 and 'gyro_bias' finite, got "
+                             f"{self.gyro_noise!r}, {self.gyro_bias!r}")
         if not self.start_time >= 0:
             raise ValueError(f"parameter 'start_time' must be >= 0, got {self.start_time!r}")
         for name in ("global_frame", "base_frame"):
