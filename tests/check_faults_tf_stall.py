@@ -30,13 +30,7 @@ class TfStallFault(unittest.TestCase):
         frozen_at = rospy.get_time()
         os.kill(pid, signal.SIGSTOP)
         try:
-            # move_base notices the stale pose, says why and stops the robot
-            c.wait_for(lambda: c.has_log("move_base", "transform_tolerance", Log.WARN), 40.0,
-                       "move_base's warning about the stale robot pose", self)
-            c.wait_for(lambda: c.has_log("move_base", "no robot pose", Log.WARN), 40.0,
-                       "move_base stopping for want of a robot pose", self)
-            c.wait_for(lambda: c.has_log("amcl", "odom -> base_link", Log.WARN), 40.0,
-                       "amcl's warning about the missing odom -> base_link", self)
+            # the robot stops: zero cmd_vel within 2.5 s (sim), then no motion and no command
             c.sim_sleep(max(0.0, frozen_at + 2.5 - rospy.get_time()))
             with c.lock:
                 last_cmd = c.cmds[-1]
@@ -50,6 +44,13 @@ class TfStallFault(unittest.TestCase):
                   len(moving_cmds))
             self.assertLess(moved, 0.02, "the robot kept moving on a stale tf")
             self.assertEqual(moving_cmds, [])
+            # move_base said why; amcl noticed the missing odom -> base_link
+            c.wait_for(lambda: c.has_log("move_base", "transform_tolerance", Log.WARN), 20.0,
+                       "move_base's warning about the stale robot pose", self)
+            c.wait_for(lambda: c.has_log("move_base", "no robot pose", Log.WARN), 20.0,
+                       "move_base stopping for want of a robot pose", self)
+            c.wait_for(lambda: c.has_log("amcl", "odom -> base_link", Log.WARN), 20.0,
+                       "amcl's warning about the missing odom -> base_link", self)
             for node in ("/move_base", "/amcl"):
                 self.assertTrue(alive(node), f"{node} died")
         finally:

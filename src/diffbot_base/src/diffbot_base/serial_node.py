@@ -92,6 +92,7 @@ class SerialNode:
         self.last_frame: Optional[float] = None     # monotonic time of the last good frame
         self.silent_since: Optional[float] = None   # device went silent (reset?) at this time
         self.last_silence_request = 0.0
+        self.last_silence_log = 0.0
         self.shutting_down = False
         self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         rospy.on_shutdown(self.on_shutdown)
@@ -244,13 +245,14 @@ class SerialNode:
             return
         self.last_silence_request = now
         if self.silent_since is None:
-            self.silent_since = self.last_frame
+            self.silent_since = self.last_silence_log = self.last_frame
             rospy.logwarn("serial_node: no data from the device for %.1f s (reset or hang?); "
                           "requesting topics to re-sync", now - self.last_frame)
             self.diagnose(DiagnosticStatus.WARN, "device silent")
-        else:
-            rospy.logwarn_throttle(10.0, "serial_node: device still silent after %.1f s; "
-                                   "requesting topics again", now - self.silent_since)
+        elif now - self.last_silence_log >= 10.0:
+            self.last_silence_log = now
+            rospy.logwarn("serial_node: device still silent after %.1f s; requesting topics "
+                          "again", now - self.silent_since)
         self.request_topics()
 
     def on_parse_error(self, err: p.ParseError) -> None:
