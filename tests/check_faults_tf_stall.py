@@ -63,6 +63,7 @@ class TfStallFault(unittest.TestCase):
         self.assertIn(state, (GoalStatus.SUCCEEDED, GoalStatus.ABORTED))
         if state == GoalStatus.SUCCEEDED:
             self.assertLess(error, 0.35)
+        c.sim_sleep(1.0)              # the braking of the last command (smoother, firmware loop)
         rest_from = rospy.get_time()
         c.sim_sleep(1.5)
         self.assertLess(c.travelled(rest_from), 0.02, "the robot moves after the goal ended")
