@@ -88,10 +88,11 @@ class SensorNode:
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
         self.timer = None
 
-    def start(self) -> None:
-        """Start rendering; the subclass calls it once its publishers exist (the first tick
-        would otherwise kill the timer thread on a missing attribute)."""
+    def start(self) -> "SensorNode":
+        """Start rendering: only once the subclass has made its publishers (a timer started in
+        __init__ fired before them, died on the AttributeError, and the sensor stayed silent)."""
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
+        return self
 
     def on_pose(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -132,7 +133,13 @@ class SensorNode:
         """True while someone listens (rendering costs CPU; nobody listening, nothing drawn)."""
         return True
 
-    def on_timer(self, _event) -> None:
+    def on_timer(self, event) -> None:
+        try:
+            self.tick()
+        except Exception as err:   # noqa: BLE001 - an exception here would end rospy's timer thread
+            rospy.logerr_throttle(5.0, "%s: frame not rendered: %r", self.name, err)
+
+    def tick(self) -> None:
         if not self.wanted():
             return
         if self.mount is None and not self.lookup_mount():
@@ -161,7 +168,6 @@ class KinectSimNode(SensorNode):
         self.camera = DepthCamera(self.sensor_config, self.rng)
         self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
-        self.start()
 
     def wanted(self) -> bool:
         return self.image_pub.get_num_connections() + self.info_pub.get_num_connections() > 0
@@ -188,7 +194,6 @@ class LidarSimNode(SensorNode):
         super().__init__()
         self.lidar = Lidar(self.sensor_config, self.rng)
         self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
-        self.start()
 
     def wanted(self) -> bool:
         return self.scan_pub.get_num_connections() > 0
@@ -211,11 +216,11 @@ class LidarSimNode(SensorNode):
 
 def main() -> None:
     rospy.init_node("kinect_sim")
-    KinectSimNode()
+    KinectSimNode().start()
     rospy.spin()
 
 
 def main_lidar() -> None:
     rospy.init_node("lidar_sim")
-    LidarSimNode()
+    LidarSimNode().start()
     rospy.spin()
