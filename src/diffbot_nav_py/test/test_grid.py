@@ -103,6 +103,19 @@ def test_trace_rays_cells_in_order_without_end():
     assert (cols[-1], rows[-1]) != (3, 2)
 
 
+def test_trace_rays_unordered_holds_the_same_pairs():
+    info = GridInfo(0.1, 40, 30, -1.0, -1.0)
+    rng = np.random.default_rng(4)
+    x0, y0 = rng.uniform(-0.9, 2.9, 50), rng.uniform(-0.9, 1.9, 50)
+    x1, y1 = rng.uniform(-1.5, 3.5, 50), rng.uniform(-1.5, 2.5, 50)
+    ordered = trace_rays(info, x0, y0, x1, y1)
+    loose = trace_rays(info, x0, y0, x1, y1, ordered=False)
+    assert len(loose[0]) == len(ordered[0]) > 100
+    key = lambda c, r, i: sorted(zip(i.tolist(), c.tolist(), r.tolist()))  # noqa: E731
+    assert key(*loose) == key(*ordered)
+    assert not np.all(np.diff(loose[2]) >= 0)     # really not sorted by ray
+
+
 def test_trace_rays_clips_to_grid_and_degenerate():
     info = GridInfo(1.0, 5, 5)
     cols, rows, _ = trace_rays(info, -2.5, 0.5, 3.5, 0.5)

@@ -111,3 +111,19 @@ def test_looping_tour_keeps_going():
     tour = WaypointTour(OperatorConfig(waypoints=[[1.0, 0.0], [0.0, 0.0]], loop=True))
     simulate(tour, (0.0, 0.0, 0.0), steps=1500)
     assert not tour.done and tour.laps >= 2
+
+
+def test_tour_read_from_the_experiments_file(tmp_path):
+    import os
+    here = os.path.dirname(os.path.abspath(__file__))
+    experiments = os.path.join(here, "..", "..", "diffbot_bringup", "config", "experiments.yaml")
+    import yaml
+    expected = [tuple(p) for p in yaml.safe_load(open(experiments))["mapping"]["lobby"]["tour"]]
+    cfg = OperatorConfig(tour_file=experiments, tour_world="lobby")
+    assert cfg.waypoints == expected
+    # explicit waypoints win over the file
+    assert OperatorConfig(waypoints=[[1, 2]], tour_file=experiments, tour_world="lobby").waypoints == [(1.0, 2.0)]
+    with pytest.raises(ValueError, match="mapping.nowhere.tour"):
+        OperatorConfig(tour_file=experiments, tour_world="nowhere")
+    with pytest.raises(ValueError, match="tour_file"):
+        OperatorConfig(tour_file=str(tmp_path / "missing.yaml"), tour_world="lobby")

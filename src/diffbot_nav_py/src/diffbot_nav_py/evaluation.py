@@ -12,6 +12,7 @@ import numpy as np
 from scipy import ndimage
 
 from .grid import GridInfo
+from .slam import pose as _pose
 
 
 @dataclass(frozen=True)
@@ -78,16 +79,14 @@ def map_precision_recall(map_occupied: np.ndarray, map_info: GridInfo, truth_occ
 
 
 def compose(a, b):
-    """Pose b (x, y, yaw), given in frame a, expressed in a's parent frame; arrays of poses (N, 3) too."""
-    b = np.asarray(b, float)
-    x, y = _transform(b[..., 0], b[..., 1], a)
-    yaw = (b[..., 2] + a[2] + np.pi) % (2 * np.pi) - np.pi
-    return np.stack([x, y, yaw], axis=-1)
+    """Pose b (x, y, yaw), given in frame a, expressed in a's parent frame; arrays of poses (N, 3) too
+    (the one 2-D pose algebra of the package: :func:`diffbot_nav_py.slam.pose.compose`)."""
+    return _pose.compose(a, b)
 
 
 def invert(pose):
-    """Inverse of a 2-D pose (x, y, yaw)."""
-    return np.asarray(_inverse(pose), float)
+    """Inverse of a 2-D pose (x, y, yaw) (:func:`diffbot_nav_py.slam.pose.inverse`)."""
+    return _pose.inverse(pose)
 
 
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, query: np.ndarray) -> np.ndarray:

@@ -223,13 +223,17 @@ def raycast_from(occupied: np.ndarray, info: GridInfo, x: float, y: float, angle
     return np.minimum(ranges, max_range).reshape(shape)
 
 
-def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def trace_rays(info: GridInfo, x0, y0, x1, y1,
+               ordered: bool = True) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cells crossed by the segments (x0, y0) → (x1, y1), the end cell excluded.
 
     Returns ``(cols, rows, ray_index)``: one entry per (segment, cell) pair inside the grid, in
     order along each segment, ``ray_index`` naming the segment (index into the broadcast,
     flattened inputs). The start cell is included unless it is the end cell. This is what free
     space updates and costmap clearing need: every cell the beam passed through before its hit.
+    With ``ordered=False`` the same entries come grouped by step along the rays instead of by
+    ray (no final sort, which is most of the cost for thousands of rays): for callers that only
+    need the set of (cell, ray) pairs, such as SLAM's count updates.
     """
     x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
     ddx, ddy = x1 - x0, y1 - y0
@@ -264,6 +268,8 @@ def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, 
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty.copy(), empty.copy()
     cols, rows, rays = np.concatenate(out_c), np.concatenate(out_r), np.concatenate(out_i)
+    if not ordered:
+        return cols, rows, rays
     order = np.argsort(rays, kind="stable")
     return cols[order], rows[order], rays[order]
 

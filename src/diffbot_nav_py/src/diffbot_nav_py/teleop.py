@@ -214,6 +214,8 @@ class OperatorConfig:
     """Private parameters of scripted_operator."""
 
     waypoints: object = field(default_factory=list)  # [[x, y], ...] in the pose topic's frame [m]
+    tour_file: str = ""               # or: a yaml like config/experiments.yaml (mapping.WORLD.tour)
+    tour_world: str = ""              # the WORLD whose tour is read from tour_file
     max_speed: float = 0.15           # [m/s] (the thesis planner's max_vel_x)
     max_turn: float = 0.5             # [rad/s]
     goal_tolerance: float = 0.15      # reached within this distance [m]
@@ -225,8 +227,11 @@ class OperatorConfig:
     exit_when_done: bool = True       # shut the node down after the tour
 
     def __post_init__(self) -> None:
+        waypoints = self.waypoints
+        if not waypoints and self.tour_file:
+            waypoints = tour_from_file(self.tour_file, self.tour_world)
         try:
-            points = [tuple(float(v) for v in p[:2]) for p in self.waypoints]
+            points = [tuple(float(v) for v in p[:2]) for p in waypoints]
         except (TypeError, ValueError) as err:
             raise ValueError(f"parameter 'waypoints' must be a list of [x, y]: {err}") from err
         if not points:
@@ -238,6 +243,22 @@ class OperatorConfig:
                      "rate", "pose_timeout"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
+
+
+def tour_from_file(path: str, world: str) -> list:
+    """The waypoints of ``mapping.<world>.tour`` in a yaml shaped like config/experiments.yaml
+    (raises ValueError naming the file and the missing key)."""
+    import yaml
+    try:
+        with open(path) as stream:
+            doc = yaml.safe_load(stream) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ValueError(f"parameter 'tour_file': cannot read {path!r}: {err}") from err
+    try:
+        return list(doc["mapping"][world]["tour"])
+    except (KeyError, TypeError) as err:
+        raise ValueError(f"parameter 'tour_file': {path!r} has no mapping.{world}.tour "
+                         f"(parameter 'tour_world')") from err
 
 
 class WaypointTour:

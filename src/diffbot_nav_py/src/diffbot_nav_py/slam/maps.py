@@ -93,7 +93,7 @@ class ParticleMaps:
                     max(px.max(), ox.max()), max(py.max(), oy.max()))
         info = self.info
         cols, rows, ray = trace_rays(info, np.broadcast_to(ox, px.shape), np.broadcast_to(oy, py.shape),
-                                     px, py)
+                                     px, py, ordered=False)
         _, height, width = self.hits.shape
         free = (ray // b * height + rows) * width + cols
         hit_cols, hit_rows = info.world_to_cell(px[:, scan.hit], py[:, scan.hit])

@@ -1,0 +1,139 @@
+#!/usr/bin/python3
+"""SLAM on a recorded simulator drive, scored against the world (not a bench_* module: by hand).
+
+    /usr/bin/python3 bench/slam_bag_eval.py drive.bag --world maps/lobby.yaml
+                     [--params src/diffbot_bringup/config/gmapping.yaml] [-p name=value ...]
+                     [--oracle] [--plot out.png] [--save basename]
+
+The bag holds /scan, /tf, /tf_static and /base_pose_ground_truth (record the mapping stage with
+``rosbag record /scan /tf /tf_static /odom /base_pose_ground_truth``). The scans, the odometry at
+each scan and the ground truth are cached beside the bag (``.npz``), so a rerun takes only the
+filter's time. Prints the SLAM and odometry trajectory RMSE against the ground truth and the
+map's occupied precision/recall within 2 cells (evaluation.map_precision_recall, the map frame
+anchored at the start pose as the experiment runner does). ``--oracle`` registers every scan at
+the true pose instead (no filter): the best map this sensor and drive can give.
+"""
+import argparse
+import os
+import sys
+
+import numpy as np
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
+sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
+
+from diffbot_base.params import config_from_params  # noqa: E402
+from diffbot_nav_py.evaluation import (compose, interpolate_poses, invert,  # noqa: E402
+                                       map_precision_recall, rmse, trajectory_errors)
+from diffbot_nav_py.mapio import load_map, save_map  # noqa: E402
+from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
+from diffbot_nav_py.slam.maps import ParticleMaps  # noqa: E402
+from diffbot_nav_py.slam.scan import prepare_scan  # noqa: E402
+
+
+def read_bag(path):
+    cache = os.path.splitext(path)[0] + ".npz"
+    if os.path.exists(cache) and os.path.getmtime(cache) > os.path.getmtime(path):
+        d = np.load(cache)
+        return {k: d[k] for k in d.files}
+    from diffbot_nav_py.ros.slam_offline import open_bag
+    import rosbag
+    from diffbot_base.conversions import quaternion_to_yaw
+    stats = {}
+    _, frames = open_bag(path, "scan", GmappingConfig(), stats)
+    stamps, ranges, odom = [], [], []
+    geometry = limits = None
+    for f in frames:
+        stamps.append(f.scan.stamp)
+        ranges.append(f.scan.ranges)
+        odom.append(f.odom)
+        if geometry is None:
+            geometry = np.array([f.scan.laser_x, f.scan.laser_y])
+            angles = f.scan.angles
+            limits = np.array([f.range_min, f.range_max])
+    truth = []
+    for _, msg, _ in rosbag.Bag(path).read_messages(topics=["/base_pose_ground_truth"]):
+        p = msg.pose.pose
+        truth.append([msg.header.stamp.to_sec(), p.position.x, p.position.y,
+                      quaternion_to_yaw(p.orientation)])
+    data = dict(stamps=np.array(stamps), ranges=np.array(ranges), odom=np.array(odom),
+                laser=geometry, angles=angles, limits=limits, truth=np.array(truth))
+    np.savez_compressed(cache, **data)
+    return data
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("bag")
+    parser.add_argument("--world", default=os.path.join(HERE, "..", "maps", "lobby.yaml"))
+    parser.add_argument("--params", default=os.path.join(HERE, "..", "src", "diffbot_bringup", "config",
+                                                         "gmapping.yaml"))
+    parser.add_argument("-p", "--param", action="append", default=[])
+    parser.add_argument("--oracle", action="store_true", help="register at the true poses (no filter)")
+    parser.add_argument("--odom-truth", action="store_true", help="feed the true poses as odometry")
+    parser.add_argument("--plot")
+    parser.add_argument("--save")
+    args = parser.parse_args()
+    d = read_bag(args.bag)
+    params = yaml.safe_load(open(args.params)) if args.params else {}
+    for item in args.param:
+        k, _, v = item.partition("=")
+        params[k] = yaml.safe_load(v)
+    cfg, _ = config_from_params(GmappingConfig, params)
+    truth = d["truth"]
+    true_at = interpolate_poses(truth[:, 0], truth[:, 1:], d["stamps"])
+    odom = true_at if args.odom_truth else d["odom"]
+    # odometry frame in the world: anchored at the first scan, as experiments/runner.py anchors
+    odom_in_world = compose(true_at[0], invert(odom[0]))
+    ox = compose(odom_in_world, odom)
+    o_err, o_yaw = trajectory_errors(d["stamps"], ox, truth[:, 0], truth[:, 1:])
+    scans = [Scan(d["angles"], r, float(d["laser"][0]), float(d["laser"][1]), float(t))
+             for r, t in zip(d["ranges"], d["stamps"])]
+    range_min, range_max = map(float, d["limits"])
+    if args.oracle:
+        max_range, max_urange = cfg.ranges_for(range_max)
+        maps = ParticleMaps(1, cfg.delta, cfg.xmin, cfg.ymin)
+        slam = GridSlam(cfg.__class__(**{**cfg.__dict__, "particles": 1}))
+        last = None
+        for s, pose in zip(scans, true_at):
+            if last is not None and np.hypot(*(pose[:2] - last[:2])) < cfg.linearUpdate \
+                    and abs((pose[2] - last[2] + np.pi) % (2 * np.pi) - np.pi) < cfg.angularUpdate:
+                continue
+            maps.register(pose[None], prepare_scan(s, range_min, max_range, max_urange))
+            last = pose
+        slam.maps = maps
+        occ = slam.occupancy_map(0)
+        map_in_world = (0.0, 0.0, 0.0)
+        s_err = np.zeros(1)
+        s_yaw = np.zeros(1)
+        poses = true_at
+    else:
+        slam = GridSlam(cfg)
+        for s, o in zip(scans, odom):
+            slam.process(s, o, range_min, range_max)
+        st, poses = slam.trajectory()
+        map_in_world = compose(interpolate_poses(truth[:, 0], truth[:, 1:], st[:1])[0], invert(poses[0]))
+        sx = compose(map_in_world, poses)
+        s_err, s_yaw = trajectory_errors(st, sx, truth[:, 0], truth[:, 1:])
+        occ = slam.occupancy_map()
+    world = load_map(args.world)
+    score = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
+                                 observed=occ.data >= 0, map_in_truth=tuple(map_in_world))
+    score0 = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
+                                  observed=occ.data >= 0)
+    print(f"updates {slam.updates}  SLAM RMSE {rmse(s_err):.3f} m (max {s_err.max():.2f}, yaw "
+          f"{np.degrees(rmse(s_yaw)):.1f} deg)  odometry {rmse(o_err):.3f} m (yaw "
+          f"{np.degrees(rmse(o_yaw)):.1f} deg)  map P/R anchored {score.precision:.3f}/{score.recall:.3f}"
+          f"  unanchored {score0.precision:.3f}/{score0.recall:.3f}  ({score.map_cells} cells)  "
+          f"anchor {np.round(map_in_world, 3).tolist()}")
+    if args.save:
+        save_map(occ, args.save)
+    if args.plot:
+        from diffbot_nav_py.slam.offline import plot_map
+        plot_map(args.plot, occ, {"SLAM": poses}, os.path.basename(args.bag))
+
+
+if __name__ == "__main__":
+    main()
