@@ -64,6 +64,41 @@ def read_bag(path):
     return data
 
 
+# the Kinect's depth optical frame in base_link (urdf/diffbot.urdf): x right, y down, z forward
+OPTICAL_IN_BASE = (np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]),
+                   np.array([0.10, -0.02, 0.375]))
+
+
+def render_scans(d, world_yaml, range_max, every, seed=1):
+    """Scans re-rendered at the true poses (kinect_sim + depthimage_to_laserscan, as the launch
+    files configure them but with ``range_max``), for every ``every``-th recorded scan."""
+    from diffbot_nav_py.depth_to_scan import DepthToScanConfig, depth_to_scan
+    from diffbot_nav_py.sim.render import DepthCamera, DepthCameraConfig
+    from diffbot_nav_py.sim.world import World
+    world = World.load(world_yaml)
+    cam_cfg = DepthCameraConfig(max_range=max(5.0, range_max))
+    camera = DepthCamera(cam_cfg, np.random.default_rng(seed))
+    fx, _, cx, cy = cam_cfg.intrinsics
+    scan_cfg = DepthToScanConfig(scan_height=10, range_min=0.45, range_max=range_max, use_inf=True)
+    truth = d["truth"]
+    keep = np.arange(0, len(d["stamps"]), every)
+    poses = interpolate_poses(truth[:, 0], truth[:, 1:], d["stamps"][keep])
+    rot0, trans0 = OPTICAL_IN_BASE
+    ranges = []
+    for x, y, yaw in poses:
+        c, s = np.cos(yaw), np.sin(yaw)
+        base = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        depth = camera.render(world, base @ rot0, base @ trans0 + np.array([x, y, 0.0]))
+        geometry, r = depth_to_scan(np.where(np.isfinite(depth), np.round(depth * 1000) / 1000, np.nan),
+                                    fx, cx, cy, scan_cfg)
+        ranges.append(r)
+    out = dict(d)
+    out.update(stamps=d["stamps"][keep], odom=d["odom"][keep], ranges=np.array(ranges),
+               angles=geometry.angle_min + geometry.angle_increment * np.arange(geometry.count),
+               limits=np.array([0.45, range_max]))
+    return out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("bag")
@@ -73,10 +108,20 @@ def main():
     parser.add_argument("-p", "--param", action="append", default=[])
     parser.add_argument("--oracle", action="store_true", help="register at the true poses (no filter)")
     parser.add_argument("--odom-truth", action="store_true", help="feed the true poses as odometry")
+    parser.add_argument("--render", type=float, metavar="RANGE_MAX",
+                        help="re-render the scans at the true poses with this range_max [m]")
+    parser.add_argument("--every", type=int, default=3, help="with --render: every n-th scan")
     parser.add_argument("--plot")
     parser.add_argument("--save")
     args = parser.parse_args()
     d = read_bag(args.bag)
+    if args.render:
+        cache = os.path.splitext(args.bag)[0] + f".render{args.render:g}x{args.every}.npz"
+        if os.path.exists(cache):
+            d = {k: v for k, v in np.load(cache).items()}
+        else:
+            d = render_scans(d, args.world, args.render, args.every)
+            np.savez_compressed(cache, **d)
     params = yaml.safe_load(open(args.params)) if args.params else {}
     for item in args.param:
         k, _, v = item.partition("=")

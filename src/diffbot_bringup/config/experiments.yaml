@@ -3,8 +3,12 @@
 mapping:
   # experiment 1a: a simple area, the elevator lobby (10 x 7 m, two pillars, a bench, a corridor stub)
   lobby:
-    tour: [[3.0, -0.5], [6.5, -0.5], [7.0, 1.0], [9.5, 1.0], [7.0, 1.0], [7.0, 3.5], [3.5, 3.2],
-           [0.5, 3.2], [-1.0, 1.5], [0.0, 0.0]]
+    # [x, y, look]: at that waypoint the operator turns a full turn in place (looking around, as a
+    # careful driver does with the Kinect's 57° view), in the direction of the next turn, so the
+    # map sees the pillars, the bench and the walls out of range of the straight legs
+    tour: [[0.0, 0.0, -6.283], [3.0, -0.5, 6.283], [6.5, -0.5, 6.283], [7.0, 1.0], [9.5, 1.0, 6.283],
+           [7.0, 1.0, -6.283], [7.0, 3.5, 6.283], [3.5, 3.2, 6.283], [0.5, 3.2, 6.283],
+           [-1.0, 1.5, 6.283], [0.0, 0.0]]
     tour_timeout: 900
   # experiment 1b: a cluttered room opening onto a corridor
   room_corridor:

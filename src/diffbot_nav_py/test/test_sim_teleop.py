@@ -118,12 +118,47 @@ def test_tour_read_from_the_experiments_file(tmp_path):
     here = os.path.dirname(os.path.abspath(__file__))
     experiments = os.path.join(here, "..", "..", "diffbot_bringup", "config", "experiments.yaml")
     import yaml
-    expected = [tuple(p) for p in yaml.safe_load(open(experiments))["mapping"]["lobby"]["tour"]]
+    tour = yaml.safe_load(open(experiments))["mapping"]["lobby"]["tour"]
     cfg = OperatorConfig(tour_file=experiments, tour_world="lobby")
-    assert cfg.waypoints == expected
+    assert cfg.waypoints == [tuple(p[:2]) for p in tour]
+    assert cfg.looks == [p[2] if len(p) > 2 else 0.0 for p in tour]
     # explicit waypoints win over the file
     assert OperatorConfig(waypoints=[[1, 2]], tour_file=experiments, tour_world="lobby").waypoints == [(1.0, 2.0)]
     with pytest.raises(ValueError, match="mapping.nowhere.tour"):
         OperatorConfig(tour_file=experiments, tour_world="nowhere")
     with pytest.raises(ValueError, match="tour_file"):
         OperatorConfig(tour_file=str(tmp_path / "missing.yaml"), tour_world="lobby")
+
+
+def test_tour_looks_around_at_waypoints():
+    """[x, y, look] (or look_around for all): a turn in place of `look` rad on arrival, then on."""
+    def spin_at_first(cfg, dt=0.1):
+        tour, (x, y, yaw) = WaypointTour(cfg), (0.0, 0.0, 0.0)
+        turned, steps = 0.0, 0
+        for _ in range(3000):
+            v, w = tour.command(x, y, yaw)
+            if tour.done:
+                break
+            if tour.index == 1 and v == 0.0 and math.hypot(x - 1.0, y) < 0.2:
+                turned += abs(w) * dt
+            x, y, yaw = integrate_arc(x, y, yaw, v * dt, w * dt)
+            steps += 1
+        return tour, turned, (x, y)
+
+    tour, turned, end = spin_at_first(OperatorConfig(waypoints=[[1.0, 0.0, 2 * math.pi], [1.0, 1.0]],
+                                                     goal_tolerance=0.1))
+    assert tour.done and math.hypot(end[0] - 1.0, end[1] - 1.0) < 0.1
+    # a full turn, plus the quarter turn on towards (1, 1)
+    assert 2 * math.pi + math.pi / 2 - 0.3 < turned < 2 * math.pi + math.pi / 2 + 0.3
+    _, plain, _ = spin_at_first(OperatorConfig(waypoints=[[1.0, 0.0], [1.0, 1.0]], goal_tolerance=0.1))
+    assert plain < math.pi / 2 + 0.2
+    _, everywhere, _ = spin_at_first(OperatorConfig(waypoints=[[1.0, 0.0], [1.0, 1.0]], goal_tolerance=0.1,
+                                                    look_around=math.pi))
+    # half a turn counter-clockwise, then on counter-clockwise to face (1, 1): 2.5 pi in all
+    assert 2.5 * math.pi - 0.3 < everywhere < 2.5 * math.pi + 0.3
+    # clockwise: a quarter turn right, then on clockwise (no reversal) until facing (1, 1)
+    _, right, _ = spin_at_first(OperatorConfig(waypoints=[[1.0, 0.0, -math.pi / 2], [1.0, 1.0]],
+                                               goal_tolerance=0.1))
+    assert 1.5 * math.pi - 0.3 < right < 1.5 * math.pi + 0.3      # right all the way round to (1, 1)
+    with pytest.raises(ValueError, match="look"):
+        OperatorConfig(waypoints=[[1.0, 0.0, float("nan")]])

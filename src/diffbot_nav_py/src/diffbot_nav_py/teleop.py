@@ -213,7 +213,10 @@ def joy_to_twist(axes: Sequence[float], buttons: Sequence[int],
 class OperatorConfig:
     """Private parameters of scripted_operator."""
 
-    waypoints: object = field(default_factory=list)  # [[x, y], ...] in the pose topic's frame [m]
+    waypoints: object = field(default_factory=list)  # [[x, y], ...] in the pose topic's frame [m];
+    #   [x, y, look] turns in place by ``look`` [rad] on reaching that waypoint (looking around;
+    #   > 0 counter-clockwise, < 0 clockwise) and on, the same way, until it faces the next one
+    #   (no reversal of the turn: pick the sign of the turn towards the next waypoint)
     tour_file: str = ""               # or: a yaml like config/experiments.yaml (mapping.WORLD.tour)
     tour_world: str = ""              # the WORLD whose tour is read from tour_file
     max_speed: float = 0.15           # [m/s] (the thesis planner's max_vel_x)
@@ -224,6 +227,7 @@ class OperatorConfig:
     rate: float = 10.0                # cmd_vel rate [Hz]
     pose_timeout: float = 1.0         # no pose for this long -> stop [s]
     loop: bool = False                # start the tour again at the end
+    look_around: float = 0.0          # [rad] turned in place at every waypoint without its own look
     exit_when_done: bool = True       # shut the node down after the tour
 
     def __post_init__(self) -> None:
@@ -232,13 +236,17 @@ class OperatorConfig:
             waypoints = tour_from_file(self.tour_file, self.tour_world)
         try:
             points = [tuple(float(v) for v in p[:2]) for p in waypoints]
+            looks = [float(p[2]) if len(p) > 2 else float(self.look_around) for p in waypoints]
         except (TypeError, ValueError) as err:
-            raise ValueError(f"parameter 'waypoints' must be a list of [x, y]: {err}") from err
+            raise ValueError(f"parameter 'waypoints' must be a list of [x, y] or [x, y, look]: "
+                             f"{err}") from err
         if not points:
             raise ValueError("parameter 'waypoints' must hold at least one [x, y]")
-        if not all(math.isfinite(v) for p in points for v in p):
-            raise ValueError("parameter 'waypoints' must be finite")
+        if not all(math.isfinite(v) for p in points for v in p) or \
+                not all(math.isfinite(v) for v in looks):
+            raise ValueError("parameter 'waypoints' must be finite (positions and look angles)")
         object.__setattr__(self, "waypoints", points)
+        object.__setattr__(self, "looks", looks)
         for name in ("max_speed", "max_turn", "goal_tolerance", "heading_tolerance", "gain_turn",
                      "rate", "pose_timeout"):
             if not getattr(self, name) > 0:
@@ -270,6 +278,9 @@ class WaypointTour:
         self.index = 0
         self.done = False
         self.laps = 0
+        self.looking = 0.0            # [rad] still to turn in place (looking around), >= 0
+        self.look_sign = 1.0          # its direction: +1 counter-clockwise, -1 clockwise
+        self.last_yaw: Optional[float] = None
 
     @property
     def target(self) -> Tuple[float, float]:
@@ -277,12 +288,29 @@ class WaypointTour:
 
     def command(self, x: float, y: float, yaw: float) -> Tuple[float, float]:
         cfg = self.config
+        if self.looking > 0.0:
+            # turning in place to look around: count the turn made since the last call
+            turned = (yaw - self.last_yaw + math.pi) % (2.0 * math.pi) - math.pi
+            self.looking -= max(self.look_sign * turned, 0.0)
+            self.last_yaw = yaw
+            if self.looking > 0.0:
+                return 0.0, self.look_sign * min(cfg.max_turn, max(0.1, cfg.gain_turn * self.looking))
         while not self.done:
             tx, ty = self.target
             dist = math.hypot(tx - x, ty - y)
             if dist > cfg.goal_tolerance:
                 break
+            look = cfg.looks[self.index]
             self.index += 1
+            if look != 0.0 and not (self.index == len(cfg.waypoints) and not cfg.loop):
+                sign = math.copysign(1.0, look)
+                nx, ny = cfg.waypoints[self.index % len(cfg.waypoints)]
+                # keep turning the same way after the look until facing the next waypoint
+                rest = (sign * (math.atan2(ny - y, nx - x) - yaw - look)) % (2.0 * math.pi)
+                if rest > 2.0 * math.pi - cfg.heading_tolerance:
+                    rest -= 2.0 * math.pi          # (nearly) facing it already: no extra turn
+                self.looking, self.look_sign, self.last_yaw = max(abs(look) + rest, 0.0), sign, yaw
+                return 0.0, self.look_sign * min(cfg.max_turn, max(0.1, cfg.gain_turn * self.looking))
             if self.index == len(cfg.waypoints):
                 self.laps += 1
                 if cfg.loop:
