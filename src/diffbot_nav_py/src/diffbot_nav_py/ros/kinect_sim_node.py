@@ -86,7 +86,14 @@ class SensorNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
+        self.timer: Optional[rospy.Timer] = None
+
+    def start(self) -> None:
+        """Start rendering; subclasses call it at the end of their __init__, once their publishers
+        exist (a timer started earlier could fire first: under load it did, and the
+        AttributeError killed the timer thread, so the node rendered nothing for good).
+        reset=True: a /clock that jumps back restarts the timer instead of killing it."""
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
 
     def on_pose(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -156,6 +163,7 @@ class KinectSimNode(SensorNode):
         self.camera = DepthCamera(self.sensor_config, self.rng)
         self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
+        self.start()
 
     def wanted(self) -> bool:
         return self.image_pub.get_num_connections() + self.info_pub.get_num_connections() > 0
@@ -182,6 +190,7 @@ class LidarSimNode(SensorNode):
         super().__init__()
         self.lidar = Lidar(self.sensor_config, self.rng)
         self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+        self.start()
 
     def wanted(self) -> bool:
         return self.scan_pub.get_num_connections() > 0

@@ -34,7 +34,7 @@ class ScriptedOperatorNode:
         rospy.loginfo("scripted_operator: tour of %d waypoints: %s", len(self.config.waypoints),
                       self.config.waypoints)
         self.index = -1
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
 
     def on_pose(self, msg: Odometry) -> None:
         p = msg.pose.pose

@@ -66,7 +66,7 @@ class SlamGmappingNode:
         rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=5)
         if self.config.transform_publish_period > 0:
             self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
-                                        self.publish_transform)
+                                        self.publish_transform, reset=True)
 
     # tf ------------------------------------------------------------------------------------
     def _laser_pose(self, frame: str, stamp: rospy.Time):
