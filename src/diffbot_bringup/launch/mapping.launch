@@ -4,6 +4,7 @@
          rosrun diffbot_nav_py map_saver -f ~/mymap
      (docs/slam.md). -->
 <launch>
+  <include file="$(find diffbot_bringup)/launch/machines.launch"/>
   <arg name="sim" default="false" doc="true: the simulated robot instead of the real one"/>
   <arg name="world" default="lobby" doc="simulated world (maps/WORLD.yaml), used when sim:=true"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the Arduino (real robot)"/>
@@ -24,13 +25,13 @@
     <arg name="port" value="$(arg port)"/>
   </include>
 
-  <node pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping" output="screen">
+  <node pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping" machine="laptop" output="screen">
     <rosparam command="load" file="$(find diffbot_bringup)/config/gmapping.yaml"/>
   </node>
 
   <!-- teleop choice (issue 5): the robot stops by itself when cmd_vel goes quiet (watchdogs) -->
   <node if="$(eval teleop == 'keyboard')" pkg="diffbot_nav_py" type="teleop_twist_keyboard"
-        name="teleop_twist_keyboard" output="screen" launch-prefix="$(arg keyboard_prefix)">
+        name="teleop_twist_keyboard" machine="laptop" output="screen" launch-prefix="$(arg keyboard_prefix)">
     <param name="speed" value="0.15"/>
     <param name="turn" value="0.5"/>
     <param name="key_timeout" value="0.5"/>
@@ -42,7 +43,7 @@
   <!-- the scripted operator steers by the simulator's ground truth (an operator watching the
        robot); on the real robot it follows odom -->
   <node if="$(eval teleop == 'scripted')" pkg="diffbot_nav_py" type="scripted_operator"
-        name="scripted_operator" output="screen">
+        name="scripted_operator" machine="laptop" output="screen">
     <remap if="$(arg sim)" from="pose" to="base_pose_ground_truth"/>
     <remap unless="$(arg sim)" from="pose" to="odom"/>
     <param name="tour_file" value="$(arg tour_file)"/>
@@ -52,6 +53,6 @@
   <arg name="teleop_checked"
        value="$(eval teleop in ('none', 'keyboard', 'joystick', 'scripted') or teleop_must_be_none_keyboard_joystick_or_scripted)"/>
 
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" machine="laptop"
         args="-d $(find diffbot_bringup)/rviz/mapping.rviz"/>
 </launch>
