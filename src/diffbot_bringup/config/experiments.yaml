@@ -5,8 +5,10 @@ mapping:
   lobby:
     # [x, y, look]: at that waypoint the operator turns a full turn in place (looking around, as a
     # careful driver does with the Kinect's 57° view), in the direction of the next turn, so the
-    # map sees the pillars, the bench and the walls out of range of the straight legs
-    tour: [[0.0, 0.0, -6.283], [3.0, -0.5, 6.283], [6.5, -0.5, 6.283], [7.0, 1.0], [9.5, 1.0, 6.283],
+    # map sees the pillars, the bench and the walls out of range of the straight legs. Not at the
+    # start: the runner anchors the SLAM map in the world by the first recorded pose, and a robot
+    # already turning then skews the anchor (2.7° in one run)
+    tour: [[3.0, -0.5, 6.283], [6.5, -0.5, 6.283], [7.0, 1.0], [9.5, 1.0, 6.283],
            [7.0, 1.0, -6.283], [7.0, 3.5, 6.283], [3.5, 3.2, 6.283], [0.5, 3.2, 6.283],
            [-1.0, 1.5, 6.283], [0.0, 0.0]]
     tour_timeout: 900

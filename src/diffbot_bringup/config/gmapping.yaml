@@ -32,7 +32,7 @@ minimumScore: 50.0     # Kinect (upstream 0): a match needs ~60 of the 160 beams
 # prediction and reject matches that move it more than priorGate motion-noise stds. The Kinect's
 # 57° view often holds a single wall, along which gmapping's matcher slides into mapped cells;
 # with these the simulated Kinect tours drift far less (docs/slam.md, "Kinect").
-priorWeight: 10.0
+priorWeight: 3.0
 priorGate: 3.0
 
 # motion model. Kinect (upstream 0.1 / 0.2 / 0.1 / 0.2): the noise of this base's odometry is

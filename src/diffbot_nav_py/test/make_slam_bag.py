@@ -58,8 +58,14 @@ def main(path):
     dt = 1.0 / SCAN_RATE
     with rosbag.Bag(path, "w", compression=rosbag.Compression.BZ2) as bag:
         t0 = rospy.Time.from_sec(START)
-        bag.write("/tf_static", TFMessage([transform(t0, "base_link", "laser", LASER_XYZ[0], LASER_XYZ[1], 0.0,
-                                                     LASER_XYZ[2], LASER_Q)]), t0)
+        # latched, as tf2's static broadcaster publishes it: rosbag play then latches it too, so a
+        # node that subscribes after the first second (a loaded machine) still gets the laser frame
+        static = TFMessage([transform(t0, "base_link", "laser", LASER_XYZ[0], LASER_XYZ[1], 0.0,
+                                      LASER_XYZ[2], LASER_Q)])
+        bag.write("/tf_static", static, t0,
+                  connection_header={"latching": "1", "callerid": "/static_transform_publisher",
+                                     "topic": "/tf_static", "type": static._type,
+                                     "md5sum": static._md5sum, "message_definition": static._full_text})
         for k in range(len(truth)):
             samples = [(k * dt, odom[k])]
             if k + 1 < len(truth):   # odometry at twice the scan rate: the midpoint of the step
