@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import List, Sequence
+from typing import List, Sequence, Tuple
 
 from geometry_msgs.msg import Quaternion
 
@@ -23,6 +23,15 @@ def diagonal_covariance(diagonal: Sequence[float]) -> List[float]:
     for i, value in enumerate(diagonal):
         cov[7 * i] = float(value)
     return cov
+
+
+def rpy_to_quaternion(roll: float, pitch: float, yaw: float) -> Tuple[float, float, float, float]:
+    """(x, y, z, w) of the fixed-axis roll-pitch-yaw rotation (URDF and tf convention)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
 
 def quaternion_to_matrix(x: float, y: float, z: float, w: float):

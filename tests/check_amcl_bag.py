@@ -1,14 +1,17 @@
 #!/usr/bin/python3
-"""rostest client for amcl: replays a bag of a simulated drive, compares map -> base_link with truth.
+"""rostest client for amcl: replays a bag recorded from the simulator (tests/record_bags.py) and
+compares map -> base_link with the bag's ground truth.
 
-In the style of upstream amcl's basic_localization.py, but checked along the whole drive after
-~check_after seconds (not at one instant) against /base_pose_ground_truth from the bag.
+In the style of upstream amcl's basic_localization.py, but checked at every ground-truth stamp
+(20 Hz) inside the check windows (not at one instant) against /base_pose_ground_truth.
 
 Private params: ~bag (path), ~rate (playback rate, 3.0), ~global_localization (false: call it
-before playing), ~check_after [s of bag time], ~tol_d [m], ~tol_a [rad], ~still_after [s of bag
-time: the robot stands still from then on; no amcl_pose may be stamped later than that + 0.5 s].
-The node publishes /clock (bag start − 1 s) until amcl has its map (map_server waits for a
-clock), then starts `rosbag play --clock`.
+before playing), ~windows (list of [from, to] or [from, to, tol_d, tol_a] in s of bag time
+since its start; default [[~check_after, end]]), ~tol_d [m], ~tol_a [rad] (the default
+tolerances), ~still_after [s of bag time: the robot stands
+still from then on; no amcl_pose may be stamped later than that + 0.5 s]. The node publishes
+/clock (bag start − 1 s) until amcl has its map (map_server waits for a clock), then starts
+`rosbag play --clock`.
 """
 import math
 import subprocess
@@ -25,16 +28,13 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Empty
 
-PKG = "diffbot_nav_py"
-
-
 def yaw_of(q):
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class AmclBagTest(unittest.TestCase):
     def setUp(self):
-        rospy.init_node("amcl_bag_test", anonymous=True)
+        rospy.init_node("check_amcl_bag", anonymous=True)
         self.bag = rospy.get_param("~bag")
         self.rate = float(rospy.get_param("~rate", 3.0))
         self.global_loc = bool(rospy.get_param("~global_localization", False))
@@ -45,6 +45,9 @@ class AmclBagTest(unittest.TestCase):
         with rosbag.Bag(self.bag) as bag:
             self.bag_start = bag.get_start_time()
             self.bag_end = bag.get_end_time()
+        self.windows = [(float(w[0]), float(w[1]), float(w[2]) if len(w) > 2 else self.tol_d,
+                         float(w[3]) if len(w) > 3 else self.tol_a) for w in rospy.get_param(
+            "~windows", [[self.check_after, self.bag_end - self.bag_start]])]
         self.clock_t0 = time.time()
         self.lock = threading.Lock()
         self.truth, self.poses, self.clouds = [], [], []
@@ -104,31 +107,8 @@ class AmclBagTest(unittest.TestCase):
             poses = list(self.poses)
         self.assertGreater(len(truth), 100, "ground truth not received")
         self.assertGreater(len(poses), 5, "amcl_pose not published")
-        errors = []
-        misses = 0
-        for stamp, x, y, yaw in truth:
-            if stamp.to_sec() < self.bag_start + self.check_after:
-                continue
-            try:
-                t = self.tf_buffer.lookup_transform("map", "base_link", stamp).transform
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
-                misses += 1
-                continue
-            d = math.hypot(t.translation.x - x, t.translation.y - y)
-            a = abs(math.remainder(yaw_of(t.rotation) - yaw, 2 * math.pi))
-            errors.append((stamp.to_sec() - self.bag_start, d, a))
-        self.assertGreater(len(errors), 0.9 * (len(errors) + misses),
-                           f"map -> base_link missing at {misses} of {len(errors) + misses} check times")
-        worst_d = max(errors, key=lambda e: e[1])
-        worst_a = max(errors, key=lambda e: e[2])
-        mean_d = sum(e[1] for e in errors) / len(errors)
-        rospy.loginfo("amcl_bag_test %s: %d checks; position error max %.3f m (t=%.1f s), mean %.3f m; "
-                      "yaw error max %.3f rad (t=%.1f s)", self.bag, len(errors), worst_d[1], worst_d[0],
-                      mean_d, worst_a[2], worst_a[0])
-        print(f"[amcl_bag_test] position error max {worst_d[1]:.3f} m mean {mean_d:.3f} m, "
-              f"yaw error max {worst_a[2]:.3f} rad over {len(errors)} checks")
-        self.assertLessEqual(worst_d[1], self.tol_d, f"position error {worst_d[1]:.3f} m at t={worst_d[0]:.1f} s")
-        self.assertLessEqual(worst_a[2], self.tol_a, f"yaw error {worst_a[2]:.3f} rad at t={worst_a[0]:.1f} s")
+        for start, end, tol_d, tol_a in self.windows:
+            self.check_window(truth, start, end, tol_d, tol_a)
         last = poses[-1]
         self.assertLess(last.pose.covariance[0], 0.1, "the final cloud is still spread out")
         if self.still_after is not None:
@@ -139,5 +119,37 @@ class AmclBagTest(unittest.TestCase):
             self.tf_buffer.lookup_transform("map", "odom", rospy.Time.from_sec(self.bag_end + 0.05))
 
 
+    def check_window(self, truth, start, end, tol_d, tol_a):
+        """map -> base_link against the truth at every ground-truth stamp in [start, end]."""
+        errors, misses = [], 0
+        for stamp, x, y, yaw in truth:
+            if not start <= stamp.to_sec() - self.bag_start <= end:
+                continue
+            try:
+                t = self.tf_buffer.lookup_transform("map", "base_link", stamp).transform
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+                misses += 1
+                continue
+            d = math.hypot(t.translation.x - x, t.translation.y - y)
+            a = abs(math.remainder(yaw_of(t.rotation) - yaw, 2 * math.pi))
+            errors.append((stamp.to_sec() - self.bag_start, d, a))
+        self.assertTrue(errors, f"no map -> base_link in [{start}, {end}] s")
+        every = max(1, len(errors) // 20)
+        print("[check_amcl_bag] t [s], position [m], yaw [rad] error: " + ", ".join(
+            f"{t:.0f} {d:.2f} {a:.2f}" for t, d, a in errors[::every]))
+        self.assertGreater(len(errors), 0.9 * (len(errors) + misses),
+                           f"map -> base_link missing at {misses} of {len(errors) + misses} check times")
+        worst_d = max(errors, key=lambda e: e[1])
+        worst_a = max(errors, key=lambda e: e[2])
+        mean_d = sum(e[1] for e in errors) / len(errors)
+        rospy.loginfo("check_amcl_bag %s [%.0f, %.0f] s: %d checks; position error max %.3f m (t=%.1f s), "
+                      "mean %.3f m; yaw error max %.3f rad (t=%.1f s)", self.bag, start, end, len(errors),
+                      worst_d[1], worst_d[0], mean_d, worst_a[2], worst_a[0])
+        print(f"[check_amcl_bag] [{start:.0f}, {end:.0f}] s: position error max {worst_d[1]:.3f} m "
+              f"mean {mean_d:.3f} m, yaw error max {worst_a[2]:.3f} rad over {len(errors)} checks")
+        self.assertLessEqual(worst_d[1], tol_d, f"position error {worst_d[1]:.3f} m at t={worst_d[0]:.1f} s")
+        self.assertLessEqual(worst_a[2], tol_a, f"yaw error {worst_a[2]:.3f} rad at t={worst_a[0]:.1f} s")
+
+
 if __name__ == "__main__":
-    rostest.rosrun(PKG, "amcl_bag_test", AmclBagTest)
+    rostest.rosrun("diffbot_tests", "check_amcl_bag", AmclBagTest)

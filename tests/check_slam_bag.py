@@ -1,11 +1,13 @@
 #!/usr/bin/python3
-"""rostest client: slam_gmapping on bags/slam_room.bag against the synthetic world's truth.
+"""rostest client: slam_gmapping on a bag recorded from the simulator, against the world's truth.
 
-While the bag plays it records base_pose_ground_truth; when the bag has ended (no ground truth
-for ~idle s of wall time) it looks up map -> base_link at each ground-truth stamp and checks
-the position RMSE (~max_rmse, 0.10 m) and worst error (~max_error), and compares the last map
-with the world (room_world of diffbot_nav_py.slam.synthetic, the world the bag was made from):
-occupied-cell precision and recall within 2 cells >= ~min_precision / ~min_recall (0.9).
+While the bag plays (`rosbag play --clock` in the .test) it records base_pose_ground_truth; when
+the bag has ended (no ground truth for ~idle s of wall time) it looks up map -> base_link at each
+ground-truth stamp and checks the position RMSE (~max_rmse, 0.10 m) and worst error
+(~max_error), and compares the last map with the world the bag was recorded in (~world, a
+map_server yaml; the robot started at its origin, so the SLAM map frame is the world's):
+occupied-cell precision and recall within 2 cells, restricted to the walls near cells the map
+has observed, >= ~min_precision / ~min_recall (0.9).
 """
 import math
 import time
@@ -19,17 +21,17 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 
 from diffbot_nav_py.conversions import msg_to_occupancy_map
 from diffbot_nav_py.evaluation import map_precision_recall, rmse
-from diffbot_nav_py.slam.synthetic import room_world
+from diffbot_nav_py.mapio import load_map
 
 
 def yaw_of(q):
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-class SlamRoomTest(unittest.TestCase):
+class SlamBagTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        rospy.init_node("slam_room_check")
+        rospy.init_node("check_slam_bag")
         cls.truth, cls.maps = [], []
         cls.last_truth_wall = None
         cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(300.0))
@@ -59,7 +61,7 @@ class SlamRoomTest(unittest.TestCase):
                 failures += 1
                 continue
             errors.append(math.hypot(t.transform.translation.x - x, t.transform.translation.y - y))
-        rospy.loginfo("slam_room_check: %d poses compared, %d without tf; RMSE %.3f m, max %.3f m",
+        rospy.loginfo("check_slam_bag: %d poses compared, %d without tf; RMSE %.3f m, max %.3f m",
                       len(errors), failures, rmse(np.array(errors)), max(errors, default=float("nan")))
         self.assertGreater(len(errors), 0.8 * len(self.truth))
         self.assertLessEqual(rmse(np.array(errors)), rospy.get_param("~max_rmse", 0.10))
@@ -68,14 +70,14 @@ class SlamRoomTest(unittest.TestCase):
     def test_map_matches_the_world(self):
         self.assertTrue(self.maps, "no map published")
         grid = msg_to_occupancy_map(self.maps[-1])
-        world = room_world()
+        world = load_map(rospy.get_param("~world"))
         score = map_precision_recall(grid.data == 100, grid.info, world.occupied, world.info, 2.0,
                                      observed=grid.data >= 0)
-        rospy.loginfo("slam_room_check: map %s", score)
+        rospy.loginfo("check_slam_bag: map %s", score)
         self.assertGreaterEqual(score.precision, rospy.get_param("~min_precision", 0.9))
         self.assertGreaterEqual(score.recall, rospy.get_param("~min_recall", 0.9))
         self.assertGreater(score.truth_cells, 1000)
 
 
 if __name__ == "__main__":
-    rostest.rosrun("diffbot_nav_py", "slam_room_check", SlamRoomTest)
+    rostest.rosrun("diffbot_tests", "check_slam_bag", SlamBagTest)
