@@ -1,6 +1,6 @@
 """Shared fixtures of the amcl tests: a hand-made, non-symmetric room and a ray-cast laser.
 
-Used by the unit tests (test_amcl*.py) and by make_amcl_bags.py (the rostest bags). No ROS.
+Used by the unit tests (test_amcl*.py), bench_amcl.py and make_amcl_bags.py (the synthetic rostest bags, until the simulator bags of tests/record_bags.py replace them). No ROS.
 """
 from __future__ import annotations
 
