@@ -210,3 +210,39 @@ def test_odometry_covariance_peak_between_updates_counts_and_bad_values_are_refu
         AmclConfig(odom_covariance_nominal=0.0)
     with pytest.raises(ValueError, match="odom_covariance_max_scale"):
         AmclConfig(odom_covariance_max_scale=0.5)
+
+
+def test_a_slip_reported_by_the_odometry_covariance_is_survived():
+    # the loop of the rostests with the robot's config/amcl.yaml; at 10 s the wheels slip: the
+    # odometry is 0.3 m / 0.3 rad off from then on (amcl_fixtures' "kidnap", which odometry does
+    # not notice) and, as base_controller does, reports x1000 its variance for that second.
+    # Trusting the odometry (upstream) loses the robot with this seed; spreading the cloud
+    # while the odometry doubts itself does not.
+    import yaml
+    from amcl_fixtures import KINECT_RANGE, LASER_OFFSET, LOOP, LOOP_START, kinect_angles, simulate_drive
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, "..", "..", "diffbot_bringup", "config", "amcl.yaml")) as f:
+        params = yaml.safe_load(f)
+    t_slip = 10.0
+    drive = simulate_drive(LOOP, seed=0, kidnap=(t_slip, (-0.3, 0.0, -0.3)), lead_in=2.0)
+    angles = kinect_angles()
+    scans = [prepare_scan(drive["ranges"][k], angles, KINECT_RANGE[0], KINECT_RANGE[1], 0.45, 4.0,
+                          (LASER_OFFSET[0], 0.0, 0.0)) for k in range(drive["scan_index"].size)]
+    worst = {}
+    for use in (True, False):
+        loc = Localizer(AmclConfig(**{**params, "use_odom_covariance": use, "seed": 0,
+                                      "initial_pose_x": LOOP_START[0], "initial_pose_y": LOOP_START[1],
+                                      "initial_cov_xx": 0.01, "initial_cov_yy": 0.01, "initial_cov_aa": 0.01}))
+        loc.set_map(room_map())
+        errors = []
+        for k, i in enumerate(drive["scan_index"]):
+            t = drive["t"][i]
+            var = 1.0 if abs(t - t_slip) < 0.6 else 1e-3
+            loc.set_odometry_covariance(var, var)
+            loc.process_scan(tuple(drive["odom"][i]), scans[k])
+            pose = loc.pose_in_map(drive["odom"][i])
+            if t > t_slip + 5.0:
+                errors.append(math.hypot(pose[0] - drive["truth"][i][0], pose[1] - drive["truth"][i][1]))
+        worst[use] = max(errors)
+    assert worst[True] < 0.35, worst        # relocalised within 5 s and tracked to the end (0.22 m)
+    assert worst[False] > 1.0, worst        # the scenario matters: upstream's rule is lost (6.2 m)
