@@ -106,6 +106,107 @@ def test_closed_loop_never_touches_an_obstacle():
         assert verdict.v == 0.0 or m.time_to_collision(*cmd) == float("inf")
 
 
+# --- update_scan: blind scans and the near memory ------------------------------------------------
+
+KINECT = dict(angle_min=-0.497, angle_increment=0.994 / 159, range_min=0.45, range_max=4.0)
+LASER_AT = np.array([[1, 0, 0, 0.10], [0, 1, 0, -0.02], [0, 0, 1, 0.375], [0, 0, 0, 1.0]])  # the URDF's Kinect
+
+
+def kinect_scan(disc_x, disc_y, radius, laser_pose, n=160):
+    """Ranges of a Kinect-like scan (NaN closer than range_min, +Inf beyond range_max) seeing one
+    disc (centre in the world) from the laser pose (x, y, yaw) in the world."""
+    lx, ly, lyaw = laser_pose
+    a = lyaw + KINECT["angle_min"] + KINECT["angle_increment"] * np.arange(n)
+    dx, dy = disc_x - lx, disc_y - ly
+    along = dx * np.cos(a) + dy * np.sin(a)
+    off2 = dx * dx + dy * dy - along ** 2
+    hit = (off2 <= radius ** 2) & (along > 0)
+    r = np.where(hit, along - np.sqrt(np.maximum(radius ** 2 - off2, 0.0)), np.inf)
+    r = np.where(r > KINECT["range_max"], np.inf, r)
+    return np.where(r < KINECT["range_min"], np.nan, r)
+
+
+def drive_at_disc(cfg, disc=(0.65, 0.0), radius=0.05, v=0.15, steps=200, dt=0.05, remove_at=None):
+    """Closed loop: the robot drives at v towards a post its Kinect loses in the 0.45 m dead zone.
+    Returns (smallest gap [m], final verdict, x travelled)."""
+    m = CollisionMonitor(cfg)
+    footprint = np.asarray(cfg.footprint)
+    x = y = yaw = 0.0
+    gap = float("inf")
+    ring = radius * np.stack([np.cos(np.linspace(0, 2 * np.pi, 64)), np.sin(np.linspace(0, 2 * np.pi, 64))], 1)
+    for step in range(steps):
+        present = remove_at is None or step < remove_at
+        c, s = math.cos(yaw), math.sin(yaw)
+        d = np.array(disc) + ring - np.array([x, y])
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        if present:
+            gap = min(gap, float(distance_to_polygon(local, footprint).min()))
+        laser = (x + c * 0.10 + s * 0.02, y + s * 0.10 - c * 0.02, yaw)
+        ranges = kinect_scan(*disc, radius, laser) if present else np.full(160, np.inf)
+        m.update_scan(ranges, KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"],
+                      KINECT["range_max"], LASER_AT, (x, y, yaw), step * dt)
+        verdict = m.check(v, 0.0, step * dt)
+        x, y, yaw = integrate_arc(x, y, yaw, verdict.v * dt, verdict.omega * dt)
+    return gap, verdict, x
+
+
+def test_blind_scan_is_no_data():
+    m = CollisionMonitor()
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    assert m.update_scan(np.full(160, 2.0), *args, (0, 0, 0), 0.0).accepted
+    assert m.check(0.1, 0.0, 0.1).state == FREE
+    mostly_nan = np.full(160, np.nan)
+    mostly_nan[:10] = 2.0
+    r = m.update_scan(mostly_nan, *args, (0, 0, 0), 0.3)
+    assert not r.accepted and r.nan_fraction == pytest.approx(150 / 160)
+    assert not m.update_scan(np.full(160, np.nan), *args, (0, 0, 0), 0.4).accepted
+    assert not m.update_scan(np.zeros(0), *args, (0, 0, 0), 0.45).accepted
+    assert m.check(0.1, 0.0, 0.45).state == FREE          # the last trusted scan is still recent
+    v = m.check(0.1, 0.0, 0.6)                              # ... then it is not: stop
+    assert v.state == NO_DATA and v.v == 0.0
+    half = np.full(160, np.nan)
+    half[::2] = 3.0
+    assert m.update_scan(half, *args, (0, 0, 0), 0.7).accepted      # half NaN: still data
+    assert m.check(0.1, 0.0, 0.7).state == FREE
+    off = CollisionMonitor(CollisionMonitorConfig(max_nan_fraction=1.0))
+    assert off.update_scan(np.full(160, np.nan), *args, (0, 0, 0), 0.0).accepted
+
+
+def test_near_memory_stops_before_an_obstacle_in_the_dead_zone():
+    gap, verdict, _ = drive_at_disc(CollisionMonitorConfig())
+    assert gap > 0.0 and verdict.state == STOP and verdict.v == 0.0
+    # without the memory the disc vanishes into the Kinect's dead zone and the robot touches it
+    gap_off, _, _ = drive_at_disc(CollisionMonitorConfig(near_memory_range=0.0))
+    assert gap_off <= 0.0
+
+
+def test_near_memory_forgets_what_the_scan_sees_through():
+    # the disc is removed while the robot waits in front of it: the beams see free space, it moves on
+    _, verdict, x = drive_at_disc(CollisionMonitorConfig(), steps=300, remove_at=150)
+    assert verdict.state == FREE and verdict.v == pytest.approx(0.15)
+    assert x > 1.0
+
+
+def test_near_memory_follows_odometry_and_keeps_points_out_of_view():
+    m = CollisionMonitor()
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    ranges = kinect_scan(0.6, 0.0, 0.05, (0.1, -0.02, 0.0))
+    assert np.isfinite(ranges).sum() >= 2
+    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.0)
+    # the robot turned by 90 degrees in place: the post is out of view, but 0.6 m ahead of where it was
+    m.update_scan(np.full(160, np.inf), *args, (0.0, 0.0, math.pi / 2), 0.1)
+    assert len(m.points) >= 2
+    assert_allclose(np.median(m.points, axis=0), [0.0, -0.55], atol=0.03)   # now on the right
+    # seen from far away (beyond near_memory_range) it is forgotten
+    m.update_scan(np.full(160, np.inf), *args, (-2.0, 0.0, math.pi / 2), 0.2)
+    assert len(m.points) == 0
+    # no odometry: no memory
+    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.3)
+    m.update_scan(np.full(160, np.nan), *args, None, 0.4)      # blind: ignored
+    m.update_scan(np.full(160, np.inf), *args, None, 0.5)
+    assert len(m.points) == 0 and len(m.memory) == 0
+
+
 def test_config_validation():
     with pytest.raises(ValueError, match="footprint"):
         CollisionMonitorConfig(footprint=[[0, 0], [1, 1]])
@@ -113,3 +214,7 @@ def test_config_validation():
         CollisionMonitorConfig(slowdown_ratio=0.0)
     with pytest.raises(ValueError, match="slowdown_margin"):
         CollisionMonitorConfig(stop_margin=0.3, slowdown_margin=0.1)
+    with pytest.raises(ValueError, match="max_nan_fraction"):
+        CollisionMonitorConfig(max_nan_fraction=1.5)
+    with pytest.raises(ValueError, match="near_memory_range"):
+        CollisionMonitorConfig(near_memory_range=-1.0)

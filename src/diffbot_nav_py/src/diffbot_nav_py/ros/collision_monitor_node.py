@@ -18,10 +18,11 @@ from geometry_msgs.msg import Point32, PolygonStamped, Twist
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
+from diffbot_base.conversions import quaternion_to_yaw
 from diffbot_base.ros import load_config
 
 from ..conversions import strip_frame, transform_to_matrix
-from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig, STOP, NO_DATA, scan_to_points
+from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig, STOP, NO_DATA
 
 
 class CollisionMonitorNode:
@@ -39,6 +40,7 @@ class CollisionMonitorNode:
         self.last_cmd = None          # (v, omega, receipt time)
         self.last_out = (0.0, 0.0)
         self.state = None
+        self.remembering = False
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.cmd_pub = rospy.Publisher("cmd_vel_out", Twist, queue_size=1)
@@ -53,24 +55,55 @@ class CollisionMonitorNode:
 
     def on_scan(self, scan: LaserScan) -> None:
         frame = strip_frame(scan.header.frame_id)
+        cfg = self.config
         try:
-            t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
-                                                rospy.Duration(self.config.transform_tolerance))
+            t = self.tf_buffer.lookup_transform(cfg.base_frame_id, frame, rospy.Time(0),
+                                                rospy.Duration(cfg.transform_tolerance))
         except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
             rospy.logwarn_throttle(2.0, "collision_monitor: no transform %s -> %s (%s); scan ignored",
-                                   frame, self.config.base_frame_id, err)
+                                   frame, cfg.base_frame_id, err)
             return
-        local = scan_to_points(np.asarray(scan.ranges), scan.angle_min, scan.angle_increment,
-                               scan.range_min, scan.range_max)
-        m = transform_to_matrix(t.transform)
-        pts3 = np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ m.T
+        base_in_odom = self.odom_pose(scan.header.stamp) if cfg.near_memory_range > 0 else None
         now = rospy.Time.now().to_sec()
         with self.lock:
-            self.monitor.update_points(pts3[:, :2], now)
-            recent = self.last_cmd is not None and now - self.last_cmd[2] <= self.config.cmd_vel_timeout
+            result = self.monitor.update_scan(np.asarray(scan.ranges), scan.angle_min, scan.angle_increment,
+                                              scan.range_min, scan.range_max, transform_to_matrix(t.transform),
+                                              base_in_odom, now)
+            if not result.accepted:
+                rospy.logwarn_throttle(2.0, "collision_monitor: blind scan: %d of %d beams are NaN (more than "
+                                       "max_nan_fraction %.2f); not trusted, the robot stops after "
+                                       "source_timeout %.2f s without a valid scan", round(result.nan_fraction *
+                                       len(scan.ranges)), len(scan.ranges), cfg.max_nan_fraction,
+                                       cfg.source_timeout)
+                return
+            if result.remembered and not self.remembering:
+                rospy.loginfo("collision_monitor: %d near point(s) the scan no longer sees (closer than its "
+                              "range_min or out of view) are kept from earlier scans", result.remembered)
+            self.remembering = result.remembered > 0
+            recent = self.last_cmd is not None and now - self.last_cmd[2] <= cfg.cmd_vel_timeout
             if recent:
                 # a command already passed may have become unsafe: correct it at once
                 self.evaluate(self.last_cmd[0], self.last_cmd[1], now, only_if_changed=True)
+
+    def odom_pose(self, stamp: rospy.Time):
+        """(x, y, yaw) of the base in the odometry frame at ``stamp`` (the latest if that is not
+        available yet), None without that transform (the near memory is then dropped)."""
+        cfg = self.config
+        for when, timeout in ((stamp, 0.05), (rospy.Time(0), 0.0)):
+            try:
+                t = self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, when,
+                                                    rospy.Duration(timeout))
+                return (t.transform.translation.x, t.transform.translation.y,
+                        quaternion_to_yaw(t.transform.rotation))
+            except tf2_ros.ExtrapolationException:
+                continue
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException) as err:
+                rospy.logwarn_throttle(5.0, "collision_monitor: no transform %s -> %s (%s); near memory off",
+                                       cfg.odom_frame_id, cfg.base_frame_id, err)
+                return None
+        rospy.logwarn_throttle(5.0, "collision_monitor: no usable transform %s -> %s; near memory off",
+                               cfg.odom_frame_id, cfg.base_frame_id)
+        return None
 
     def on_cmd(self, cmd: Twist) -> None:
         now = rospy.Time.now().to_sec()
@@ -94,7 +127,7 @@ class CollisionMonitorNode:
             return
         if state in (STOP, NO_DATA):
             rospy.logwarn("collision_monitor: %s (%s)", state.upper(),
-                          "no recent scan" if state == NO_DATA else "obstacle in the stop zone or contact imminent")
+                          "no recent valid scan" if state == NO_DATA else "obstacle in the stop zone or contact imminent")
         else:
             rospy.loginfo("collision_monitor: %s", state)
         self.state = state

@@ -86,7 +86,12 @@ class SensorNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, self.on_pose, queue_size=5)
         rospy.Subscriber("sim/obstacles", MarkerArray, self.on_obstacles, queue_size=5)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer)
+        self.timer = None
+
+    def start(self) -> None:
+        """The render timer; called last by the subclasses (their publishers and sensor must
+        exist before its first tick, which may come at once on a loaded machine)."""
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.config.rate), self.on_timer, reset=True)
 
     def on_pose(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -156,6 +161,7 @@ class KinectSimNode(SensorNode):
         self.camera = DepthCamera(self.sensor_config, self.rng)
         self.image_pub = rospy.Publisher("camera/depth/image_raw", Image, queue_size=2)
         self.info_pub = rospy.Publisher("camera/depth/camera_info", CameraInfo, queue_size=2)
+        self.start()
 
     def wanted(self) -> bool:
         return self.image_pub.get_num_connections() + self.info_pub.get_num_connections() > 0
@@ -182,6 +188,7 @@ class LidarSimNode(SensorNode):
         super().__init__()
         self.lidar = Lidar(self.sensor_config, self.rng)
         self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=5)
+        self.start()
 
     def wanted(self) -> bool:
         return self.scan_pub.get_num_connections() > 0

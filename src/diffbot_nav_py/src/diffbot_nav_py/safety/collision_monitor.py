@@ -14,6 +14,18 @@ the footprint (after Nav2's collision_monitor):
   command is scaled by t_c / time_before_collision (the robot keeps that time in hand), and
   stopped when t_c is within one step.
 Scaling keeps the ratio of v to omega, so the robot stays on the planned arc.
+
+Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan`):
+
+- **blind scans**: a scan with more than ``max_nan_fraction`` of NaN beams (no valid reading,
+  REP 117) does not count as data; after ``source_timeout`` without a trusted scan the monitor
+  stops the robot (``no_data``), as it does when the scan is silent.
+- **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
+  0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
+  Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
+  following scans cannot see them (their beam is NaN, -Inf or closer than range_min, or they
+  lie outside the field of view); a valid reading on their bearing (or +Inf: free to
+  range_max) drops them.
 """
 from __future__ import annotations
 
@@ -73,6 +85,9 @@ class CollisionMonitorConfig:
     cmd_vel_timeout: float = 0.5          # a command older than this is not re-checked on new scans [s]
     base_frame_id: str = "base_link"
     transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
+    max_nan_fraction: float = 0.9         # scans with more NaN beams than this are blind (1: off)
+    near_memory_range: float = 1.0        # remember unseen points this close to the base [m] (0: off)
+    odom_frame_id: str = "odom"           # frame the near memory is kept in (odometry, no map)
 
     def __post_init__(self) -> None:
         fp = self.footprint
@@ -91,7 +106,12 @@ class CollisionMonitorConfig:
                 raise ValueError(f"parameter '{name}' must be > 0")
         if self.min_points < 1:
             raise ValueError("parameter 'min_points' must be >= 1")
+        if not 0 <= self.max_nan_fraction <= 1:
+            raise ValueError("parameter 'max_nan_fraction' must lie in [0, 1]")
+        if self.near_memory_range < 0:
+            raise ValueError("parameter 'near_memory_range' must be >= 0")
         object.__setattr__(self, "base_frame_id", self.base_frame_id.lstrip("/"))
+        object.__setattr__(self, "odom_frame_id", self.odom_frame_id.lstrip("/"))
 
 
 @dataclass
@@ -103,8 +123,18 @@ class Verdict:
     time_to_collision: float = float("inf")   # [s] along the command, inf if none within the horizon
 
 
+@dataclass
+class ScanUpdate:
+    accepted: bool        # False: a blind scan (too many NaN beams), nothing was refreshed
+    nan_fraction: float   # fraction of NaN beams in the scan
+    remembered: int       # near points kept from earlier scans (unseen by this one)
+
+
+MEMORY_CELL = 0.02        # near-memory points are merged on a grid this fine [m]
+
+
 class CollisionMonitor:
-    """``update_points`` with each scan, ``check`` each command."""
+    """``update_scan`` (or ``update_points``) with each scan, ``check`` each command."""
 
     def __init__(self, config: CollisionMonitorConfig = CollisionMonitorConfig()) -> None:
         self.config = config
@@ -113,6 +143,7 @@ class CollisionMonitor:
         self.slowdown_zone = pad_polygon(self.footprint, config.slowdown_margin)
         self.points = np.zeros((0, 2))
         self.points_time: float | None = None
+        self.memory = np.zeros((0, 3))      # near points (x, y, z) in the odometry frame
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -121,6 +152,45 @@ class CollisionMonitor:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.points = points[np.isfinite(points).all(axis=1)]
         self.points_time = stamp
+
+    def update_scan(self, ranges: np.ndarray, angle_min: float, angle_increment: float, range_min: float,
+                    range_max: float, laser_to_base: np.ndarray, base_in_odom, stamp: float) -> ScanUpdate:
+        """A LaserScan: ``laser_to_base`` the 4x4 pose of the laser in the base frame,
+        ``base_in_odom`` (x, y, yaw) of the base in the odometry frame at the scan (None: unknown,
+        the near memory is dropped), ``stamp`` [s] the time the scan counts for."""
+        cfg = self.config
+        ranges = np.asarray(ranges, dtype=float).ravel()
+        nan_fraction = float(np.isnan(ranges).mean()) if ranges.size else 1.0
+        if ranges.size == 0 or nan_fraction > cfg.max_nan_fraction:
+            return ScanUpdate(False, nan_fraction, 0)
+        laser_to_base = np.asarray(laser_to_base, dtype=float)
+        local = scan_to_points(ranges, angle_min, angle_increment, range_min, range_max)
+        base = (np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ laser_to_base.T)[:, :3]
+        if cfg.near_memory_range <= 0 or base_in_odom is None:
+            self.memory = np.zeros((0, 3))
+            self.update_points(base[:, :2], stamp)
+            return ScanUpdate(True, nan_fraction, 0)
+        ox, oy, oyaw = (float(v) for v in base_in_odom)
+        c, s = np.cos(oyaw), np.sin(oyaw)
+        # the remembered points, now in the base and laser frames
+        dx, dy = self.memory[:, 0] - ox, self.memory[:, 1] - oy
+        mem_base = np.column_stack([c * dx + s * dy, -s * dx + c * dy, self.memory[:, 2]])
+        mem_laser = (np.column_stack([mem_base, np.ones(len(mem_base))]) @ np.linalg.inv(laser_to_base).T)[:, :3]
+        beam = np.rint((np.arctan2(mem_laser[:, 1], mem_laser[:, 0]) - angle_min) / angle_increment)
+        in_view = (beam >= 0) & (beam < ranges.size)
+        r = ranges[np.clip(beam, 0, ranges.size - 1).astype(int)]
+        seen = in_view & ((np.isfinite(r) & (r >= range_min)) | (r == np.inf))
+        keep = ~seen & (np.hypot(mem_base[:, 0], mem_base[:, 1]) <= cfg.near_memory_range)
+        kept = mem_base[keep]
+        near = base[np.hypot(base[:, 0], base[:, 1]) <= cfg.near_memory_range]
+        both = np.vstack([kept, near])
+        if len(both):      # merge duplicates on a fine grid
+            _, first = np.unique(np.floor(both[:, :2] / MEMORY_CELL).astype(np.int64), axis=0, return_index=True)
+            both = both[np.sort(first)]
+        self.memory = np.column_stack([ox + c * both[:, 0] - s * both[:, 1],
+                                       oy + s * both[:, 0] + c * both[:, 1], both[:, 2]])
+        self.update_points(np.vstack([base[:, :2], kept[:, :2]]), stamp)
+        return ScanUpdate(True, nan_fraction, int(len(kept)))
 
     def _points_in_moved(self, v: float, omega: float, times: np.ndarray, polygon: np.ndarray) -> np.ndarray:
         """(T, N) mask: point n inside ``polygon`` carried by the robot after times[t] of (v, omega)."""
