@@ -123,6 +123,11 @@ class Costmap2DROS:
                     raise ValueError("malformed LaserScan (range_max/angle_increment)")
                 pts2 = scan_points(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min,
                                    msg.range_max, src.inf_is_valid)
+                nan = int(np.isnan(np.asarray(msg.ranges, dtype=float)).sum())
+                if nan and nan >= 0.9 * len(msg.ranges):
+                    rospy.logwarn_throttle(5.0, "move_base: %s: %s: %d of %d beams are NaN: the scan "
+                                           "marks and clears almost nothing", self.name, src.name, nan,
+                                           len(msg.ranges))
                 pts = np.column_stack([pts2, np.zeros(len(pts2))])
             elif isinstance(msg, PointCloud):
                 pts = np.array([[p.x, p.y, p.z] for p in msg.points], dtype=float).reshape(-1, 3)

@@ -1,0 +1,78 @@
+#!/usr/bin/python3
+"""Fault suite: mostly-NaN scans arrive mid-goal, then real ones again (maps/test_room)."""
+import copy
+import math
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import LaserScan
+
+from sensing_faults import NavProbe
+
+GOAL = (1.5, 0.0)
+
+
+class NanScanFault(unittest.TestCase):
+    def setUp(self):
+        self.probe = NavProbe("faults_nan_scan_test")
+        self.stop = threading.Event()
+
+    def tearDown(self):
+        self.stop.set()
+        self.probe.thaw_all()
+
+    def publish_nan_scans(self, template):
+        pub = rospy.Publisher("scan", LaserScan, queue_size=2)
+        n = len(template.ranges)
+        while not self.stop.is_set() and not rospy.is_shutdown():
+            msg = copy.deepcopy(template)
+            msg.header.stamp = rospy.Time.now()
+            # 95 % NaN: every 20th beam keeps the last real reading
+            msg.ranges = [r if i % 20 == 0 else float("nan") for i, r in enumerate(template.ranges)]
+            assert len(msg.ranges) == n
+            pub.publish(msg)
+            time.sleep(0.1)
+
+    def test_nan_scans_stop_the_robot(self):
+        probe = self.probe
+        probe.wait_ready()
+        t0 = time.time()
+        probe.send(*GOAL)
+        self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.25, 120.0), "the robot never moved")
+        probe.freeze("/depthimage_to_laserscan")
+        template = copy.deepcopy(probe.last_scan)
+        threading.Thread(target=self.publish_nan_scans, args=(template,), daemon=True).start()
+        self.assertTrue(probe.wait_for(lambda: probe.monitor_state() == "no_data", 30.0),
+                        f"collision monitor state {probe.monitor_state()}: it trusts the NaN scans")
+        self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005 and abs(probe.pose()[4]) < 0.01, 30.0),
+                        f"the robot still moves on NaN scans: {probe.pose()}")
+        t_stop = time.time()
+        time.sleep(4.0)
+        self.assertLess(probe.moved_since(t_stop), 0.02)
+        moving = [c for c in probe.cmds_since(t_stop) if c[1] != 0.0 or c[2] != 0.0]
+        self.assertEqual(moving, [], "non-zero cmd_vel on NaN scans")
+        # each node says what is wrong, throttled, and lives on
+        self.assertTrue(probe.log_lines("/collision_monitor", "blind scan", (Log.WARN,)))
+        self.assertTrue(probe.log_lines("/amcl", "no finite range", (Log.WARN,)))
+        costmap = probe.log_lines("/move_base", "beams are NaN", (Log.WARN,))
+        self.assertTrue(costmap, "the costmaps said nothing about the NaN scans")
+        blind = probe.log_lines("/collision_monitor", "blind scan")
+        self.assertLess(len(blind), 10, "the blind-scan warning is not throttled")
+        for node in ("/amcl", "/move_base", "/collision_monitor"):
+            self.assertTrue(probe.alive(node), node)
+        # real scans again: the goal is reached
+        self.stop.set()
+        probe.thaw_all()
+        state, text = probe.wait_result(150.0)
+        self.assertEqual(state, "SUCCEEDED", text)
+        x, y = probe.pose()[:2]
+        self.assertLess(math.hypot(x - GOAL[0], y - GOAL[1]), 0.35)
+        self.assertFalse(probe.collided())
+
+
+if __name__ == "__main__":
+    rostest.rosrun("diffbot_tests", "faults_nan_scan_test", NanScanFault)

@@ -1,0 +1,90 @@
+#!/usr/bin/python3
+"""Fault suite: an obstacle dropped 0.4 m in front of the moving robot (maps/test_room)."""
+import math
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from rosgraph_msgs.msg import Log
+from visualization_msgs.msg import Marker
+
+from diffbot_nav_py.safety.collision_monitor import distance_to_polygon
+from sensing_faults import FOOTPRINT, NavProbe
+
+GOAL = (2.0, 0.0)
+AHEAD = 0.4        # [m] from the front of the footprint to the obstacle's edge
+RADIUS = 0.2       # [m] a person, as in the thesis's experiment 3
+
+
+def marker(action, x=0.0, y=0.0):
+    m = Marker()
+    m.header.frame_id = "map"
+    m.header.stamp = rospy.Time.now()
+    m.ns, m.id, m.type, m.action = "person", 0, Marker.CYLINDER, action
+    m.pose.position.x, m.pose.position.y = x, y
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = 2 * RADIUS
+    m.scale.z = 1.7
+    return m
+
+
+class ObstacleDropFault(unittest.TestCase):
+    def test_obstacle_dropped_in_front(self):
+        probe = NavProbe("faults_obstacle_drop_test")
+        pub = rospy.Publisher("sim/obstacle", Marker, queue_size=2, latch=True)
+        probe.wait_ready()
+        t0 = time.time()
+        probe.send(*GOAL)
+        # wait until the robot drives straight on towards the goal
+        self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.2 and probe.pose()[3] > 0.1
+                                       and abs(probe.pose()[4]) < 0.1, 120.0), "the robot never drove straight")
+        x, y, yaw = probe.pose()[:3]
+        ox = x + (FOOTPRINT[2][0] + AHEAD + RADIUS) * math.cos(yaw)
+        oy = y + (FOOTPRINT[2][0] + AHEAD + RADIUS) * math.sin(yaw)
+        gaps = []
+        done = threading.Event()
+
+        def watch_gap():        # edge of the obstacle to the footprint, from the ground truth
+            fp = np.array(FOOTPRINT)
+            while not done.is_set():
+                px, py, pyaw = probe.pose()[:3]
+                c, s = math.cos(pyaw), math.sin(pyaw)
+                d = np.array([ox - px, oy - py])
+                local = np.array([[c * d[0] + s * d[1], -s * d[0] + c * d[1]]])
+                gaps.append(float(distance_to_polygon(local, fp)[0]) - RADIUS)
+                time.sleep(0.02)
+
+        pub.publish(marker(Marker.ADD, ox, oy))
+        t_drop = time.time()
+        threading.Thread(target=watch_gap, daemon=True).start()
+        self.assertTrue(probe.wait_for(lambda: gaps, 5.0))
+        self.assertGreater(gaps[0], AHEAD - 0.1)
+        # the robot stops before contact and stays stopped while the person stands there
+        self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005, 60.0), "the robot did not stop")
+        time.sleep(4.0)
+        self.assertFalse(probe.collided(), "contact with the obstacle")
+        self.assertGreater(min(gaps), 0.0)
+        self.assertLess(min(gaps), AHEAD, "the robot never drove towards the obstacle")
+        with probe.lock:
+            states = [s for t, s in probe.monitor_states if t >= t_drop]
+        self.assertIn("stop", states, f"collision monitor states after the drop: {states}")
+        self.assertTrue(probe.log_lines("/collision_monitor", "STOP", (Log.WARN,)))
+        for node in ("/move_base", "/collision_monitor"):
+            self.assertTrue(probe.alive(node), node)
+        min_gap = min(gaps)
+        # the person walks away: the robot drives on and reaches its goal
+        pub.publish(marker(Marker.DELETE))
+        state, text = probe.wait_result(150.0)
+        done.set()
+        self.assertEqual(state, "SUCCEEDED", text)
+        px, py = probe.pose()[:2]
+        self.assertLess(math.hypot(px - GOAL[0], py - GOAL[1]), 0.35)
+        self.assertFalse(probe.collided())
+        print(f"obstacle dropped {gaps[0]:.2f} m ahead; closest gap {min_gap:.3f} m; monitor states {states[:8]}")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("diffbot_tests", "faults_obstacle_drop_test", ObstacleDropFault)
