@@ -27,14 +27,16 @@ class NanScanFault(unittest.TestCase):
 
     def publish_nan_scans(self, template):
         pub = rospy.Publisher("scan", LaserScan, queue_size=2)
-        n = len(template.ranges)
+        mostly = [r if i % 20 == 0 else float("nan") for i, r in enumerate(template.ranges)]
+        every = [float("nan")] * len(template.ranges)
+        k = 0
         while not self.stop.is_set() and not rospy.is_shutdown():
             msg = copy.deepcopy(template)
             msg.header.stamp = rospy.Time.now()
-            # 95 % NaN: every 20th beam keeps the last real reading
-            msg.ranges = [r if i % 20 == 0 else float("nan") for i, r in enumerate(template.ranges)]
-            assert len(msg.ranges) == n
+            # alternately all NaN, and 95 % NaN (every 20th beam keeps the last real reading)
+            msg.ranges = every if k % 2 else mostly
             pub.publish(msg)
+            k += 1
             time.sleep(0.1)
 
     def test_nan_scans_stop_the_robot(self):

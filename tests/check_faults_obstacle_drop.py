@@ -1,5 +1,11 @@
 #!/usr/bin/python3
-"""Fault suite: an obstacle dropped 0.4 m in front of the moving robot (maps/test_room)."""
+"""Fault suite: an obstacle dropped 0.4 m in front of the moving robot (maps/test_room).
+
+~radius [m]: 0.2 (a person, as in the thesis's experiment 3: close up it fills the Kinect's view,
+the scan turns blind) or 0.05 (a post: it vanishes into the 0.45 m dead zone while the rest of
+the view stays valid, so only the collision monitor's near memory keeps it).
+~ahead [m]: the gap from the footprint's front to the obstacle's edge when it appears (0.4).
+"""
 import math
 import threading
 import time
@@ -15,18 +21,16 @@ from diffbot_nav_py.safety.collision_monitor import distance_to_polygon
 from sensing_faults import FOOTPRINT, NavProbe
 
 GOAL = (2.0, 0.0)
-AHEAD = 0.4        # [m] from the front of the footprint to the obstacle's edge
-RADIUS = 0.2       # [m] a person, as in the thesis's experiment 3
 
 
-def marker(action, x=0.0, y=0.0):
+def marker(action, x=0.0, y=0.0, radius=0.2):
     m = Marker()
     m.header.frame_id = "map"
     m.header.stamp = rospy.Time.now()
     m.ns, m.id, m.type, m.action = "person", 0, Marker.CYLINDER, action
     m.pose.position.x, m.pose.position.y = x, y
     m.pose.orientation.w = 1.0
-    m.scale.x = m.scale.y = 2 * RADIUS
+    m.scale.x = m.scale.y = 2 * radius
     m.scale.z = 1.7
     return m
 
@@ -34,6 +38,8 @@ def marker(action, x=0.0, y=0.0):
 class ObstacleDropFault(unittest.TestCase):
     def test_obstacle_dropped_in_front(self):
         probe = NavProbe("faults_obstacle_drop_test")
+        RADIUS = float(rospy.get_param("~radius", 0.2))
+        AHEAD = float(rospy.get_param("~ahead", 0.4))     # [m] footprint front to the obstacle's edge
         pub = rospy.Publisher("sim/obstacle", Marker, queue_size=2, latch=True)
         probe.wait_ready()
         t0 = time.time()
@@ -57,7 +63,7 @@ class ObstacleDropFault(unittest.TestCase):
                 gaps.append(float(distance_to_polygon(local, fp)[0]) - RADIUS)
                 time.sleep(0.02)
 
-        pub.publish(marker(Marker.ADD, ox, oy))
+        pub.publish(marker(Marker.ADD, ox, oy, RADIUS))
         t_drop = time.time()
         threading.Thread(target=watch_gap, daemon=True).start()
         self.assertTrue(probe.wait_for(lambda: gaps, 5.0))
@@ -70,8 +76,12 @@ class ObstacleDropFault(unittest.TestCase):
         self.assertLess(min(gaps), AHEAD, "the robot never drove towards the obstacle")
         with probe.lock:
             states = [s for t, s in probe.monitor_states if t >= t_drop]
-        self.assertIn("stop", states, f"collision monitor states after the drop: {states}")
-        self.assertTrue(probe.log_lines("/collision_monitor", "STOP", (Log.WARN,)))
+        # the monitor's zero-command verdicts: stop (points in the stop zone / contact imminent)
+        # or no_data (the obstacle fills the view: blind scans)
+        self.assertTrue({"stop", "no_data"} & set(states), f"collision monitor states after the drop: {states}")
+        lines = [m for m in probe.log_lines("/collision_monitor", levels=(Log.WARN,))
+                 if m.header.stamp.to_sec() > 0 and ("STOP" in m.msg or "NO_DATA" in m.msg)]
+        self.assertTrue(lines, "no collision monitor log line about the stop")
         for node in ("/move_base", "/collision_monitor"):
             self.assertTrue(probe.alive(node), node)
         min_gap = min(gaps)

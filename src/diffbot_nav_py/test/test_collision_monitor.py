@@ -197,13 +197,19 @@ def test_near_memory_follows_odometry_and_keeps_points_out_of_view():
     m.update_scan(np.full(160, np.inf), *args, (0.0, 0.0, math.pi / 2), 0.1)
     assert len(m.points) >= 2
     assert_allclose(np.median(m.points, axis=0), [0.0, -0.55], atol=0.03)   # now on the right
+    # out of view it is kept for near_memory_time (2 s) only
+    m.update_scan(np.full(160, np.inf), *args, (0.0, 0.0, math.pi / 2), 1.9)
+    assert len(m.points) >= 2
+    m.update_scan(np.full(160, np.inf), *args, (0.0, 0.0, math.pi / 2), 2.1)
+    assert len(m.points) == 0
     # seen from far away (beyond near_memory_range) it is forgotten
-    m.update_scan(np.full(160, np.inf), *args, (-2.0, 0.0, math.pi / 2), 0.2)
+    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 2.2)
+    m.update_scan(np.full(160, np.nan), *args, (0.0, 0.0, 0.0), 2.25)    # blind: ignored
+    m.update_scan(np.full(160, np.inf), *args, (-2.0, 0.0, math.pi / 2), 2.3)
     assert len(m.points) == 0
     # no odometry: no memory
-    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.3)
-    m.update_scan(np.full(160, np.nan), *args, None, 0.4)      # blind: ignored
-    m.update_scan(np.full(160, np.inf), *args, None, 0.5)
+    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 2.4)
+    m.update_scan(np.full(160, np.inf), *args, None, 2.5)
     assert len(m.points) == 0 and len(m.memory) == 0
 
 
@@ -218,3 +224,5 @@ def test_config_validation():
         CollisionMonitorConfig(max_nan_fraction=1.5)
     with pytest.raises(ValueError, match="near_memory_range"):
         CollisionMonitorConfig(near_memory_range=-1.0)
+    with pytest.raises(ValueError, match="near_memory_time"):
+        CollisionMonitorConfig(near_memory_time=-1.0)

@@ -23,9 +23,9 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 - **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
   0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
   Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
-  following scans cannot see them (their beam is NaN, -Inf or closer than range_min, or they
-  lie outside the field of view); a valid reading on their bearing (or +Inf: free to
-  range_max) drops them.
+  following scans cannot see them (their beam is NaN, -Inf or closer than range_min); a valid
+  reading on their bearing (or +Inf: free to range_max) drops them. Points that leave the field
+  of view are kept for ``near_memory_time`` only: nothing can tell whether they are still there.
 """
 from __future__ import annotations
 
@@ -87,6 +87,7 @@ class CollisionMonitorConfig:
     transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
     max_nan_fraction: float = 0.9         # scans with more NaN beams than this are blind (1: off)
     near_memory_range: float = 1.0        # remember unseen points this close to the base [m] (0: off)
+    near_memory_time: float = 2.0         # ... and out of view for at most this long [s]
     odom_frame_id: str = "odom"           # frame the near memory is kept in (odometry, no map)
 
     def __post_init__(self) -> None:
@@ -110,6 +111,8 @@ class CollisionMonitorConfig:
             raise ValueError("parameter 'max_nan_fraction' must lie in [0, 1]")
         if self.near_memory_range < 0:
             raise ValueError("parameter 'near_memory_range' must be >= 0")
+        if self.near_memory_time < 0:
+            raise ValueError("parameter 'near_memory_time' must be >= 0")
         object.__setattr__(self, "base_frame_id", self.base_frame_id.lstrip("/"))
         object.__setattr__(self, "odom_frame_id", self.odom_frame_id.lstrip("/"))
 
@@ -143,7 +146,7 @@ class CollisionMonitor:
         self.slowdown_zone = pad_polygon(self.footprint, config.slowdown_margin)
         self.points = np.zeros((0, 2))
         self.points_time: float | None = None
-        self.memory = np.zeros((0, 3))      # near points (x, y, z) in the odometry frame
+        self.memory = np.zeros((0, 4))      # near points (x, y, z, time last seen) in the odometry frame
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -167,7 +170,7 @@ class CollisionMonitor:
         local = scan_to_points(ranges, angle_min, angle_increment, range_min, range_max)
         base = (np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ laser_to_base.T)[:, :3]
         if cfg.near_memory_range <= 0 or base_in_odom is None:
-            self.memory = np.zeros((0, 3))
+            self.memory = np.zeros((0, 4))
             self.update_points(base[:, :2], stamp)
             return ScanUpdate(True, nan_fraction, 0)
         ox, oy, oyaw = (float(v) for v in base_in_odom)
@@ -180,15 +183,16 @@ class CollisionMonitor:
         in_view = (beam >= 0) & (beam < ranges.size)
         r = ranges[np.clip(beam, 0, ranges.size - 1).astype(int)]
         seen = in_view & ((np.isfinite(r) & (r >= range_min)) | (r == np.inf))
-        keep = ~seen & (np.hypot(mem_base[:, 0], mem_base[:, 1]) <= cfg.near_memory_range)
-        kept = mem_base[keep]
+        fresh = in_view | (stamp - self.memory[:, 3] <= cfg.near_memory_time)
+        keep = ~seen & fresh & (np.hypot(mem_base[:, 0], mem_base[:, 1]) <= cfg.near_memory_range)
+        kept = np.column_stack([mem_base[keep], self.memory[keep, 3]])
         near = base[np.hypot(base[:, 0], base[:, 1]) <= cfg.near_memory_range]
-        both = np.vstack([kept, near])
+        both = np.vstack([kept, np.column_stack([near, np.full(len(near), float(stamp))])])
         if len(both):      # merge duplicates on a fine grid
             _, first = np.unique(np.floor(both[:, :2] / MEMORY_CELL).astype(np.int64), axis=0, return_index=True)
             both = both[np.sort(first)]
         self.memory = np.column_stack([ox + c * both[:, 0] - s * both[:, 1],
-                                       oy + s * both[:, 0] + c * both[:, 1], both[:, 2]])
+                                       oy + s * both[:, 0] + c * both[:, 1], both[:, 2], both[:, 3]])
         self.update_points(np.vstack([base[:, :2], kept[:, :2]]), stamp)
         return ScanUpdate(True, nan_fraction, int(len(kept)))
 
