@@ -46,6 +46,7 @@ class NanScanFault(unittest.TestCase):
         probe.send(*GOAL)
         self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.25, 120.0), "the robot never moved")
         probe.freeze("/depthimage_to_laserscan")
+        t_fault = time.time()
         template = copy.deepcopy(probe.last_scan)
         threading.Thread(target=self.publish_nan_scans, args=(template,), daemon=True).start()
         self.assertTrue(probe.wait_for(lambda: probe.monitor_state() == "no_data", 30.0),
@@ -53,6 +54,7 @@ class NanScanFault(unittest.TestCase):
         self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005 and abs(probe.pose()[4]) < 0.01, 30.0),
                         f"the robot still moves on NaN scans: {probe.pose()}")
         t_stop = time.time()
+        coast = probe.moved_since(t_fault)
         time.sleep(4.0)
         self.assertLess(probe.moved_since(t_stop), 0.02)
         moving = [c for c in probe.cmds_since(t_stop) if c[1] != 0.0 or c[2] != 0.0]
@@ -74,6 +76,8 @@ class NanScanFault(unittest.TestCase):
         x, y = probe.pose()[:2]
         self.assertLess(math.hypot(x - GOAL[0], y - GOAL[1]), 0.35)
         self.assertFalse(probe.collided())
+        print(f"NaN scans: stopped {coast:.3f} m after the fault; {len(blind)} blind-scan warnings, "
+              f"{len(costmap)} costmap warnings")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ class ScanSilentFault(unittest.TestCase):
         self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005 and abs(probe.pose()[4]) < 0.01, 30.0),
                         f"the robot still moves: {probe.pose()}")
         t_stop = time.time()
+        coast = probe.moved_since(t_fault)
         time.sleep(4.0)
         self.assertLessEqual(probe.scans - scans, 2, "the scan was not silent")
         self.assertLess(probe.moved_since(t_stop), 0.02)
@@ -53,7 +54,7 @@ class ScanSilentFault(unittest.TestCase):
         x, y = probe.pose()[:2]
         self.assertLess(math.hypot(x - GOAL[0], y - GOAL[1]), 0.35)
         self.assertFalse(probe.collided())
-        print(f"scan silent for {stopped_for:.1f} s wall; first move_base line: {stale[0]!r}")
+        print(f"scan silent for {stopped_for:.1f} s wall, stopped {coast:.3f} m after the fault; first move_base line: {stale[0]!r}")
 
 
 if __name__ == "__main__":

@@ -123,13 +123,16 @@ def kinect_scan(disc_x, disc_y, radius, laser_pose, n=160):
     hit = (off2 <= radius ** 2) & (along > 0)
     r = np.where(hit, along - np.sqrt(np.maximum(radius ** 2 - off2, 0.0)), np.inf)
     r = np.where(r > KINECT["range_max"], np.inf, r)
-    return np.where(r < KINECT["range_min"], np.nan, r)
+    r = np.where(r < KINECT["range_min"], np.nan, r)
+    r[::23] = np.nan          # depthimage_to_laserscan leaves the odd angular bin empty (NaN)
+    return r
 
 
-def drive_at_disc(cfg, disc=(0.65, 0.0), radius=0.05, v=0.15, steps=200, dt=0.05, remove_at=None):
+def drive_at_disc(cfg, disc=(0.65, 0.0), radius=0.05, v=0.15, steps=200, dt=0.05, remove_at=None, odom_noise=0.0):
     """Closed loop: the robot drives at v towards a post its Kinect loses in the 0.45 m dead zone.
     Returns (smallest gap [m], final verdict, x travelled)."""
     m = CollisionMonitor(cfg)
+    rng = np.random.default_rng(3)
     footprint = np.asarray(cfg.footprint)
     x = y = yaw = 0.0
     gap = float("inf")
@@ -142,9 +145,10 @@ def drive_at_disc(cfg, disc=(0.65, 0.0), radius=0.05, v=0.15, steps=200, dt=0.05
         if present:
             gap = min(gap, float(distance_to_polygon(local, footprint).min()))
         laser = (x + c * 0.10 + s * 0.02, y + s * 0.10 - c * 0.02, yaw)
-        ranges = kinect_scan(*disc, radius, laser) if present else np.full(160, np.inf)
+        ranges = kinect_scan(*disc, radius, laser) if present else kinect_scan(50.0, 0.0, 0.01, laser)
+        odom = np.array([x, y, yaw]) + odom_noise * rng.standard_normal(3) * [1.0, 1.0, 2.0]
         m.update_scan(ranges, KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"],
-                      KINECT["range_max"], LASER_AT, (x, y, yaw), step * dt)
+                      KINECT["range_max"], LASER_AT, odom, step * dt)
         verdict = m.check(v, 0.0, step * dt)
         x, y, yaw = integrate_arc(x, y, yaw, verdict.v * dt, verdict.omega * dt)
     return gap, verdict, x
@@ -178,6 +182,28 @@ def test_near_memory_stops_before_an_obstacle_in_the_dead_zone():
     # without the memory the disc vanishes into the Kinect's dead zone and the robot touches it
     gap_off, _, _ = drive_at_disc(CollisionMonitorConfig(near_memory_range=0.0))
     assert gap_off <= 0.0
+
+
+def test_near_memory_survives_pose_errors_between_scans(monkeypatch):
+    # odometry off by ~1 cm / 0.02 rad from scan to scan (a scan matched with a slightly wrong pose)
+    gap, verdict, _ = drive_at_disc(CollisionMonitorConfig(), odom_noise=0.01)
+    assert gap > 0.0 and verdict.v == 0.0
+    # checking only the one beam on each point's bearing erodes the post from its edges
+    import diffbot_nav_py.safety.collision_monitor as cm
+    monkeypatch.setattr(cm, "MEMORY_BEARING_TOLERANCE", 0.0)
+    gap_one_beam, _, _ = drive_at_disc(CollisionMonitorConfig(), odom_noise=0.01)
+    assert gap_one_beam <= 0.0
+
+
+def test_near_memory_ignores_the_odd_empty_bin(monkeypatch):
+    # the post is removed: the empty bins of the scan (NaN) must not keep it (a ghost that stops the
+    # robot for good); with all beams required to see through, they would
+    _, verdict, x = drive_at_disc(CollisionMonitorConfig(), steps=300, remove_at=150)
+    assert verdict.state == FREE and x > 1.0
+    import diffbot_nav_py.safety.collision_monitor as cm
+    monkeypatch.setattr(cm, "MEMORY_SEEN_FRACTION", 1.0)
+    _, verdict_all, x_all = drive_at_disc(CollisionMonitorConfig(), steps=300, remove_at=150)
+    assert verdict_all.v == 0.0 and x_all < 0.5
 
 
 def test_near_memory_forgets_what_the_scan_sees_through():

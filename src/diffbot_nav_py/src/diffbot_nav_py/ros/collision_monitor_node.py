@@ -89,7 +89,8 @@ class CollisionMonitorNode:
         """(x, y, yaw) of the base in the odometry frame at ``stamp`` (the latest if that is not
         available yet), None without that transform (the near memory is then dropped)."""
         cfg = self.config
-        for when, timeout in ((stamp, 0.0), (rospy.Time(0), 0.0)):    # never wait: the scan is fresh now
+        # the pose at the scan's time (odometry may come at only 10 Hz), so that the memory is consistent
+        for when, timeout in ((stamp, 0.15), (rospy.Time(0), 0.0)):
             try:
                 t = self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, when,
                                                     rospy.Duration(timeout))

@@ -23,9 +23,11 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 - **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
   0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
   Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
-  following scans cannot see them (their beam is NaN, -Inf or closer than range_min); a valid
-  reading on their bearing (or +Inf: free to range_max) drops them. Points that leave the field
-  of view are kept for ``near_memory_time`` only: nothing can tell whether they are still there.
+  following scans cannot see them (beams near their bearing NaN, -Inf, closer than range_min,
+  or short of them: occluded); when 3/4 of the beams within 0.05 rad of their bearing read at
+  or beyond them (or +Inf: free to range_max) they are dropped. Points out of the field of
+  view are kept for ``near_memory_time`` after they were last in it: nothing can tell whether
+  they are still there.
 """
 from __future__ import annotations
 
@@ -134,6 +136,9 @@ class ScanUpdate:
 
 
 MEMORY_CELL = 0.02        # near-memory points are merged on a grid this fine [m]
+MEMORY_BEARING_TOLERANCE = 0.05   # [rad] neighbouring beams that must all see a point to drop it
+MEMORY_RANGE_TOLERANCE = 0.05     # [m] a reading this much short of a point occludes it (kept)
+MEMORY_SEEN_FRACTION = 0.75       # share of those beams that must see a point to drop it
 
 
 class CollisionMonitor:
@@ -146,7 +151,7 @@ class CollisionMonitor:
         self.slowdown_zone = pad_polygon(self.footprint, config.slowdown_margin)
         self.points = np.zeros((0, 2))
         self.points_time: float | None = None
-        self.memory = np.zeros((0, 4))      # near points (x, y, z, time last seen) in the odometry frame
+        self.memory = np.zeros((0, 4))      # near points (x, y, z, time last in view) in the odometry frame
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -181,11 +186,17 @@ class CollisionMonitor:
         mem_laser = (np.column_stack([mem_base, np.ones(len(mem_base))]) @ np.linalg.inv(laser_to_base).T)[:, :3]
         beam = np.rint((np.arctan2(mem_laser[:, 1], mem_laser[:, 0]) - angle_min) / angle_increment)
         in_view = (beam >= 0) & (beam < ranges.size)
-        r = ranges[np.clip(beam, 0, ranges.size - 1).astype(int)]
-        seen = in_view & ((np.isfinite(r) & (r >= range_min)) | (r == np.inf))
+        # seen (again, or through) when most beams within MEMORY_BEARING_TOLERANCE read at or
+        # beyond the point: pose errors between scans must not erode an obstacle from its edges,
+        # and the odd empty bin of a depth-image scan (NaN) must not keep a point for ever
+        k = int(np.ceil(MEMORY_BEARING_TOLERANCE / max(abs(angle_increment), 1e-6)))
+        r = ranges[np.clip(beam[:, None] + np.arange(-k, k + 1), 0, ranges.size - 1).astype(int)]
+        dist = np.hypot(mem_laser[:, 0], mem_laser[:, 1])[:, None]
+        through = (r == np.inf) | (np.isfinite(r) & (r >= range_min) & (r >= dist - MEMORY_RANGE_TOLERANCE))
+        seen = in_view & (through.mean(axis=1) >= MEMORY_SEEN_FRACTION)
         fresh = in_view | (stamp - self.memory[:, 3] <= cfg.near_memory_time)
         keep = ~seen & fresh & (np.hypot(mem_base[:, 0], mem_base[:, 1]) <= cfg.near_memory_range)
-        kept = np.column_stack([mem_base[keep], self.memory[keep, 3]])
+        kept = np.column_stack([mem_base[keep], np.where(in_view, stamp, self.memory[:, 3])[keep]])
         near = base[np.hypot(base[:, 0], base[:, 1]) <= cfg.near_memory_range]
         both = np.vstack([kept, np.column_stack([near, np.full(len(near), float(stamp))])])
         if len(both):      # merge duplicates on a fine grid
