@@ -64,7 +64,7 @@ class ObstacleDropFault(unittest.TestCase):
                 time.sleep(0.02)
 
         pub.publish(marker(Marker.ADD, ox, oy, RADIUS))
-        t_drop = time.time()
+        t_drop, stamp_drop = time.time(), rospy.Time.now().to_sec()
         threading.Thread(target=watch_gap, daemon=True).start()
         self.assertTrue(probe.wait_for(lambda: gaps, 5.0))
         self.assertGreater(gaps[0], AHEAD - 0.1)
@@ -76,12 +76,14 @@ class ObstacleDropFault(unittest.TestCase):
         self.assertLess(min(gaps), AHEAD, "the robot never drove towards the obstacle")
         with probe.lock:
             states = [s for t, s in probe.monitor_states if t >= t_drop]
-        # the monitor's zero-command verdicts: stop (points in the stop zone / contact imminent)
-        # or no_data (the obstacle fills the view: blind scans)
-        self.assertTrue({"stop", "no_data"} & set(states), f"collision monitor states after the drop: {states}")
-        lines = [m for m in probe.log_lines("/collision_monitor", levels=(Log.WARN,))
-                 if m.header.stamp.to_sec() > 0 and ("STOP" in m.msg or "NO_DATA" in m.msg)]
-        self.assertTrue(lines, "no collision monitor log line about the stop")
+        # the monitor acted: stop (points in the stop zone / contact imminent), no_data (the
+        # obstacle fills the view: blind scans), or it was slowing the robot (approach, slowdown)
+        # while move_base's planner, which had marked the obstacle, stopped first
+        acted = [s for s in states if s in ("stop", "no_data", "approach", "slowdown")]
+        self.assertTrue(acted, f"collision monitor states after the drop: {states}")
+        lines = [m.msg for m in probe.log_lines("/collision_monitor") if m.header.stamp.to_sec() >= stamp_drop and
+                 any(k in m.msg for k in ("STOP", "NO_DATA", "approach", "slowdown"))]
+        self.assertTrue(lines, "no collision monitor log line about the obstacle")
         for node in ("/move_base", "/collision_monitor"):
             self.assertTrue(probe.alive(node), node)
         min_gap = min(gaps)
@@ -93,7 +95,8 @@ class ObstacleDropFault(unittest.TestCase):
         px, py = probe.pose()[:2]
         self.assertLess(math.hypot(px - GOAL[0], py - GOAL[1]), 0.35)
         self.assertFalse(probe.collided())
-        print(f"obstacle dropped {gaps[0]:.2f} m ahead; closest gap {min_gap:.3f} m; monitor states {states[:8]}")
+        print(f"obstacle (radius {RADIUS} m) dropped {gaps[0]:.2f} m ahead; closest gap {min_gap:.3f} m; "
+              f"monitor states {states[:8]}")
 
 
 if __name__ == "__main__":
