@@ -75,6 +75,12 @@ class SafetyTest(unittest.TestCase):
         end = rospy.get_time() + 20
         while self.cmd_pub.get_num_connections() == 0 and rospy.get_time() < end:
             rospy.sleep(0.1)
+        # the monitor has a scan (under load the first one comes late; until then it says no_data
+        # and would hide the smoother's ramp): zero commands until it says free
+        end = rospy.get_time() + 30
+        while (not self.states or self.states[-1] != "free") and rospy.get_time() < end:
+            self.cmd_pub.publish(Twist())
+            rospy.sleep(0.05)
         # free space: the smoother ramps up, no faster than 1 m/s², to 0.5 m/s
         out = self.drive(0.5, 0.0, 2.0)
         self.assertTrue(out, "no cmd_vel came out of the chain")

@@ -86,25 +86,30 @@ class CollisionMonitorNode:
                 self.evaluate(self.last_cmd[0], self.last_cmd[1], now, only_if_changed=True)
 
     def odom_pose(self, stamp: rospy.Time):
-        """(x, y, yaw) of the base in the odometry frame at ``stamp`` (the latest if that is not
-        available yet), None without that transform (the near memory is then dropped)."""
+        """(x, y, yaw) of the base in the odometry frame at ``stamp`` (the latest if that does not
+        come within 0.05 s: odometry may come at only 10 Hz), None without that transform (the
+        near memory is then dropped). Never waits when there is no odometry frame at all."""
         cfg = self.config
-        # the pose at the scan's time (odometry may come at only 10 Hz), so that the memory is consistent
-        for when, timeout in ((stamp, 0.15), (rospy.Time(0), 0.0)):
+
+        def pose(t):
+            return (t.transform.translation.x, t.transform.translation.y, quaternion_to_yaw(t.transform.rotation))
+
+        try:
+            latest = self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, rospy.Time(0))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+            rospy.logwarn_throttle(5.0, "collision_monitor: no transform %s -> %s (%s); near memory off",
+                                   cfg.odom_frame_id, cfg.base_frame_id, err)
+            return None
+        if latest.header.stamp >= stamp:
             try:
-                t = self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, when,
-                                                    rospy.Duration(timeout))
-                return (t.transform.translation.x, t.transform.translation.y,
-                        quaternion_to_yaw(t.transform.rotation))
-            except tf2_ros.ExtrapolationException:
-                continue
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException) as err:
-                rospy.logwarn_throttle(5.0, "collision_monitor: no transform %s -> %s (%s); near memory off",
-                                       cfg.odom_frame_id, cfg.base_frame_id, err)
-                return None
-        rospy.logwarn_throttle(5.0, "collision_monitor: no usable transform %s -> %s; near memory off",
-                               cfg.odom_frame_id, cfg.base_frame_id)
-        return None
+                return pose(self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, stamp))
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+                return pose(latest)
+        try:
+            return pose(self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, stamp,
+                                                        rospy.Duration(0.05)))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+            return pose(latest)
 
     def on_cmd(self, cmd: Twist) -> None:
         now = rospy.Time.now().to_sec()
