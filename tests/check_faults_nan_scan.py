@@ -74,7 +74,9 @@ class NanScanFault(unittest.TestCase):
         state, text = probe.wait_result(150.0)
         self.assertEqual(state, "SUCCEEDED", text)
         x, y = probe.pose()[:2]
-        self.assertLess(math.hypot(x - GOAL[0], y - GOAL[1]), 0.35)
+        # amcl localised on the few stale beams and then on the thawed driver's stale scans (it
+        # restarts on their stamps going back): its estimate may be off by more than usual
+        self.assertLess(math.hypot(x - GOAL[0], y - GOAL[1]), 0.5)
         self.assertFalse(probe.collided())
         print(f"NaN scans: stopped {coast:.3f} m after the fault; {len(blind)} blind-scan warnings, "
               f"{len(costmap)} costmap warnings")
