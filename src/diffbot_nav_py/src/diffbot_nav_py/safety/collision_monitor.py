@@ -19,7 +19,9 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 
 - **blind scans**: a scan with more than ``max_nan_fraction`` of NaN beams (no valid reading,
   REP 117) does not count as data; after ``source_timeout`` without a trusted scan the monitor
-  stops the robot (``no_data``), as it does when the scan is silent.
+  stops the robot (``no_data``), as it does when the scan is silent — except that while blind
+  scans keep coming, turning on the spot and backing away pass (a robot nose to nose with an
+  obstacle that fills the view must be able to turn away).
 - **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
   0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
   Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
@@ -152,6 +154,7 @@ class CollisionMonitor:
         self.points = np.zeros((0, 2))
         self.points_time: float | None = None
         self.memory = np.zeros((0, 4))      # near points (x, y, z, time last in view) in the odometry frame
+        self.blind_time: float | None = None   # time of the last blind scan
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -170,6 +173,7 @@ class CollisionMonitor:
         ranges = np.asarray(ranges, dtype=float).ravel()
         nan_fraction = float(np.isnan(ranges).mean()) if ranges.size else 1.0
         if ranges.size == 0 or nan_fraction > cfg.max_nan_fraction:
+            self.blind_time = stamp
             return ScanUpdate(False, nan_fraction, 0)
         laser_to_base = np.asarray(laser_to_base, dtype=float)
         local = scan_to_points(ranges, angle_min, angle_increment, range_min, range_max)
@@ -242,6 +246,12 @@ class CollisionMonitor:
         if not (np.isfinite(v) and np.isfinite(omega)):
             return Verdict(STOP, 0.0, 0.0, 0.0)
         if self.points_time is None or now - self.points_time > cfg.source_timeout:
+            if (self.blind_time is not None and now - self.blind_time <= cfg.source_timeout
+                    and v <= 0.0):
+                # the scan arrives but sees nothing (e.g. an obstacle inside the Kinect's dead zone
+                # fills the view): no forward motion; turning on the spot or backing away is no
+                # less safe than this forward-looking sensor ever made it, and lets the robot out
+                return Verdict(NO_DATA, 1.0, v, omega)
             return Verdict(NO_DATA, 0.0, 0.0, 0.0)
         if self.points.shape[0] == 0:
             return Verdict(FREE, 1.0, v, omega)
