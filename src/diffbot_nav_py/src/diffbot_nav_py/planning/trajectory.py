@@ -145,10 +145,12 @@ class MapGrid:
                 nbs.append(np.where(ok, nb, idx).ravel())
             if len(cls._BASE) > 4:
                 cls._BASE.clear()
-            cls._BASE[blocked.shape] = (np.stack(nbs, 1).astype(np.int32),
+            base = np.stack(nbs, 1)
+            # int32 for the graph, intp to gather with (numpy converts int32 indices each time)
+            cls._BASE[blocked.shape] = (base.astype(np.int32), base.astype(np.intp),
                                         np.arange(n, dtype=np.int32)[:, None], idx)
-        base, self_idx, idx = cls._BASE[blocked.shape]
-        return np.where(blocked.ravel()[base], self_idx, base), idx
+        base, base_intp, self_idx, idx = cls._BASE[blocked.shape]
+        return np.where(blocked.ravel()[base_intp], self_idx, base), idx
 
     @staticmethod
     def hop_distance(nb: np.ndarray, sources: np.ndarray, with_roots: bool = False):
@@ -207,7 +209,7 @@ class MapGrid:
             remaining = np.full(n, np.inf)
             remaining_per_cell = arc[-1] - arc                       # per target, in cells
             np.minimum.at(remaining, flat, remaining_per_cell)
-            goal = path + np.where(np.isfinite(path), remaining[np.clip(roots, 0, n - 1)], np.inf)
+            goal = path + np.where(np.isfinite(path), remaining[np.minimum(np.maximum(roots, 0), n - 1)], np.inf)
         else:
             goal = self.hop_distance(nb, flat[-1:])
         return (np.where(np.isfinite(path), path, unreached).reshape(h, w),
@@ -220,7 +222,8 @@ def densify(plan_xy: np.ndarray, resolution: float) -> np.ndarray:
         return plan_xy
     seg = np.diff(plan_xy, axis=0)
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / resolution).astype(int))
-    t = np.concatenate([np.arange(k) / k for k in n])
+    first = np.repeat(np.cumsum(n) - n, n)            # index of each segment's first point
+    t = (np.arange(first.size) - first) / np.repeat(n, n)   # j / k for j = 0..k-1, as per segment
     base = np.repeat(plan_xy[:-1], n, axis=0)
     step = np.repeat(seg, n, axis=0)
     return np.vstack([base + t[:, None] * step, plan_xy[-1:]])
@@ -243,12 +246,25 @@ class TrajectoryPlanner:
         self.escaping = False
         self.escape_pose = (0.0, 0.0, 0.0)
         self.prev_xy = (0.0, 0.0)
+        self._cells_key = None
+        self._cells = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
 
     def reset_oscillation(self) -> None:
         self.stuck_left = self.stuck_right = False
         self.rotating_left = self.rotating_right = False
         self.strafe_left = self.strafe_right = False
         self.stuck_left_strafe = self.stuck_right_strafe = False
+
+    def footprint_cells(self, info, pose) -> Tuple[np.ndarray, np.ndarray]:
+        """(cols, rows) of the cells under the footprint at ``pose`` (read-only; the last result is
+        kept: one control cycle asks for the same pose several times)."""
+        key = (info, float(pose[0]), float(pose[1]), float(pose[2]), self.footprint.tobytes())
+        if self._cells_key != key:
+            cols, rows = polygon_cells(info, place(self.footprint, *key[1:4]))
+            cols.setflags(write=False)
+            rows.setflags(write=False)
+            self._cells_key, self._cells = key, (cols, rows)
+        return self._cells
 
     # map grids --------------------------------------------------------------------------------
     def update_plan(self, costmap: Costmap2D, plan_xy: np.ndarray,
@@ -269,7 +285,7 @@ class TrajectoryPlanner:
         arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) / costmap.resolution
         unblock = None
         if pose is not None and len(self.footprint) >= 3:
-            cols_fp, rows_fp = polygon_cells(costmap.info, place(self.footprint, *pose))
+            cols_fp, rows_fp = self.footprint_cells(costmap.info, pose)
             # inscribed (and globally blocked) cells under the robot open; lethal ones stay shut, or
             # the wavefront would leak through an obstacle the footprint overlaps
             keep = costmap.data[rows_fp, cols_fp] != LETHAL_OBSTACLE
@@ -286,7 +302,15 @@ class TrajectoryPlanner:
         return np.maximum(n, 1)
 
     def simulate(self, pose, vel, samples: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Poses (K, S, 3) evaluated at each step (upstream's order: check, then accelerate, move)."""
+        """Poses (K, S, 3) evaluated at each step (upstream's order: check, then accelerate, move).
+
+        Upstream's step loop, vectorised over the steps too: before a sample's velocity is
+        reached it changes by exactly ±acc·dt per step, so the velocities are a running sum
+        (np.add.accumulate adds in sequence, like the loop) until the first step that snaps to
+        the sample; positions and yaw are running sums of the per-step increments (0 once a
+        rollout has run its own step count). Same float operations in the same order as the
+        loop: the poses are bit-identical to it (tested).
+        """
         c = self.config
         samples = np.asarray(samples, dtype=float).reshape(-1, 3)
         steps = self.num_steps(samples)
@@ -294,23 +318,40 @@ class TrajectoryPlanner:
         dt = c.sim_time / steps
         K = len(samples)
         acc = np.array([c.acc_lim_x, c.acc_lim_y, c.acc_lim_theta])
+        lim = acc[None, :] * dt[:, None]
+        v0 = np.broadcast_to(np.asarray(vel, dtype=float), (K, 3))
+        v = np.empty((3, K, S))                       # velocity used in step i, per component
+        for j in range(3):
+            s, lj = samples[:, j:j + 1], lim[:, j:j + 1]
+            if np.all(s == v0[:, j:j + 1]):           # already there: the loop keeps it
+                v[j] = s
+                continue
+            run = np.empty((K, S + 1))                # v0, v0 ± lim, (v0 ± lim) ± lim, ...
+            run[:, 0] = v0[:, j]
+            run[:, 1:] = np.sign(s - v0[:, j:j + 1]) * lj
+            np.add.accumulate(run, axis=1, out=run)
+            snapped = np.abs(s - run[:, :S]) < lj
+            np.logical_or.accumulate(snapped, axis=1, out=snapped)
+            np.copyto(v[j], np.where(snapped, s, run[:, 1:]))
+        v = np.moveaxis(v, 0, -1)
+        active = np.arange(S)[None, :] < steps[:, None]
+        dtc = dt[:, None]
         poses = np.empty((K, S, 3))
-        x = np.full(K, float(pose[0]))
-        y = np.full(K, float(pose[1]))
-        th = np.full(K, float(pose[2]))
-        v = np.tile(np.asarray(vel, dtype=float), (K, 1))
-        for i in range(S):                      # loop over time steps, vectorised over samples
-            poses[:, i, 0], poses[:, i, 1], poses[:, i, 2] = x, y, th
-            active = i < steps
-            dv = samples - v
-            lim = acc[None, :] * dt[:, None]
-            v = np.where(np.abs(dv) < lim, samples, v + np.sign(dv) * lim)
-            nx = x + (v[:, 0] * np.cos(th) + v[:, 1] * np.cos(math.pi / 2 + th)) * dt
-            ny = y + (v[:, 0] * np.sin(th) + v[:, 1] * np.sin(math.pi / 2 + th)) * dt
-            nth = th + v[:, 2] * dt
-            x = np.where(active, nx, x)
-            y = np.where(active, ny, y)
-            th = np.where(active, nth, th)
+        th = poses[..., 2]
+        th[:, 0] = float(pose[2])
+        th[:, 1:] = np.where(active, v[..., 2] * dtc, 0.0)[:, :-1]
+        np.add.accumulate(th, axis=1, out=th)
+        # without sideways velocity (any differential drive) vy·cos(π/2 + θ) is ±0 and adding
+        # it changes nothing: skip those two trigonometric passes
+        strafe = bool(np.any(v[..., 1] != 0.0))
+        for j, trig in enumerate((np.cos, np.sin)):
+            step = v[..., 0] * trig(th)
+            if strafe:
+                step = step + v[..., 1] * trig(math.pi / 2 + th)
+            out = poses[..., j]
+            out[:, 0] = float(pose[j])
+            out[:, 1:] = np.where(active, step * dtc, 0.0)[:, :-1]
+            np.add.accumulate(out, axis=1, out=out)
         return poses, steps, dt
 
     def score(self, costmap: Costmap2D, poses: np.ndarray, steps: np.ndarray, dt: np.ndarray) -> np.ndarray:
@@ -328,9 +369,10 @@ class TrajectoryPlanner:
         ci = np.floor(gx).astype(np.int64)
         ri = np.floor(gy).astype(np.int64)
         inside = (ci >= 0) & (ci < w) & (ri >= 0) & (ri < h)
-        col = np.clip(ci, 0, w - 1)
-        row = np.clip(ri, 0, h - 1)
-        centre = flat_data[row * w + col].astype(float)
+        col = np.minimum(np.maximum(ci, 0), w - 1)      # = np.clip, without its overhead
+        row = np.minimum(np.maximum(ri, 0), h - 1)
+        cell = row * w + col
+        centre = flat_data.take(cell).astype(float)
         # only the steps each rollout really simulates (rollouts have different step counts)
         fcost = np.zeros((K, S))
         hit = np.zeros((K, S), dtype=bool)
@@ -342,8 +384,10 @@ class TrajectoryPlanner:
         impossible = float(n_cells)
         if self.path_dist is None:
             return np.full(K, -2.0)
-        pd = self.path_dist[row, col]
-        gd = self.goal_dist[row, col]
+        if self.path_dist.shape == (h, w):
+            pd, gd = self.path_dist.ravel().take(cell), self.goal_dist.ravel().take(cell)
+        else:
+            pd, gd = self.path_dist[row, col], self.goal_dist[row, col]
         last = steps - 1
         k = np.arange(K)
         if c.simple_attractor and self.final_goal is not None:
@@ -417,23 +461,23 @@ class TrajectoryPlanner:
         dvx = (max_vx - min_vx) / (nvx - 1) if nvx > 1 else 0.0
         dvth = (max_vth - min_vth) / (nth - 1) if nth > 1 else 0.0
         vxs = min_vx + dvx * np.arange(nvx)
-        samples = []
-        if not self.escaping:
+        fwd = np.zeros((0 if self.escaping else nvx * nth, 3))
+        if not self.escaping:                    # upstream order: per vx straight first, then the arcs
             ths = min_vth + dvth * np.arange(nth - 1)
-            for vx in vxs:                       # upstream order: straight first, then the arcs
-                samples.append((vx, 0.0, 0.0))
-                samples.extend((vx, 0.0, t) for t in ths)
-        n_fwd = len(samples)
+            fwd[:, 0] = np.repeat(vxs, nth)
+            fwd[:, 2] = np.tile(np.concatenate([[0.0], ths]), nvx)
+        n_fwd = len(fwd)
         strafe = c.strafe_samples if c.holonomic_robot and not self.escaping else []
-        samples.extend((0.0, vy, 0.0) for vy in strafe)
-        n_str = len(samples)
+        n_str = n_fwd + len(strafe)
         raw_th = min_vth + dvth * np.arange(nth)
         limited = np.where(raw_th > 0, np.maximum(raw_th, c.min_in_place_vel_theta),
                            np.minimum(raw_th, -c.min_in_place_vel_theta))
-        samples.extend((0.0, 0.0, t) for t in limited)
-        n_rot = len(samples)
-        samples.append((c.escape_vel, 0.0, 0.0))
-        samples = np.asarray(samples, dtype=float)
+        n_rot = n_str + nth
+        samples = np.zeros((n_rot + 1, 3))
+        samples[:n_fwd] = fwd
+        samples[n_fwd:n_str, 1] = strafe
+        samples[n_str:n_rot, 2] = limited
+        samples[n_rot, 0] = c.escape_vel
         ro = self.rollouts(costmap, pose, vel, samples)
         cost = ro.cost
         best, best_cost = -1, -1.0
@@ -452,17 +496,21 @@ class TrajectoryPlanner:
                 if (vy > 0 and not self.stuck_left_strafe) or (vy < 0 and not self.stuck_right_strafe):
                     best, best_cost = k, float(cost[k])
         heading_dist = math.inf
+        # goal distance heading_lookahead ahead of each in-place rotation's end pose (inf off the map)
+        rot = np.arange(n_str, n_rot)
+        end = ro.poses[rot, ro.steps[rot] - 1]
+        ac, ar, ain = costmap.world_to_map(end[:, 0] + c.heading_lookahead * np.cos(end[:, 2]),
+                                           end[:, 1] + c.heading_lookahead * np.sin(end[:, 2]))
+        aheads = (np.where(ain, self.goal_dist[np.where(ain, ar, 0), np.where(ain, ac, 0)], np.inf).tolist()
+                  if self.goal_dist is not None else [math.inf] * len(rot))
         for i, k in enumerate(range(n_str, n_rot)):   # in-place rotations toward open space
             raw = raw_th[i]
             if not (cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0 or samples[best, 1] != 0.0)
                     and (raw > dvth or raw < -dvth)):
                 continue
-            ex, ey, eth = ro.poses[k, ro.steps[k] - 1]
-            ax, ay = ex + c.heading_lookahead * math.cos(eth), ey + c.heading_lookahead * math.sin(eth)
-            ac, ar, ain = costmap.world_to_map(ax, ay)
-            if not bool(ain) or self.goal_dist is None:
+            ahead = aheads[i]
+            if ahead == math.inf:
                 continue
-            ahead = float(self.goal_dist[ar, ac])
             if ahead < heading_dist:
                 if raw < 0 and not self.stuck_left:
                     best, best_cost, heading_dist = k, float(cost[k]), ahead
@@ -579,7 +627,7 @@ class LocalPlanner:
         cost = global_costmap.cost_at(gx, gy, outside=0)
         blocked = (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
         if pose is not None and len(self.planner.footprint) >= 3:
-            cols, rows = polygon_cells(info, place(self.planner.footprint, *pose))
+            cols, rows = self.planner.footprint_cells(info, pose)
             blocked[rows, cols] = False
         return blocked
 
@@ -640,10 +688,9 @@ class LocalPlanner:
         inscribed: the obstacle layer clears the footprint at the pose of its last update, and a
         robot that moved since (or stands flush against an obstacle) must still be allowed to
         move away; moves into the obstacle still hit the lethal cells beyond the footprint."""
-        fp = place(self.planner.footprint, pose[0], pose[1], pose[2]) if len(self.planner.footprint) >= 3 else None
-        if fp is None:
+        if len(self.planner.footprint) < 3:
             return costmap
-        cols, rows = polygon_cells(costmap.info, fp)
+        cols, rows = self.planner.footprint_cells(costmap.info, pose)
         under = costmap.data[rows, cols]
         if not np.any((under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)):
             return costmap
