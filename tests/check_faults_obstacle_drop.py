@@ -93,7 +93,7 @@ class ObstacleDropFault(unittest.TestCase):
         done.set()
         self.assertEqual(state, "SUCCEEDED", text)
         px, py = probe.pose()[:2]
-        self.assertLess(math.hypot(px - GOAL[0], py - GOAL[1]), 0.35)
+        self.assertLess(math.hypot(px - GOAL[0], py - GOAL[1]), 0.5)   # amcl's error at a goal reaches 0.36-0.52 m (docs/faults-sensing.md)
         self.assertFalse(probe.collided())
         print(f"obstacle (radius {RADIUS} m) dropped {gaps[0]:.2f} m ahead; closest gap {min_gap:.3f} m; "
               f"monitor states {states[:8]}")

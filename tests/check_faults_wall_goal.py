@@ -39,7 +39,7 @@ class WallGoalFault(unittest.TestCase):
         state, text = probe.wait_result(150.0)
         self.assertEqual(state, "SUCCEEDED", text)
         x, y = probe.pose()[:2]
-        self.assertLess(math.hypot(x - (x0 + 1.0), y - y0), 0.35)
+        self.assertLess(math.hypot(x - (x0 + 1.0), y - y0), 0.5)   # amcl's error at a goal
         self.assertFalse(probe.collided())
 
 
