@@ -79,11 +79,14 @@ class ObstacleDropFault(unittest.TestCase):
         # the monitor acted: stop (points in the stop zone / contact imminent), no_data (the
         # obstacle fills the view: blind scans), or it was slowing the robot (approach, slowdown)
         # while move_base's planner, which had marked the obstacle, stopped first
+        # — or move_base (replanning at 1 Hz) turned away before the obstacle came within the
+        # monitor's slowdown zone (footprint + 0.25 m); once inside it, the monitor must act
         acted = [s for s in states if s in ("stop", "no_data", "approach", "slowdown")]
-        self.assertTrue(acted, f"collision monitor states after the drop: {states}")
         lines = [m.msg for m in probe.log_lines("/collision_monitor") if m.header.stamp.to_sec() >= stamp_drop and
                  any(k in m.msg for k in ("STOP", "NO_DATA", "approach", "slowdown"))]
-        self.assertTrue(lines, "no collision monitor log line about the obstacle")
+        if min(gaps) < 0.25:
+            self.assertTrue(acted, f"collision monitor states after the drop: {states}")
+            self.assertTrue(lines, "no collision monitor log line about the obstacle")
         for node in ("/move_base", "/collision_monitor"):
             self.assertTrue(probe.alive(node), node)
         min_gap = min(gaps)
