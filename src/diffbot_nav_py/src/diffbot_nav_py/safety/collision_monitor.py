@@ -14,6 +14,22 @@ the footprint (after Nav2's collision_monitor):
   command is scaled by t_c / time_before_collision (the robot keeps that time in hand), and
   stopped when t_c is within one step.
 Scaling keeps the ratio of v to omega, so the robot stays on the planned arc.
+
+Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan`):
+
+- **blind scans**: a scan with more than ``max_nan_fraction`` of NaN beams (no valid reading,
+  REP 117) does not count as data; after ``source_timeout`` without a trusted scan the monitor
+  stops the robot (``no_data``), as it does when the scan is silent — except that while blind
+  scans keep coming, turning on the spot and backing away pass (a robot nose to nose with an
+  obstacle that fills the view must be able to turn away).
+- **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
+  0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
+  Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
+  following scans cannot see them (beams near their bearing NaN, -Inf, closer than range_min,
+  or short of them: occluded); when 3/4 of the beams within 0.05 rad of their bearing read at
+  or beyond them (or +Inf: free to range_max) they are dropped. Points out of the field of
+  view are kept for ``near_memory_time`` after they were last in it: nothing can tell whether
+  they are still there.
 """
 from __future__ import annotations
 
@@ -73,6 +89,10 @@ class CollisionMonitorConfig:
     cmd_vel_timeout: float = 0.5          # a command older than this is not re-checked on new scans [s]
     base_frame_id: str = "base_link"
     transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
+    max_nan_fraction: float = 0.9         # scans with more NaN beams than this are blind (1: off)
+    near_memory_range: float = 1.0        # remember unseen points this close to the base [m] (0: off)
+    near_memory_time: float = 2.0         # ... and out of view for at most this long [s]
+    odom_frame_id: str = "odom"           # frame the near memory is kept in (odometry, no map)
 
     def __post_init__(self) -> None:
         fp = self.footprint
@@ -91,7 +111,14 @@ class CollisionMonitorConfig:
                 raise ValueError(f"parameter '{name}' must be > 0")
         if self.min_points < 1:
             raise ValueError("parameter 'min_points' must be >= 1")
+        if not 0 <= self.max_nan_fraction <= 1:
+            raise ValueError("parameter 'max_nan_fraction' must lie in [0, 1]")
+        if self.near_memory_range < 0:
+            raise ValueError("parameter 'near_memory_range' must be >= 0")
+        if self.near_memory_time < 0:
+            raise ValueError("parameter 'near_memory_time' must be >= 0")
         object.__setattr__(self, "base_frame_id", self.base_frame_id.lstrip("/"))
+        object.__setattr__(self, "odom_frame_id", self.odom_frame_id.lstrip("/"))
 
 
 @dataclass
@@ -103,8 +130,21 @@ class Verdict:
     time_to_collision: float = float("inf")   # [s] along the command, inf if none within the horizon
 
 
+@dataclass
+class ScanUpdate:
+    accepted: bool        # False: a blind scan (too many NaN beams), nothing was refreshed
+    nan_fraction: float   # fraction of NaN beams in the scan
+    remembered: int       # near points kept from earlier scans (unseen by this one)
+
+
+MEMORY_CELL = 0.02        # near-memory points are merged on a grid this fine [m]
+MEMORY_BEARING_TOLERANCE = 0.05   # [rad] neighbouring beams that must all see a point to drop it
+MEMORY_RANGE_TOLERANCE = 0.05     # [m] a reading this much short of a point occludes it (kept)
+MEMORY_SEEN_FRACTION = 0.75       # share of those beams that must see a point to drop it
+
+
 class CollisionMonitor:
-    """``update_points`` with each scan, ``check`` each command."""
+    """``update_scan`` (or ``update_points``) with each scan, ``check`` each command."""
 
     def __init__(self, config: CollisionMonitorConfig = CollisionMonitorConfig()) -> None:
         self.config = config
@@ -113,6 +153,8 @@ class CollisionMonitor:
         self.slowdown_zone = pad_polygon(self.footprint, config.slowdown_margin)
         self.points = np.zeros((0, 2))
         self.points_time: float | None = None
+        self.memory = np.zeros((0, 4))      # near points (x, y, z, time last in view) in the odometry frame
+        self.blind_time: float | None = None   # time of the last blind scan
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -121,6 +163,53 @@ class CollisionMonitor:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.points = points[np.isfinite(points).all(axis=1)]
         self.points_time = stamp
+
+    def update_scan(self, ranges: np.ndarray, angle_min: float, angle_increment: float, range_min: float,
+                    range_max: float, laser_to_base: np.ndarray, base_in_odom, stamp: float) -> ScanUpdate:
+        """A LaserScan: ``laser_to_base`` the 4x4 pose of the laser in the base frame,
+        ``base_in_odom`` (x, y, yaw) of the base in the odometry frame at the scan (None: unknown,
+        the near memory is dropped), ``stamp`` [s] the time the scan counts for."""
+        cfg = self.config
+        ranges = np.asarray(ranges, dtype=float).ravel()
+        nan_fraction = float(np.isnan(ranges).mean()) if ranges.size else 1.0
+        if ranges.size == 0 or nan_fraction > cfg.max_nan_fraction:
+            self.blind_time = stamp
+            return ScanUpdate(False, nan_fraction, 0)
+        laser_to_base = np.asarray(laser_to_base, dtype=float)
+        local = scan_to_points(ranges, angle_min, angle_increment, range_min, range_max)
+        base = (np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ laser_to_base.T)[:, :3]
+        if cfg.near_memory_range <= 0 or base_in_odom is None:
+            self.memory = np.zeros((0, 4))
+            self.update_points(base[:, :2], stamp)
+            return ScanUpdate(True, nan_fraction, 0)
+        ox, oy, oyaw = (float(v) for v in base_in_odom)
+        c, s = np.cos(oyaw), np.sin(oyaw)
+        # the remembered points, now in the base and laser frames
+        dx, dy = self.memory[:, 0] - ox, self.memory[:, 1] - oy
+        mem_base = np.column_stack([c * dx + s * dy, -s * dx + c * dy, self.memory[:, 2]])
+        mem_laser = (np.column_stack([mem_base, np.ones(len(mem_base))]) @ np.linalg.inv(laser_to_base).T)[:, :3]
+        beam = np.rint((np.arctan2(mem_laser[:, 1], mem_laser[:, 0]) - angle_min) / angle_increment)
+        in_view = (beam >= 0) & (beam < ranges.size)
+        # seen (again, or through) when most beams within MEMORY_BEARING_TOLERANCE read at or
+        # beyond the point: pose errors between scans must not erode an obstacle from its edges,
+        # and the odd empty bin of a depth-image scan (NaN) must not keep a point for ever
+        k = int(np.ceil(MEMORY_BEARING_TOLERANCE / max(abs(angle_increment), 1e-6)))
+        r = ranges[np.clip(beam[:, None] + np.arange(-k, k + 1), 0, ranges.size - 1).astype(int)]
+        dist = np.hypot(mem_laser[:, 0], mem_laser[:, 1])[:, None]
+        through = (r == np.inf) | (np.isfinite(r) & (r >= range_min) & (r >= dist - MEMORY_RANGE_TOLERANCE))
+        seen = in_view & (through.mean(axis=1) >= MEMORY_SEEN_FRACTION)
+        fresh = in_view | (stamp - self.memory[:, 3] <= cfg.near_memory_time)
+        keep = ~seen & fresh & (np.hypot(mem_base[:, 0], mem_base[:, 1]) <= cfg.near_memory_range)
+        kept = np.column_stack([mem_base[keep], np.where(in_view, stamp, self.memory[:, 3])[keep]])
+        near = base[np.hypot(base[:, 0], base[:, 1]) <= cfg.near_memory_range]
+        both = np.vstack([kept, np.column_stack([near, np.full(len(near), float(stamp))])])
+        if len(both):      # merge duplicates on a fine grid
+            _, first = np.unique(np.floor(both[:, :2] / MEMORY_CELL).astype(np.int64), axis=0, return_index=True)
+            both = both[np.sort(first)]
+        self.memory = np.column_stack([ox + c * both[:, 0] - s * both[:, 1],
+                                       oy + s * both[:, 0] + c * both[:, 1], both[:, 2], both[:, 3]])
+        self.update_points(np.vstack([base[:, :2], kept[:, :2]]), stamp)
+        return ScanUpdate(True, nan_fraction, int(len(kept)))
 
     def _points_in_moved(self, v: float, omega: float, times: np.ndarray, polygon: np.ndarray) -> np.ndarray:
         """(T, N) mask: point n inside ``polygon`` carried by the robot after times[t] of (v, omega)."""
@@ -157,6 +246,12 @@ class CollisionMonitor:
         if not (np.isfinite(v) and np.isfinite(omega)):
             return Verdict(STOP, 0.0, 0.0, 0.0)
         if self.points_time is None or now - self.points_time > cfg.source_timeout:
+            if (self.blind_time is not None and now - self.blind_time <= cfg.source_timeout
+                    and v <= 0.0):
+                # the scan arrives but sees nothing (e.g. an obstacle inside the Kinect's dead zone
+                # fills the view): no forward motion; turning on the spot or backing away is no
+                # less safe than this forward-looking sensor ever made it, and lets the robot out
+                return Verdict(NO_DATA, 1.0, v, omega)
             return Verdict(NO_DATA, 0.0, 0.0, 0.0)
         if self.points.shape[0] == 0:
             return Verdict(FREE, 1.0, v, omega)
