@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import importlib.util
 import os
+
+# as the nodes run (nodes/amcl): one OpenBLAS thread. With two, every small matrix product of
+# amcl's update waits for the second thread (5000 x 30: 5.5 ms instead of 2.6 ms here).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import pathlib
 import platform
 import sys
