@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ElementTree
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -157,9 +157,9 @@ class Scenario:
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.waypoints:
+            # replace(), not __dict__: OperatorConfig also holds derived attributes (looks)
             object.__setattr__(self, "operator",
-                               OperatorConfig(**{**self.operator.__dict__,
-                                                 "waypoints": [list(p) for p in self.waypoints]}))
+                               replace(self.operator, waypoints=[list(p) for p in self.waypoints]))
 
 
 @dataclass(frozen=True)
