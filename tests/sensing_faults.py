@@ -21,7 +21,7 @@ import rospy
 from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Twist
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String
@@ -133,9 +133,14 @@ class NavProbe:
         assert self.wait_for(lambda: self.truth is not None, timeout), "no ground truth"
         assert self.wait_for(lambda: self.last_scan is not None, timeout), "no scan"
         assert self.wait_for(lambda: self.log_sub.get_num_connections() > 0, 30.0)
-        # the global costmap has the map once move_base says so
-        assert self.wait_for(lambda: self.log_lines("/move_base", "global_costmap: received"), timeout), \
-            "move_base's global costmap never got the map"
+        # the global costmap has the map once its (latched) costmap shows the walls; move_base's
+        # log line says so too, but it can come before this node's /rosout subscription
+        walls = {}
+        sub = rospy.Subscriber("move_base/global_costmap/costmap", OccupancyGrid,
+                               lambda m: walls.update(seen=100 in m.data), queue_size=1)
+        assert self.wait_for(lambda: walls.get("seen") or self.log_lines("/move_base", "global_costmap: received"),
+                             timeout), "move_base's global costmap never got the map"
+        sub.unregister()
         time.sleep(2.0)     # first scans into the costmaps
 
     # goals --------------------------------------------------------------------------------------
