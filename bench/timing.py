@@ -4,13 +4,13 @@ from __future__ import annotations
 import time
 
 
-def best_time(fn, repeats: int = 5) -> float:
-    """Shortest wall time [s] of ``repeats`` calls of ``fn()`` (the least disturbed run)."""
+def best_time(fn, repeats: int = 5, clock=time.perf_counter) -> float:
+    """Shortest time [s] of ``repeats`` calls of ``fn()`` on ``clock`` (the least disturbed run)."""
     best = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 
@@ -20,9 +20,4 @@ def best_cpu_time(fn, repeats: int = 5) -> float:
     CPU time (time.process_time) is less inflated than wall time by the other users of a shared
     machine; it counts every thread of the process (e.g. a multithreaded BLAS).
     """
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
+    return best_time(fn, repeats, clock=time.process_time)
