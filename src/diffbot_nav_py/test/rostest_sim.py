@@ -2,7 +2,8 @@
 """rostest client for the simulated robot (sim.launch base:=false): drives sim/wheel_rpm like
 firmware_sim, watches base_pose_ground_truth, sim/collision and scan.
 
-Private params: ~scenario (collision_obstacle | scan_truth), ~world (scan_truth: the yaml).
+Private params: ~scenario (collision_obstacle | cmd_vel | firmware_stall | slip | scan_truth),
+~world (scan_truth: the yaml).
 """
 import math
 import threading
@@ -181,6 +182,59 @@ class SimTest(unittest.TestCase):
         self.assertLess(abs(true_dist - odom_dist), 0.015 * true_dist)
         self.assertAlmostEqual(self.latest(self.poses).twist.twist.linear.x, 0.0, delta=1e-3)
         self.assertTrue(self.fresh_scan().ranges)
+
+    def scenario_firmware_stall(self):
+        """firmware_sim frozen (SIGSTOP, as a starved process on a loaded machine) for 0.8 s,
+        five times, during a turn: sim_world's clock waits for its wheel speeds (~wheel_sync),
+        so the encoders (odometry) and the wheels that move the world (ground truth) still
+        agree. Measured: with ~wheel_sync 0 this fails (see docs/simulation.md)."""
+        import os
+        import signal
+        import time
+        import xmlrpc.client
+        import rosgraph
+        odoms = []
+        rospy.Subscriber("odom", Odometry, lambda m: odoms.append(m), queue_size=50)
+        cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.assertTrue(self.wait_for(lambda: odoms, 30.0), "no odom from base_controller")
+        uri = rosgraph.Master(rospy.get_name()).lookupNode("/firmware_sim")
+        _code, _msg, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+        cmd = Twist()
+        cmd.linear.x, cmd.angular.z = 0.05, 0.5
+        turned = {"truth": [], "odom": []}
+
+        def sample():
+            turned["truth"].append(self.pose()[2])
+            turned["odom"].append(yaw_of(odoms[-1].pose.pose.orientation))
+
+        def drive_wall(seconds, frozen):
+            end = time.monotonic() + seconds      # wall time: a held clock must not hold us
+            while time.monotonic() < end:
+                cmd_pub.publish(cmd)
+                if not frozen:
+                    sample()
+                time.sleep(0.05)
+        try:
+            drive_wall(1.0, False)
+            for _ in range(5):
+                os.kill(pid, signal.SIGSTOP)
+                drive_wall(0.8, True)
+                os.kill(pid, signal.SIGCONT)
+                drive_wall(1.0, False)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        for _ in range(10):
+            cmd_pub.publish(Twist())
+            time.sleep(0.1)
+        time.sleep(1.5)
+        sample()
+        truth = np.unwrap(turned["truth"])
+        odom = np.unwrap(turned["odom"])
+        true_turn, odom_turn = truth[-1] - truth[0], odom[-1] - odom[0]
+        rospy.loginfo("firmware_stall: turned %.3f rad in truth, %.3f rad by odometry",
+                      true_turn, odom_turn)
+        self.assertGreater(true_turn, 1.5)
+        self.assertLess(abs(true_turn - odom_turn), 0.05)
 
     def scenario_slip(self):
         odoms = []

@@ -173,6 +173,29 @@ def test_simulator_holds_wheel_speeds_until_the_timeout():
         sim.set_wheel_rpm(float("inf"), 0.0)
 
 
+def test_simulator_clock_waits_for_wheel_speeds_older_than_wheel_sync():
+    from diffbot_nav_py.sim.simulator import SimWorldConfig, Simulator
+    cfg = SimWorldConfig(world="unused.yaml", update_rate=100.0, wheel_sync=0.1)
+    sim = Simulator(room(), RobotConfig(), cfg)
+    assert not sim.wheels_behind()              # no wheel speeds yet: the clock must start
+    sim.set_wheel_rpm(10.0, 10.0, now=0.0)
+    ticks = 0
+    while not sim.wheels_behind():
+        sim.tick()
+        ticks += 1
+    assert ticks == 10 and sim.time == pytest.approx(0.1)   # runs to 0.1 s past them, then waits
+    sim.set_wheel_rpm(10.0, 10.0, now=sim.time - 0.02)    # a newer report, stamped in the past
+    assert not sim.wheels_behind()
+    off = Simulator(room(), RobotConfig(),
+                    SimWorldConfig(world="unused.yaml", wheel_sync=0.0))
+    off.set_wheel_rpm(10.0, 10.0, now=0.0)
+    for _ in range(100):
+        off.tick()
+    assert not off.wheels_behind()              # wheel_sync 0: the clock never waits
+    with pytest.raises(ValueError, match="wheel_sync"):
+        SimWorldConfig(world="unused.yaml", wheel_sync=-0.1)
+
+
 def test_forced_slip_on_one_wheel_turns_the_robot_then_the_model_returns():
     robot = SimulatedRobot(room(8.0), RobotConfig(max_accel=10.0))
     rpm = speed_to_rpm(0.2)

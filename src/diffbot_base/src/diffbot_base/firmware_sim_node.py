@@ -11,8 +11,8 @@ z = 1 while the watchdog holds the motors stopped), subscriber ``cmd_vel``.
 
 Directly on ROS (not through the link), for the simulated world:
 - pub ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped, x left, y right: the TRUE wheel speeds
-  [rpm] before encoder quantisation and noise, stamp = rospy.Time.now()) at ``~wheel_rpm_rate``
-  (50 Hz);
+  [rpm] before encoder quantisation and noise; stamp = the model's simulated time they hold
+  from, or now on wall time) at ``~wheel_rpm_rate`` (50 Hz): sim_world's clock waits for them;
 - sub ``sim/wheel_load`` (geometry_msgs/Vector3, x left, y right: load/slip fraction 0..1);
 - srv ``~unplug`` (std_srvs/SetBool): true pulls the "USB cable" (pty and symlink removed, the
   device powers off), false plugs it back (a new pty behind the same symlink, device rebooted);
@@ -178,8 +178,11 @@ class FirmwareSimNode:
                 out = self.link.take_output()
                 if out:
                     self.pty.write(out)
+                model_time = self.model.time
             truth = Vector3Stamped()
-            truth.header.stamp = rospy.Time.now()
+            # sim time: the model's own time (sim_world's clock waits for it, one clock for the
+            # wheels and the encoders); wall time: now
+            truth.header.stamp = rospy.Time.from_sec(model_time) if self.sim_time else rospy.Time.now()
             truth.vector.x, truth.vector.y = true_left, true_right
             self.wheel_pub.publish(truth)
             if rate is None:

@@ -1,7 +1,8 @@
 """ROS adapter for :mod:`diffbot_nav_py.sim`: the ``sim_world`` node (the simulated world).
 
 Subscribes ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped: x left, y right true wheel speed
-[rpm], from firmware_sim) and ``sim/obstacle`` (visualization_msgs/Marker: ADD a CYLINDER or
+[rpm], from firmware_sim, stamped with the simulated time they hold from; on simulated time the
+clock waits for them, see :mod:`diffbot_nav_py.sim.simulator`) and ``sim/obstacle`` (visualization_msgs/Marker: ADD a CYLINDER or
 CUBE to place or move an obstacle, DELETE, DELETEALL) and ``sim/slip`` (geometry_msgs/Vector3:
 x left, y right forced slip fraction in [0, 0.95], a wet patch for fault tests; a negative x
 returns to the configured slip model). Publishes ``base_pose_ground_truth``
@@ -55,6 +56,8 @@ class SimWorldNode:
             raise SystemExit(2)
         self.sim = Simulator(world, robot_config, self.config)
         self.lock = threading.Lock()
+        self.wheels_in = threading.Condition(self.lock)    # notified on each sim/wheel_rpm
+        self.sync_lost = False      # wheel_sync gave up waiting; back on when the wheels catch up
         self.publish_clock = bool(rospy.get_param("/use_sim_time", False))
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if self.publish_clock else None
         self.gt_pub = rospy.Publisher("base_pose_ground_truth", Odometry, queue_size=10)
@@ -82,10 +85,38 @@ class SimWorldNode:
 
     def on_wheel_rpm(self, msg: Vector3Stamped) -> None:
         with self.lock:
+            # the stamp is the firmware model's simulated time; unstamped or from the future
+            # (a publisher on another clock): from now
+            stamp = msg.header.stamp.to_sec() if self.publish_clock else 0.0
+            now = stamp if 0.0 < stamp <= self.sim.time + self.sim.dt else None
             try:
-                self.sim.set_wheel_rpm(msg.vector.x, msg.vector.y)
+                self.sim.set_wheel_rpm(msg.vector.x, msg.vector.y, now)
             except ValueError as err:
                 rospy.logwarn_throttle(2.0, "sim_world: sim/wheel_rpm: %s", err)
+                return
+            if self.sync_lost and not self.sim.wheels_behind():
+                self.sync_lost = False
+                rospy.loginfo("sim_world: the wheel speeds caught up with the clock: the clock "
+                              "waits for them again when they fall behind")
+            self.wheels_in.notify_all()
+
+    def wait_for_wheels(self) -> bool:
+        """Hold the clock while firmware_sim's wheel speeds lag it (``~wheel_sync``), at most
+        ``~wheel_sync_timeout`` wall seconds; True if it waited."""
+        if not self.publish_clock or self.sync_lost or not self.sim.wheels_behind():
+            return False
+        deadline = time.monotonic() + self.config.wheel_sync_timeout
+        while self.sim.wheels_behind() and not rospy.is_shutdown():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self.sync_lost = True
+                rospy.logwarn("sim_world: no wheel speeds from firmware_sim for %.1f s of wall "
+                              "time (newest from %.2f s, clock at %.2f s): the clock runs on "
+                              "without them (zero speeds after wheel_rpm_timeout)",
+                              self.config.wheel_sync_timeout, self.sim.rpm_time, self.sim.time)
+                break
+            self.wheels_in.wait(min(left, 0.05))
+        return True
 
     def on_slip(self, msg: Vector3) -> None:
         with self.lock:
@@ -171,6 +202,8 @@ class SimWorldNode:
         report_wall, report_sim = next_wall, self.sim.time
         while not rospy.is_shutdown():
             with self.lock:
+                if self.wait_for_wheels():
+                    next_wall = time.monotonic()     # a held clock does not catch up in a burst
                 self.sim.tick()
                 sim_time = self.sim.time
                 stamp = rospy.Time.from_sec(sim_time) if self.publish_clock else rospy.Time.now()
