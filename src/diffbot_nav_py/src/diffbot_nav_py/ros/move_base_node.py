@@ -255,9 +255,9 @@ class MoveBaseNode:
         rospy.loginfo("move_base: new goal (%.2f, %.2f, %.2f) in %s", g[0], g[1], g[2], msg.header.frame_id)
 
     def on_preempt(self) -> None:
-        with self.lock:
+        with self.lock:     # the control cycle publishes under this lock too: no command after the stop
             self.move_base.cancel()
-        self.stop_robot()
+            self.stop_robot()
         if self.server.is_active():
             self.server.set_preempted()
         rospy.loginfo("move_base: goal cancelled; stopping")
@@ -440,7 +440,11 @@ class MoveBaseNode:
             status.recovery_behavior_name = name
             self.recovery_pub.publish(status)
         if out.publish_cmd:
-            self.publish_cmd(out.cmd)
+            with self.lock:
+                # a cancel that came in while this cycle computed has already sent the stop: a
+                # command of the cancelled goal must not follow it (zero commands always pass)
+                if self.move_base.active or out.cmd == (0.0, 0.0, 0.0):
+                    self.publish_cmd(out.cmd)
         if out.outcome is not None and self.server.is_active():
             if out.outcome == "succeeded":
                 rospy.loginfo("move_base: %s", out.text)
