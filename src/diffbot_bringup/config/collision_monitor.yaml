@@ -12,5 +12,5 @@ base_frame_id: base_link
 # not in Nav2: guards against a sensor that cannot see (docs/safety.md, docs/faults-sensing.md)
 max_nan_fraction: 0.9      # a scan with more NaN beams is blind: no data, the robot stops
 near_memory_range: 1.0     # [m] keep near points the Kinect loses in its 0.45 m dead zone
-near_memory_time: 2.0      # [s] ... and points out of view for this long
+near_memory_time: 30.0     # [s] ... and points out of view for this long (passing a person takes 5-15 s)
 odom_frame_id: odom

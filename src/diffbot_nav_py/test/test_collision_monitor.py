@@ -168,9 +168,12 @@ def test_blind_scan_is_no_data():
     assert m.check(0.1, 0.0, 0.45).state == FREE          # the last trusted scan is still recent
     v = m.check(0.1, 0.0, 0.6)                              # ... then it is not: stop
     assert v.state == NO_DATA and v.v == 0.0
-    # blind scans keep coming: turning on the spot and backing away pass, forward does not
+    # blind scans keep coming: turning on the spot and backing away pass, forward does not;
+    # a forward arc keeps only its turn
     assert (m.check(0.0, 0.5, 0.6).omega, m.check(-0.1, 0.2, 0.6).v) == (0.5, -0.1)
-    assert m.check(0.05, 0.5, 0.6).omega == 0.0
+    arc = m.check(0.05, -0.25, 0.6)
+    assert arc.state == NO_DATA and (arc.v, arc.omega) == (0.0, -0.25)
+    assert m.check(0.1, 0.0, 0.6).v == 0.0
     # a silent scan (no blind scan either): nothing passes
     assert m.check(0.0, 0.5, 1.2).omega == 0.0 and m.check(-0.1, 0.0, 1.2).v == 0.0
     half = np.full(160, np.nan)

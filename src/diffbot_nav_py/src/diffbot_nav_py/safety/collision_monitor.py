@@ -20,8 +20,9 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 - **blind scans**: a scan with more than ``max_nan_fraction`` of NaN beams (no valid reading,
   REP 117) does not count as data; after ``source_timeout`` without a trusted scan the monitor
   stops the robot (``no_data``), as it does when the scan is silent — except that while blind
-  scans keep coming, turning on the spot and backing away pass (a robot nose to nose with an
-  obstacle that fills the view must be able to turn away).
+  scans keep coming, turning on the spot and backing away pass, and a forward arc is reduced to
+  its turn on the spot (a robot nose to nose with an obstacle that fills the view must be able
+  to turn away).
 - **near memory**: a depth camera sees nothing closer than its minimum range (the Kinect's
   0.45 m), so an obstacle the robot approaches vanishes from the scan (NaN) just before contact.
   Points seen within ``near_memory_range`` of the base are kept in the odometry frame while the
@@ -187,7 +188,10 @@ class CollisionMonitor:
         # the remembered points, now in the base and laser frames
         dx, dy = self.memory[:, 0] - ox, self.memory[:, 1] - oy
         mem_base = np.column_stack([c * dx + s * dy, -s * dx + c * dy, self.memory[:, 2]])
-        mem_laser = (np.column_stack([mem_base, np.ones(len(mem_base))]) @ np.linalg.inv(laser_to_base).T)[:, :3]
+        # base -> laser: the rigid inverse (R^T, -R^T t); np.linalg.inv of a 4x4 was a tenth of
+        # this node's CPU (py-spy, simulator)
+        rot, trans = laser_to_base[:3, :3], laser_to_base[:3, 3]
+        mem_laser = (mem_base - trans) @ rot
         beam = np.rint((np.arctan2(mem_laser[:, 1], mem_laser[:, 0]) - angle_min) / angle_increment)
         in_view = (beam >= 0) & (beam < ranges.size)
         # seen (again, or through) when most beams within MEMORY_BEARING_TOLERANCE read at or
@@ -246,12 +250,13 @@ class CollisionMonitor:
         if not (np.isfinite(v) and np.isfinite(omega)):
             return Verdict(STOP, 0.0, 0.0, 0.0)
         if self.points_time is None or now - self.points_time > cfg.source_timeout:
-            if (self.blind_time is not None and now - self.blind_time <= cfg.source_timeout
-                    and v <= 0.0):
+            if self.blind_time is not None and now - self.blind_time <= cfg.source_timeout:
                 # the scan arrives but sees nothing (e.g. an obstacle inside the Kinect's dead zone
                 # fills the view): no forward motion; turning on the spot or backing away is no
-                # less safe than this forward-looking sensor ever made it, and lets the robot out
-                return Verdict(NO_DATA, 1.0, v, omega)
+                # less safe than this forward-looking sensor ever made it, and lets the robot out.
+                # A forward arc keeps its turn (the planner's way round, which a local planner
+                # facing a standing robot keeps asking for), without the forward part.
+                return Verdict(NO_DATA, 1.0 if v <= 0.0 else 0.0, min(v, 0.0), omega)
             return Verdict(NO_DATA, 0.0, 0.0, 0.0)
         if self.points.shape[0] == 0:
             return Verdict(FREE, 1.0, v, omega)
