@@ -15,6 +15,7 @@ world + robot body -> base_controller's odometry -> Kinect + depthimage_to_laser
   /tf_static              the URDF's fixed joints       (robot_state_publisher, latched)
   /base_pose_ground_truth nav_msgs/Odometry             sim_world's ground truth, frame map (the world)
   /scan                   sensor_msgs/LaserScan         camera_depth_frame (Kinect) or laser (lidar)
+  /sim/obstacles          visualization_msgs/MarkerArray sim_world's obstacle set (latched), at each change
 
 The robot starts at the world's origin, so a SLAM map frame coincides with the world. Bag time
 starts at START seconds. docs/testing.md describes each bag and the suites that replay it.
@@ -31,11 +32,14 @@ from geometry_msgs.msg import TransformStamped, Vector3, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import diagonal_covariance, yaw_to_quaternion
 from diffbot_nav_py.depth_to_scan import DepthToScanConfig
-from diffbot_nav_py.sim.recording import Scenario, Teleport, fixed_joints, record
+from diffbot_nav_py.ros.sim_markers import obstacles_to_array
+from diffbot_nav_py.sim.recording import ObstacleChange, Scenario, Teleport, fixed_joints, record
 from diffbot_nav_py.sim.robot import RobotConfig
+from diffbot_nav_py.sim.world import Obstacle
 from diffbot_nav_py.teleop import OperatorConfig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -96,6 +100,19 @@ SCENARIOS = {
         waypoints=[[3.0, -0.5], [6.5, -0.5], [7.0, 1.0], [7.0, 3.0], [4.0, 3.0]],
         robot=RobotConfig(slip=True, slip_mean=0.1, slip_std=0.1, slip_time=1.0),
         operator=OperatorConfig(waypoints=[[0.0, 0.0]], max_turn=1.0), seed=41),
+    # costmaps: in the test room (not in its map) a person (0.4 m cylinder) and a box stand
+    # 1.1-1.4 m ahead of the Kinect; the robot stands still while the person is there (0-6 s)
+    # and after the person has walked away (6-10 s: the floor it stood on is seen free again),
+    # then drives 0.4 m towards the box and stands (lead-out 4 s). /sim/obstacles has the truth.
+    "costmap_test_room_kinect": Scenario(
+        "costmap_test_room_kinect", world("test_room"), URDF, sensor="kinect", scan_rate=5.0,
+        depth_to_scan=kinect_scan_config(), lead_in=10.0, lead_out=4.0, waypoints=[[0.55, 0.0]],
+        obstacles=[ObstacleChange(0.0, Obstacle("person/0", "cylinder", 1.4, -0.4, size_x=0.4,
+                                                height=1.7)),
+                   ObstacleChange(0.0, Obstacle("box/1", "box", 1.35, 0.4, yaw=0.3, size_x=0.3,
+                                                size_y=0.5, height=0.6)),
+                   ObstacleChange(6.0, remove="person/0")],
+        operator=OPERATOR, seed=71),
 }
 
 
@@ -133,6 +150,9 @@ def write_bag(scenario, path):
     counts = {}
     latched = {"topic": "/tf_static", "type": TFMessage._type, "md5sum": TFMessage._md5sum,
                "message_definition": TFMessage._full_text, "latching": "1"}
+    latched_obstacles = {"topic": "/sim/obstacles", "type": MarkerArray._type,
+                         "md5sum": MarkerArray._md5sum,
+                         "message_definition": MarkerArray._full_text, "latching": "1"}
     with rosbag.Bag(path, "w", compression=rosbag.Compression.BZ2) as bag:
         t0 = stamp_of(0.0)
         bag.write("/tf_static", static_transforms(t0), t0, connection_header=latched)
@@ -158,6 +178,9 @@ def write_bag(scenario, path):
                 t.transform.translation.x, t.transform.translation.y = d["x"], d["y"]
                 t.transform.rotation = odom.pose.pose.orientation
                 bag.write("/tf", TFMessage([t]), stamp)
+            elif event.topic == "obstacles":
+                bag.write("/sim/obstacles", obstacles_to_array(d, "map", stamp), stamp,
+                          connection_header=latched_obstacles)
             elif event.topic == "ground_truth":
                 bag.write("/base_pose_ground_truth", odometry_msg(stamp, "map", "base_link", d), stamp)
             elif event.topic == "scan":
