@@ -1,0 +1,481 @@
+#!/usr/bin/python3
+"""rostest client: move_base's costmaps on a bag recorded from the simulator, against the truth.
+
+The test plays the bag itself (rosbag Python API, ``/clock`` from the bag's times), paced: at
+most ``~rate`` × real time, and it waits (wall time, up to ``~catch_up_timeout``) whenever the
+local costmap's last publication lags the bag by more than a second, so a loaded machine slows
+the replay down instead of dropping scans. Replayed: ``/tf_static``, ``/tf`` (odom -> base_link),
+``/odom``, ``/scan`` and, as a perfect localisation in place of amcl, ``map -> odom`` =
+ground truth ∘ odometry⁻¹ at each ground-truth stamp. The world's obstacles come from the bag's
+``/sim/obstacles`` (what sim_world had placed; none is in the static map).
+
+Snapshots (``~snapshots``: name, bag time from the start [s]): the first local and global
+costmap published at or after that time. Ground truth at a snapshot, from the simulator's
+geometry alone (not from the scans): each obstacle's footprint rasterised at 1 cm, and the part
+of its outline the Kinect could see: rays from the true sensor pose of every scan so far, over
+the scan's field of view, up to ``obstacle_range``, cast against the obstacles (rasterised).
+
+Asserted (the thresholds are parameters):
+
+- lethal cells (100) near the obstacles: precision (share within 1 cell of a true footprint)
+  and recall (share of the seen outline with a lethal cell within 1 cell), in the local costmap
+  (odom frame: the truth is moved there by map -> odom) and in the global costmap (lethal cells
+  next to the static map's walls left out: they are the static layer's);
+- a removed obstacle (the person walked away) leaves no lethal cell within 1 cell of where it
+  stood, once the scans have seen the floor there (ray-trace clearing); it was lethal before;
+- inflation: every known cell equals upstream's value for its distance to the nearest lethal
+  cell of the same grid: 254 at 0, 253 up to the inscribed radius, else
+  floor(252·exp(-cost_scaling_factor·(d - inscribed_radius))) within ceil(inflation_radius /
+  resolution) cells, else 0; translated to OccupancyGrid values as Costmap2DPublisher does
+  (0 -> 0, 1..252 -> 1 + 97·(c - 1) / 251, 253 -> 99, 254 -> 100, 255 -> -1);
+- inflation against the truth: cells within the inflation radius of the seen outlines (and far
+  from walls) hold the value for their true distance, within one cell of distance either way.
+"""
+import math
+import threading
+import time
+import unittest
+
+import numpy as np
+import rosbag
+import rospy
+import rostest
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rosgraph_msgs.msg import Clock
+from scipy import ndimage
+from sensor_msgs.msg import LaserScan
+from tf2_msgs.msg import TFMessage
+
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_nav_py import grid
+from diffbot_nav_py.conversions import msg_to_occupancy_map, transform_to_matrix
+from diffbot_nav_py.evaluation import map_precision_recall
+from diffbot_nav_py.grid import GridInfo
+from diffbot_nav_py.mapio import load_map
+from diffbot_nav_py.ros.sim_markers import array_to_obstacles
+
+FINE = 0.01                      # resolution of the ground-truth rasters [m]
+LOCAL, GLOBAL = "local_costmap", "global_costmap"
+
+
+# -- poses (x, y, yaw) ----------------------------------------------------------------------------
+def compose(a, b):
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def inverse(a):
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (-(c * a[0] + s * a[1]), s * a[0] - c * a[1], -a[2])
+
+
+def pose_of(p):
+    return (p.position.x, p.position.y, quaternion_to_yaw(p.orientation))
+
+
+# -- upstream's cost function and value translation, written out from costmap_2d ----------------
+def upstream_cost(d, inscribed, factor, radius, resolution):
+    """InflationLayer::computeCost for distances d [m] (array), 0 beyond the cell radius."""
+    d = np.asarray(d, dtype=float)
+    cell_radius = max(0.0, math.ceil(radius / resolution)) * resolution   # cellDistance()
+    cost = np.floor(252.0 * np.exp(-factor * (d - inscribed)))
+    cost = np.where(d <= inscribed, 253, cost)
+    cost = np.where(d <= 0.0, 254, cost)
+    cost = np.where(d > cell_radius + 1e-9, 0, cost)
+    return cost.astype(np.int64)
+
+
+def translate(cost):
+    """Costmap2DPublisher's cost_translation_table_."""
+    cost = np.asarray(cost, dtype=np.int64)
+    out = 1 + (97 * (cost - 1)) // 251
+    out = np.where(cost == 0, 0, out)
+    out = np.where(cost == 253, 99, out)
+    out = np.where(cost == 254, 100, out)
+    return np.where(cost == 255, -1, out)
+
+
+def inscribed_radius(footprint):
+    """Smallest distance from the robot's centre to the footprint's edges (costmap_2d)."""
+    fp = np.asarray(footprint, dtype=float)
+    best = math.inf
+    for a, b in zip(fp, np.roll(fp, -1, axis=0)):
+        ab = b - a
+        t = np.clip(-a.dot(ab) / max(ab.dot(ab), 1e-12), 0.0, 1.0)
+        best = min(best, float(np.hypot(*(a + t * ab))))
+    return best
+
+
+# -- ground truth -----------------------------------------------------------------------------------
+def obstacle_raster(obstacles, info):
+    """Bool grid (fine) of the cells whose centres lie inside any obstacle."""
+    cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
+    xx, yy = np.meshgrid(cx, cy)
+    out = np.zeros(info.shape, dtype=bool)
+    for o in obstacles:
+        out |= o.contains(xx, yy)
+    return out
+
+
+def seen_outline(occupied, info, sensors, max_range, range_min):
+    """Fine cells of ``occupied`` that rays from the sensor poses [(x, y, yaw, angles)] reach first
+    within [range_min, max_range)."""
+    seen = np.zeros(info.shape, dtype=bool)
+    for x, y, yaw, angles in sensors:
+        a = yaw + angles
+        r = grid.raycast(occupied, info, x, y, a, max_range)
+        hit = (r < max_range) & (r >= range_min)
+        # the ray enters the hit cell at r: step 1/10 of a cell into it
+        px = x + (r[hit] + 0.1 * info.resolution) * np.cos(a[hit])
+        py = y + (r[hit] + 0.1 * info.resolution) * np.sin(a[hit])
+        c, row = info.world_to_cell(px, py)
+        ok = info.in_bounds(c, row)
+        seen[row[ok], c[ok]] = True
+    return seen & occupied
+
+
+def cells_world(info, frame_in_world):
+    """World (x, y) of every cell centre of a grid whose frame sits at ``frame_in_world``."""
+    cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
+    xx, yy = np.meshgrid(cx, cy)
+    c, s = math.cos(frame_in_world[2]), math.sin(frame_in_world[2])
+    return frame_in_world[0] + c * xx - s * yy, frame_in_world[1] + s * xx + c * yy
+
+
+def lookup(dist, info, x, y, outside=np.inf):
+    c, r = info.world_to_cell(x, y)
+    ok = info.in_bounds(c, r)
+    out = np.full(np.shape(x), outside, dtype=float)
+    out[ok] = dist[r[ok], c[ok]]
+    return out
+
+
+class Replay:
+    """Plays the bag paced on the costmaps and keeps the snapshots."""
+
+    def __init__(self):
+        self.bag_path = rospy.get_param("~bag")
+        self.rate = float(rospy.get_param("~rate", 1.0))
+        self.catch_up_timeout = float(rospy.get_param("~catch_up_timeout", 30.0))
+        self.snapshot_times = dict(rospy.get_param("~snapshots"))
+        self.lock = threading.Lock()
+        self.last_stamp = {LOCAL: None, GLOBAL: None}
+        self.snapshots = {}          # (name, costmap) -> OccupancyGrid
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
+        self.tf_static_pub = rospy.Publisher("/tf_static", TFMessage, queue_size=10, latch=True)
+        self.scan_pub = rospy.Publisher("scan", LaserScan, queue_size=20)
+        self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=20)
+        for name in (LOCAL, GLOBAL):
+            rospy.Subscriber(f"move_base/{name}/costmap", OccupancyGrid, self.on_costmap,
+                             callback_args=name, queue_size=5)
+        # the truth the asserts need, gathered while playing
+        self.static = []             # TransformStamped of /tf_static
+        self.map_to_odom = []        # (t, pose)
+        self.truth = []              # (t, pose of base_link in the world)
+        self.scans = []              # (t, LaserScan)
+        self.obstacle_sets = []      # (t, [Obstacle])
+        self.start = None
+        self.played = 0
+
+    def on_costmap(self, msg, name):
+        t = msg.header.stamp.to_sec()
+        with self.lock:
+            self.last_stamp[name] = t
+            for snap, rel in self.snapshot_times.items():
+                if (snap, name) not in self.snapshots and t >= self.start + rel - 1e-6:
+                    self.snapshots[(snap, name)] = msg
+
+    def wait(self, condition, timeout, what):
+        deadline = time.time() + timeout
+        while not condition():
+            if rospy.is_shutdown() or time.time() > deadline:
+                rospy.logwarn("check_costmap_bag: gave up waiting (%.0f s) for %s", timeout, what)
+                return False
+            time.sleep(0.02)
+        return True
+
+    def publish_clock(self, t):
+        self.clock_pub.publish(Clock(clock=rospy.Time.from_sec(t)))
+
+    def play(self):
+        with rosbag.Bag(self.bag_path) as bag:
+            messages = [(topic, msg, t.to_sec()) for topic, msg, t in bag.read_messages()]
+        self.start = messages[0][2]
+        # move_base up: the costmaps subscribe the scan (one connection per node), the clock
+        self.wait(lambda: self.scan_pub.get_num_connections() >= 1
+                  and self.clock_pub.get_num_connections() >= 1, 60.0, "move_base's subscriptions")
+        self.publish_clock(self.start)
+        wall0, sim_t, last_odom = time.time(), self.start, None
+        last_gate = self.start
+        for topic, msg, t in messages:
+            # the clock up to this message, in 20 ms steps, at most `rate` x real time
+            while sim_t < t - 1e-9 and not rospy.is_shutdown():
+                sim_t = min(t, sim_t + 0.02)
+                delay = wall0 + (sim_t - self.start) / self.rate - time.time()
+                if delay > 0:
+                    time.sleep(delay)
+                self.publish_clock(sim_t)
+                if sim_t - last_gate >= 0.5:
+                    last_gate = sim_t
+                    if not self.gate(sim_t):
+                        wall0 = time.time() - (sim_t - self.start) / self.rate
+            if topic == "/tf_static":
+                self.static.extend(msg.transforms)
+                self.tf_static_pub.publish(msg)
+            elif topic == "/tf":
+                self.tf_pub.publish(msg)
+            elif topic == "/odom":
+                last_odom = msg
+                self.odom_pub.publish(msg)
+            elif topic == "/scan":
+                self.scans.append((t, msg))
+                self.scan_pub.publish(msg)
+            elif topic == "/sim/obstacles":
+                self.obstacle_sets.append((t, array_to_obstacles(msg)))
+            elif topic == "/base_pose_ground_truth":
+                truth = pose_of(msg.pose.pose)
+                self.truth.append((t, truth))
+                if last_odom is not None:
+                    # perfect localisation: map -> odom so that map -> base_link is the truth
+                    m2o = compose(truth, inverse(pose_of(last_odom.pose.pose)))
+                    self.map_to_odom.append((t, m2o))
+                    tf = TransformStamped()
+                    tf.header.stamp = msg.header.stamp
+                    tf.header.frame_id, tf.child_frame_id = "map", "odom"
+                    tf.transform.translation.x, tf.transform.translation.y = m2o[0], m2o[1]
+                    tf.transform.rotation = yaw_to_quaternion(m2o[2])
+                    self.tf_pub.publish(TFMessage([tf]))
+            self.played += 1
+        # the last snapshots: keep the clock going a little (no new data) until they are in
+        end = sim_t
+        while not self.all_snapshots() and sim_t < end + 3.0 and not rospy.is_shutdown():
+            sim_t += 0.02
+            time.sleep(0.02 / self.rate)
+            self.publish_clock(sim_t)
+        self.wait(self.all_snapshots, 10.0, "the last snapshots")
+
+    def all_snapshots(self):
+        with self.lock:
+            return len(self.snapshots) == 2 * len(self.snapshot_times)
+
+    def gate(self, sim_t):
+        """Hold the bag while the local costmap lags more than 1 s or a due snapshot is missing."""
+        def caught_up():
+            with self.lock:
+                last = self.last_stamp[LOCAL]
+                due = [s for s, rel in self.snapshot_times.items() if sim_t >= self.start + rel + 1.5
+                       and not all((s, n) in self.snapshots for n in (LOCAL, GLOBAL))]
+            return last is not None and last >= sim_t - 1.0 and not due
+        if caught_up():
+            return True
+        # the clock is held: a lagging costmap timer fires late, stamped with the held time
+        deadline = time.time() + self.catch_up_timeout
+        while not caught_up() and time.time() < deadline and not rospy.is_shutdown():
+            time.sleep(0.05)
+        if not caught_up():
+            rospy.logwarn("check_costmap_bag: the costmaps lag the bag at %.1f s", sim_t - self.start)
+        return False
+
+
+class CostmapBagTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("check_costmap_bag")
+        cls.replay = Replay()
+        wall = time.time()
+        cls.replay.play()
+        rospy.loginfo("check_costmap_bag: played %d messages in %.1f s of wall time; snapshots %s",
+                      cls.replay.played, time.time() - wall, sorted(cls.replay.snapshots))
+        cls.world = load_map(rospy.get_param("~world"))
+        ns = "/move_base/local_costmap/"
+        cls.obstacle_range = float(rospy.get_param(ns + "obstacle_range"))
+        cls.inflation_radius = float(rospy.get_param(ns + "inflation_radius"))
+        cls.cost_scaling_factor = float(rospy.get_param(ns + "cost_scaling_factor"))
+        # costmap_2d pads the footprint by footprint_padding (default 0.01 m) along x and y
+        padding = float(rospy.get_param(ns + "footprint_padding", 0.01))
+        footprint = np.asarray(rospy.get_param(ns + "footprint"), dtype=float)
+        cls.inscribed = inscribed_radius(footprint + padding * np.sign(footprint))
+        cls.min_precision = rospy.get_param("~min_precision", 0.9)
+        cls.min_recall = rospy.get_param("~min_recall", 0.9)
+        cls.min_inflation_match = rospy.get_param("~min_inflation_match", 0.95)
+        cls.figures = {}
+        cls.truth_cache = {}
+        dump = rospy.get_param("~dump", "")
+        if dump:   # the snapshots, for a look offline
+            np.savez_compressed(dump, **{f"{s}_{n}": msg_to_occupancy_map(m).data
+                                         for (s, n), m in cls.replay.snapshots.items()},
+                                **{f"{s}_{n}_info": np.array([m.info.resolution, m.info.width, m.info.height,
+                                                                m.info.origin.position.x,
+                                                                m.info.origin.position.y])
+                                   for (s, n), m in cls.replay.snapshots.items()})
+        # the sensor in base_link (the URDF's fixed joints, from the bag's /tf_static)
+        cls.mount = cls.sensor_mount(cls.replay.static, "base_link", cls.replay.scans[0][1].header.frame_id)
+
+    @classmethod
+    def tearDownClass(cls):
+        for key in sorted(cls.figures):
+            rospy.loginfo("check_costmap_bag: %s: %s", key, cls.figures[key])
+
+    @staticmethod
+    def sensor_mount(transforms, base, frame):
+        parent = {t.child_frame_id.lstrip("/"): t for t in transforms}
+        m = np.eye(4)
+        while frame != base:
+            t = parent[frame]
+            m = transform_to_matrix(t.transform) @ m
+            frame = t.header.frame_id.lstrip("/")
+        return m
+
+    # -- truth at a snapshot -------------------------------------------------------------------
+    def obstacles_at(self, t):
+        current = []
+        for ts, obstacles in self.replay.obstacle_sets:
+            if ts <= t + 1e-6:
+                current = obstacles
+        return current
+
+    def pose_at(self, series, t):
+        times = np.array([ts for ts, _ in series])
+        return series[int(np.clip(np.searchsorted(times, t + 1e-6) - 1, 0, len(series) - 1))][1]
+
+    def truth_at(self, snap):
+        if snap not in self.truth_cache:
+            self.truth_cache[snap] = self._truth_at(snap)
+        return self.truth_cache[snap]
+
+    def _truth_at(self, snap):
+        """Fine rasters: obstacles present at the snapshot, their outlines seen by the scans since
+        they were placed, and the removed obstacles' footprints."""
+        t = self.replay.start + self.replay.snapshot_times[snap]
+        present = self.obstacles_at(t)
+        ever = {o.id: o for _, obs in self.replay.obstacle_sets for o in obs}
+        removed = [o for oid, o in ever.items() if oid not in {p.id for p in present}]
+        w = self.world.info     # the whole world at 1 cm (the rays start from the sensor)
+        info = GridInfo(FINE, int(round(w.width * w.resolution / FINE)),
+                        int(round(w.height * w.resolution / FINE)), w.origin_x, w.origin_y)
+        occupied = obstacle_raster(present, info)
+        sensors = []
+        for ts, scan in self.replay.scans:
+            if ts > t:
+                break
+            base = self.pose_at(self.replay.truth, ts)
+            c, s = math.cos(base[2]), math.sin(base[2])
+            x = base[0] + c * self.mount[0, 3] - s * self.mount[1, 3]
+            y = base[1] + s * self.mount[0, 3] + c * self.mount[1, 3]
+            yaw = base[2] + math.atan2(self.mount[1, 0], self.mount[0, 0])
+            n = len(scan.ranges)
+            angles = np.linspace(scan.angle_min, scan.angle_min + (n - 1) * scan.angle_increment, 4 * n)
+            sensors.append((x, y, yaw, angles))
+        seen = seen_outline(occupied, info, sensors, self.obstacle_range, scan.range_min)
+        return info, occupied, seen, obstacle_raster(removed, info), removed, t
+
+    def costmap(self, snap, name):
+        msg = self.replay.snapshots.get((snap, name))
+        self.assertIsNotNone(msg, f"no {name} published after snapshot '{snap}'")
+        grid_map = msg_to_occupancy_map(msg)
+        if name == LOCAL:
+            frame_in_world = self.pose_at(self.replay.map_to_odom, msg.header.stamp.to_sec())
+        else:
+            frame_in_world = (0.0, 0.0, 0.0)
+        return grid_map, frame_in_world
+
+    def wall_distance(self, info, frame_in_world):
+        """Distance [m] from each cell of a costmap to the static map's walls."""
+        walls = grid.distance_field(self.world.occupied, self.world.info.resolution)
+        x, y = cells_world(info, frame_in_world)
+        return lookup(walls, self.world.info, x, y)
+
+    # -- the checks ------------------------------------------------------------------------------
+    def check_lethal(self, snap, name):
+        fine, occupied, seen, removed_raster, removed, t = self.truth_at(snap)
+        cm, frame = self.costmap(snap, name)
+        lethal = cm.data == 100
+        near_wall = self.wall_distance(cm.info, frame) <= 2.5 * cm.info.resolution
+        lethal &= ~near_wall
+        self.assertGreater(seen.sum(), 20, f"{snap}: the Kinect saw no obstacle (truth)")
+        p = map_precision_recall(lethal, cm.info, occupied, fine, 1.0, map_in_truth=frame)
+        r = map_precision_recall(lethal, cm.info, seen, fine, 1.0, map_in_truth=frame)
+        self.figures[f"{snap} {name} lethal"] = (f"precision {p.precision:.3f} of {p.map_cells} lethal "
+                                                 f"cells, recall {r.recall:.3f} of {r.truth_cells} "
+                                                 f"seen outline cells (1 cm)")
+        self.assertGreaterEqual(p.precision, self.min_precision, self.figures[f"{snap} {name} lethal"])
+        self.assertGreaterEqual(r.recall, self.min_recall, self.figures[f"{snap} {name} lethal"])
+        return cm, frame, fine, seen, removed_raster, removed
+
+    def check_removed(self, snap, name, expect_lethal_before):
+        cm, frame, fine, _seen, removed_raster, removed = self.check_lethal(snap, name)
+        if not removed:
+            return
+        # lethal cells within 1 cell of where the removed obstacles stood
+        x, y = cells_world(cm.info, frame)
+        to_removed = lookup(grid.distance_field(removed_raster, FINE), fine, x, y)
+        stale = int(((cm.data == 100) & (to_removed <= cm.info.resolution)).sum())
+        self.figures[f"{snap} {name} removed"] = f"{stale} lethal cells where {[o.id for o in removed]} stood"
+        self.assertEqual(stale, 0, self.figures[f"{snap} {name} removed"])
+        before, _ = self.costmap(expect_lethal_before, name)
+        bx, by = cells_world(before.info, self.costmap(expect_lethal_before, name)[1])
+        was = int(((before.data == 100) & (lookup(grid.distance_field(removed_raster, FINE), fine, bx, by)
+                                           <= before.info.resolution)).sum())
+        self.assertGreater(was, 5, f"{snap}: the removed obstacle was never lethal in the {name}")
+
+    def check_inflation(self, snap, name):
+        cm, frame = self.costmap(snap, name)
+        res = cm.info.resolution
+        args = (self.inscribed, self.cost_scaling_factor, self.inflation_radius, res)
+        # 1. every known cell against the lethal cells of the same grid
+        lethal = cm.data == 100
+        d = ndimage.distance_transform_edt(~lethal) * res
+        expected = translate(upstream_cost(d, *args))
+        known = cm.data != -1
+        same = float((cm.data[known] == expected[known]).mean())
+        # 2. around the obstacles against the true distance to their seen outlines, +- 1 cell
+        fine, _occupied, seen, _rr, _removed, _t = self.truth_at(snap)
+        x, y = cells_world(cm.info, frame)
+        d_true = lookup(grid.distance_field(seen, FINE), fine, x, y)
+        walls = self.wall_distance(cm.info, frame)
+        region = (d_true > res) & (d_true <= self.inflation_radius) & \
+                 (walls > self.inflation_radius + 2 * res + d_true) & known
+        hi = translate(upstream_cost(np.maximum(d_true[region] - res, 0.0), *args))
+        lo = translate(upstream_cost(d_true[region] + res, *args))
+        v = cm.data[region].astype(np.int64)
+        within = float(((v >= lo) & (v <= hi)).mean()) if region.any() else 0.0
+        self.figures[f"{snap} {name} inflation"] = (
+            f"{same:.4f} of {int(known.sum())} known cells equal upstream's value for their distance to "
+            f"the grid's lethal cells; {within:.3f} of {int(region.sum())} cells near the obstacles "
+            f"within 1 cell of the value for the true distance")
+        self.assertGreaterEqual(same, 0.999, self.figures[f"{snap} {name} inflation"])
+        self.assertGreater(region.sum(), 100)
+        self.assertGreaterEqual(within, self.min_inflation_match, self.figures[f"{snap} {name} inflation"])
+
+    # -- tests -------------------------------------------------------------------------------------
+    def test_1_obstacles_lethal_where_seen(self):
+        for name in (LOCAL, GLOBAL):
+            self.check_lethal("obstacles", name)
+
+    def test_2_removed_obstacle_cleared(self):
+        for name in (LOCAL, GLOBAL):
+            self.check_removed("removed", name, "obstacles")
+
+    def test_3_after_driving(self):
+        for name in (LOCAL, GLOBAL):
+            self.check_removed("driven", name, "obstacles")
+        local, _ = self.costmap("driven", LOCAL)
+        first, _ = self.costmap("obstacles", LOCAL)
+        self.assertNotEqual(local.info.origin_x, first.info.origin_x, "the rolling window did not move")
+
+    def test_4_inflation(self):
+        for snap in ("obstacles", "removed", "driven"):
+            for name in (LOCAL, GLOBAL):
+                self.check_inflation(snap, name)
+
+    def test_5_static_walls_in_global(self):
+        cm, frame = self.costmap("obstacles", GLOBAL)
+        walls = self.world.occupied
+        self.assertEqual(cm.info.shape, self.world.info.shape)
+        self.assertTrue((cm.data[walls] == 100).all(), "the static map's walls are not lethal")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("diffbot_tests", "check_costmap_bag", CostmapBagTest)
