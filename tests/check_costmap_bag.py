@@ -291,6 +291,7 @@ class CostmapBagTest(unittest.TestCase):
         cls.world = load_map(rospy.get_param("~world"))
         ns = "/move_base/local_costmap/"
         cls.obstacle_range = float(rospy.get_param(ns + "obstacle_range"))
+        cls.raytrace_range = float(rospy.get_param(ns + "raytrace_range"))
         cls.inflation_radius = float(rospy.get_param(ns + "inflation_radius"))
         cls.cost_scaling_factor = float(rospy.get_param(ns + "cost_scaling_factor"))
         # costmap_2d pads the footprint by footprint_padding (default 0.01 m) along x and y
@@ -312,6 +313,7 @@ class CostmapBagTest(unittest.TestCase):
                                    for (s, n), m in cls.replay.snapshots.items()})
         # the sensor in base_link (the URDF's fixed joints, from the bag's /tf_static)
         cls.mount = cls.sensor_mount(cls.replay.static, "base_link", cls.replay.scans[0][1].header.frame_id)
+        cls.cast_truth_rays()
 
     @classmethod
     def tearDownClass(cls):
@@ -329,14 +331,16 @@ class CostmapBagTest(unittest.TestCase):
         return m
 
     # -- truth at a snapshot -------------------------------------------------------------------
-    def obstacles_at(self, t):
+    @classmethod
+    def obstacles_at(cls, t):
         current = []
-        for ts, obstacles in self.replay.obstacle_sets:
+        for ts, obstacles in cls.replay.obstacle_sets:
             if ts <= t + 1e-6:
                 current = obstacles
         return current
 
-    def pose_at(self, series, t):
+    @staticmethod
+    def pose_at(series, t):
         times = np.array([ts for ts, _ in series])
         return series[int(np.clip(np.searchsorted(times, t + 1e-6) - 1, 0, len(series) - 1))][1]
 
@@ -345,31 +349,88 @@ class CostmapBagTest(unittest.TestCase):
             self.truth_cache[snap] = self._truth_at(snap)
         return self.truth_cache[snap]
 
-    def _truth_at(self, snap):
-        """Fine rasters: obstacles present at the snapshot, their outlines seen by the scans since
-        they were placed, and the removed obstacles' footprints."""
-        t = self.replay.start + self.replay.snapshot_times[snap]
-        present = self.obstacles_at(t)
-        ever = {o.id: o for _, obs in self.replay.obstacle_sets for o in obs}
-        removed = [o for oid, o in ever.items() if oid not in {p.id for p in present}]
-        w = self.world.info     # the whole world at 1 cm (the rays start from the sensor)
-        info = GridInfo(FINE, int(round(w.width * w.resolution / FINE)),
-                        int(round(w.height * w.resolution / FINE)), w.origin_x, w.origin_y)
-        occupied = obstacle_raster(present, info)
-        sensors = []
-        for ts, scan in self.replay.scans:
-            if ts > t:
-                break
-            base = self.pose_at(self.replay.truth, ts)
+    @classmethod
+    def cast_truth_rays(cls):
+        """One ray per beam of every scan, from the true sensor pose, against the walls and the
+        obstacles standing at that moment (1 cm rasters): per scan the time, the sensor position,
+        the ray ends (the hit, or raytrace_range) and the id of the obstacle hit ('' for none or
+        a wall) where the hit is within [range_min, obstacle_range)."""
+        w = cls.world.info      # the whole world at 1 cm (the rays start from the sensor)
+        k = int(round(w.resolution / FINE))
+        info = GridInfo(FINE, w.width * k, w.height * k, w.origin_x, w.origin_y)
+        walls = np.kron(cls.world.occupied, np.ones((k, k), dtype=bool))
+        ever = {o.id: o for _, obs in cls.replay.obstacle_sets for o in obs}
+        ids = sorted(ever)
+        labels = np.zeros(info.shape, dtype=np.int16)      # 1 + index into ids
+        for i, oid in enumerate(ids):
+            labels[obstacle_raster([ever[oid]], info)] = i + 1
+        cls.fine_info, cls.ever = info, ever
+        rays = []
+        for ts, scan in cls.replay.scans:
+            standing = {o.id for o in cls.obstacles_at(ts)}
+            blocked = walls | np.isin(labels, [ids.index(o) + 1 for o in standing])
+            base = cls.pose_at(cls.replay.truth, ts)
             c, s = math.cos(base[2]), math.sin(base[2])
-            x = base[0] + c * self.mount[0, 3] - s * self.mount[1, 3]
-            y = base[1] + s * self.mount[0, 3] + c * self.mount[1, 3]
-            yaw = base[2] + math.atan2(self.mount[1, 0], self.mount[0, 0])
+            x = base[0] + c * cls.mount[0, 3] - s * cls.mount[1, 3]
+            y = base[1] + s * cls.mount[0, 3] + c * cls.mount[1, 3]
+            yaw = base[2] + math.atan2(cls.mount[1, 0], cls.mount[0, 0])
             n = len(scan.ranges)
-            angles = np.linspace(scan.angle_min, scan.angle_min + (n - 1) * scan.angle_increment, 4 * n)
-            sensors.append((x, y, yaw, angles))
-        seen = seen_outline(occupied, info, sensors, self.obstacle_range, scan.range_min)
-        return info, occupied, seen, obstacle_raster(removed, info), removed, t
+            # the beams for the free floor; 4 rays per beam for what of the obstacles is visible
+            # (a beam's hit lies anywhere in its pixel column's width)
+            a = yaw + scan.angle_min + scan.angle_increment * np.arange(n)
+            dense = yaw + scan.angle_min + scan.angle_increment * (np.arange(4 * n) / 4.0 - 0.375)
+            r = grid.raycast(blocked, info, x, y, np.concatenate([a, dense]), cls.raytrace_range)
+            # the cell a ray hits: 1/10 of a cell past where it enters
+            aa = np.concatenate([a, dense])
+            hx, hy = x + (r + 0.1 * FINE) * np.cos(aa), y + (r + 0.1 * FINE) * np.sin(aa)
+            hc, hr = info.world_to_cell(hx, hy)
+            ok = info.in_bounds(hc, hr) & (r < cls.raytrace_range)
+            label = np.zeros(r.size, dtype=np.int16)
+            label[ok] = labels[hr[ok], hc[ok]] * ~walls[hr[ok], hc[ok]]
+            marked = (label > 0) & (r >= scan.range_min) & (r < cls.obstacle_range)
+            hit_id = np.array([ids[v - 1] if m else "" for v, m in zip(label, marked)], dtype=object)
+            rb = r[:n]
+            rays.append((ts, x, y, x + rb * np.cos(a), y + rb * np.sin(a), hx[n:], hy[n:], hit_id[n:],
+                         rb >= scan.range_min))
+        cls.rays = rays
+
+    def _truth_at(self, snap):
+        """At a snapshot: the fine grid, the footprints of the obstacles standing, the outline
+        cells of those the Kinect saw, the removed obstacles' footprints and the list of them, and
+        the free segments the rays crossed so far ((x0, y0, x1, y1) arrays, world frame)."""
+        t = self.replay.start + self.replay.snapshot_times[snap]
+        info = self.fine_info
+        present = self.obstacles_at(t)
+        present_ids = {o.id for o in present}
+        removed = [o for oid, o in self.ever.items() if oid not in present_ids]
+        seen = np.zeros(info.shape, dtype=bool)
+        free = []
+        for ts, x, y, ex, ey, hx, hy, hit_id, valid in self.rays:
+            if ts > t + 1e-6:
+                break
+            mine = np.isin(hit_id, list(present_ids))
+            c, r = info.world_to_cell(hx[mine], hy[mine])
+            ok = info.in_bounds(c, r)
+            seen[r[ok], c[ok]] = True
+            free.append((np.full(valid.sum(), x), np.full(valid.sum(), y), ex[valid], ey[valid]))
+        free = tuple(np.concatenate(parts) for parts in zip(*free))
+        occupied = obstacle_raster(present, info)
+        return info, occupied, seen & occupied, obstacle_raster(removed, info), removed, free
+
+    def free_cells(self, cm_info, frame_in_world, free, footprints):
+        """Bool grid of the costmap's cells the truth rays crossed (the end cells excluded),
+        farther than 1.5 cells from the obstacles standing (``footprints``, fine raster)."""
+        inv = inverse(frame_in_world)
+        c, s = math.cos(inv[2]), math.sin(inv[2])
+        x0, y0, x1, y1 = free
+        fx0, fy0 = inv[0] + c * x0 - s * y0, inv[1] + s * x0 + c * y0
+        fx1, fy1 = inv[0] + c * x1 - s * y1, inv[1] + s * x1 + c * y1
+        cols, rows, _ = grid.trace_rays(cm_info, fx0, fy0, fx1, fy1)
+        mask = np.zeros(cm_info.shape, dtype=bool)
+        mask[rows, cols] = True
+        x, y = cells_world(cm_info, frame_in_world)
+        near = lookup(grid.distance_field(footprints, FINE), self.fine_info, x, y) <= 1.5 * cm_info.resolution
+        return mask & ~near
 
     def costmap(self, snap, name):
         msg = self.replay.snapshots.get((snap, name))
@@ -389,11 +450,18 @@ class CostmapBagTest(unittest.TestCase):
 
     # -- the checks ------------------------------------------------------------------------------
     def check_lethal(self, snap, name):
-        fine, occupied, seen, removed_raster, removed, t = self.truth_at(snap)
+        fine, occupied, seen, removed_raster, removed, free = self.truth_at(snap)
         cm, frame = self.costmap(snap, name)
         lethal = cm.data == 100
         near_wall = self.wall_distance(cm.info, frame) <= 2.5 * cm.info.resolution
         lethal &= ~near_wall
+        # clearing: no lethal cell where the rays saw free floor
+        free_cells = self.free_cells(cm.info, frame, free, occupied) & ~near_wall
+        wrong = int((free_cells & (cm.data == 100)).sum())
+        self.figures[f"{snap} {name} free"] = (f"{wrong} lethal of {int(free_cells.sum())} cells the "
+                                               "rays crossed (> 1.5 cells from the obstacles standing)")
+        self.assertGreater(free_cells.sum(), 500)
+        self.assertEqual(wrong, 0, self.figures[f"{snap} {name} free"])
         self.assertGreater(seen.sum(), 20, f"{snap}: the Kinect saw no obstacle (truth)")
         p = map_precision_recall(lethal, cm.info, occupied, fine, 1.0, map_in_truth=frame)
         r = map_precision_recall(lethal, cm.info, seen, fine, 1.0, map_in_truth=frame)
@@ -431,22 +499,38 @@ class CostmapBagTest(unittest.TestCase):
         known = cm.data != -1
         same = float((cm.data[known] == expected[known]).mean())
         # 2. around the obstacles against the true distance to their seen outlines, +- 1 cell
-        fine, _occupied, seen, _rr, _removed, _t = self.truth_at(snap)
+        #    (asserted on the floor the Kinect saw in front of them; the whole ring is reported)
+        fine, occupied, seen, _rr, _removed, free = self.truth_at(snap)
         x, y = cells_world(cm.info, frame)
         d_true = lookup(grid.distance_field(seen, FINE), fine, x, y)
         walls = self.wall_distance(cm.info, frame)
-        region = (d_true > res) & (d_true <= self.inflation_radius) & \
-                 (walls > self.inflation_radius + 2 * res + d_true) & known
-        hi = translate(upstream_cost(np.maximum(d_true[region] - res, 0.0), *args))
-        lo = translate(upstream_cost(d_true[region] + res, *args))
-        v = cm.data[region].astype(np.int64)
-        within = float(((v >= lo) & (v <= hi)).mean()) if region.any() else 0.0
+        # cells whose nearest seen outline point lies within a cell of the outline's unseen part
+        # (the ends of the visible arc, where a beam's exact angle decides) are left out
+        outline = occupied & ~ndimage.binary_erosion(occupied)
+        unseen = outline & ~seen
+        arc_end = seen & (grid.distance_field(unseen, FINE) <= res)
+        _, (near_r, near_c) = ndimage.distance_transform_edt(~seen, return_indices=True)
+        fc, fr = fine.world_to_cell(x, y)
+        inside = fine.in_bounds(fc, fr)
+        at_end = np.ones(x.shape, dtype=bool)
+        at_end[inside] = arc_end[near_r[fr[inside], fc[inside]], near_c[fr[inside], fc[inside]]]
+        ring = (d_true > res) & (d_true <= self.inflation_radius) & \
+               (walls > self.inflation_radius + 2 * res) & known & ~at_end
+        in_front = ring & self.free_cells(cm.info, frame, free, occupied)
+
+        def share(region):
+            hi = translate(upstream_cost(np.maximum(d_true[region] - res, 0.0), *args))
+            lo = translate(upstream_cost(d_true[region] + res, *args))
+            v = cm.data[region].astype(np.int64)
+            return float(((v >= lo) & (v <= hi)).mean()) if region.any() else 0.0
+        within, within_ring = share(in_front), share(ring)
         self.figures[f"{snap} {name} inflation"] = (
             f"{same:.4f} of {int(known.sum())} known cells equal upstream's value for their distance to "
-            f"the grid's lethal cells; {within:.3f} of {int(region.sum())} cells near the obstacles "
-            f"within 1 cell of the value for the true distance")
+            f"the grid's lethal cells; {within:.3f} of {int(in_front.sum())} cells seen free within the "
+            f"inflation radius of the obstacles hold the value for the true distance +- 1 cell "
+            f"({within_ring:.3f} of the whole ring of {int(ring.sum())} cells)")
         self.assertGreaterEqual(same, 0.999, self.figures[f"{snap} {name} inflation"])
-        self.assertGreater(region.sum(), 100)
+        self.assertGreater(in_front.sum(), 40)
         self.assertGreaterEqual(within, self.min_inflation_match, self.figures[f"{snap} {name} inflation"])
 
     # -- tests -------------------------------------------------------------------------------------
