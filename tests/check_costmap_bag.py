@@ -11,9 +11,11 @@ ground truth ∘ odometry⁻¹ at each ground-truth stamp. The world's obstacles
 
 Snapshots (``~snapshots``: name, bag time from the start [s]): the first local and global
 costmap published at or after that time. Ground truth at a snapshot, from the simulator's
-geometry alone (not from the scans): each obstacle's footprint rasterised at 1 cm, and the part
-of its outline the Kinect could see: rays from the true sensor pose of every scan so far, over
-the scan's field of view, up to ``obstacle_range``, cast against the obstacles (rasterised).
+geometry alone (not from the scans): the walls and each obstacle's footprint rasterised at
+1 cm; for every scan so far, rays from the true sensor pose (ground truth ∘ the URDF mount)
+cast against the walls and the obstacles standing at that moment: one per beam (the scan's
+angles) up to ``raytrace_range`` gives the floor *seen free*, four per beam (over the beam's
+width) give the *seen outline*, the obstacle cells hit within [range_min, ``obstacle_range``).
 
 Asserted (the thresholds are parameters):
 
@@ -21,15 +23,22 @@ Asserted (the thresholds are parameters):
   and recall (share of the seen outline with a lethal cell within 1 cell), in the local costmap
   (odom frame: the truth is moved there by map -> odom) and in the global costmap (lethal cells
   next to the static map's walls left out: they are the static layer's);
-- a removed obstacle (the person walked away) leaves no lethal cell within 1 cell of where it
-  stood, once the scans have seen the floor there (ray-trace clearing); it was lethal before;
+- clearing: no lethal cell on the floor seen free (farther than 1.5 cells from the obstacles
+  standing); a removed obstacle (the person walked away) leaves no lethal cell within 1 cell of
+  where it stood, where it had more than 5 before;
 - inflation: every known cell equals upstream's value for its distance to the nearest lethal
   cell of the same grid: 254 at 0, 253 up to the inscribed radius, else
   floor(252·exp(-cost_scaling_factor·(d - inscribed_radius))) within ceil(inflation_radius /
   resolution) cells, else 0; translated to OccupancyGrid values as Costmap2DPublisher does
   (0 -> 0, 1..252 -> 1 + 97·(c - 1) / 251, 253 -> 99, 254 -> 100, 255 -> -1);
-- inflation against the truth: cells within the inflation radius of the seen outlines (and far
-  from walls) hold the value for their true distance, within one cell of distance either way.
+- inflation against the truth: cells seen free within the inflation radius of the seen outlines
+  (and far from walls) hold a value between those for their true distance ± 1 cell; cells
+  whose nearest seen outline point lies within a cell of the outline's unseen part (the ends of
+  the visible arc, where a beam's exact angle decides) are left out;
+- the global costmap has the static map's walls lethal; the local rolling window moved.
+
+Inscribed radius: of the footprint padded by ``footprint_padding`` (default 0.01 m) as
+costmap_2d pads it. ``~dump``: a .npz path to save the snapshot grids for a look offline.
 """
 import math
 import threading
@@ -116,23 +125,6 @@ def obstacle_raster(obstacles, info):
     for o in obstacles:
         out |= o.contains(xx, yy)
     return out
-
-
-def seen_outline(occupied, info, sensors, max_range, range_min):
-    """Fine cells of ``occupied`` that rays from the sensor poses [(x, y, yaw, angles)] reach first
-    within [range_min, max_range)."""
-    seen = np.zeros(info.shape, dtype=bool)
-    for x, y, yaw, angles in sensors:
-        a = yaw + angles
-        r = grid.raycast(occupied, info, x, y, a, max_range)
-        hit = (r < max_range) & (r >= range_min)
-        # the ray enters the hit cell at r: step 1/10 of a cell into it
-        px = x + (r[hit] + 0.1 * info.resolution) * np.cos(a[hit])
-        py = y + (r[hit] + 0.1 * info.resolution) * np.sin(a[hit])
-        c, row = info.world_to_cell(px, py)
-        ok = info.in_bounds(c, row)
-        seen[row[ok], c[ok]] = True
-    return seen & occupied
 
 
 def cells_world(info, frame_in_world):
@@ -388,7 +380,7 @@ class CostmapBagTest(unittest.TestCase):
             label = np.zeros(r.size, dtype=np.int16)
             label[ok] = labels[hr[ok], hc[ok]] * ~walls[hr[ok], hc[ok]]
             marked = (label > 0) & (r >= scan.range_min) & (r < cls.obstacle_range)
-            hit_id = np.array([ids[v - 1] if m else "" for v, m in zip(label, marked)], dtype=object)
+            hit_id = np.array(ids + [""], dtype=object)[np.where(marked, label - 1, len(ids))]
             rb = r[:n]
             rays.append((ts, x, y, x + rb * np.cos(a), y + rb * np.sin(a), hx[n:], hy[n:], hit_id[n:],
                          rb >= scan.range_min))
