@@ -1,6 +1,7 @@
 """WheelOdometry (the base_controller algorithm) against hand-computed poses."""
 import math
 
+import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
@@ -175,3 +176,27 @@ def test_slip_detected_and_covariance_inflated():
     odom = WheelOdometry(OdometryConfig(use_imu=False))
     s = run(odom, -speed_to_rpm(rim), speed_to_rpm(rim), 5, gyro=0.2)
     assert not s.slipping
+
+
+def test_gyro_readings_racing_the_rpm_messages_are_each_used_once():
+    # a bag replay (or two subscriber threads) delivers the gyro reading of a firmware loop
+    # sometimes before, sometimes after that loop's rpm message; the heading must still be the
+    # gyro's whole turn, not drop one loop and count the next twice
+    rng = np.random.default_rng(3)
+    odom = WheelOdometry(OdometryConfig(use_imu=True, alpha=0.0, gyro_bias_gain=0.0))
+    dt, n = 0.1, 300
+    rates = 0.8 * np.sin(np.arange(n) * 0.07) + 0.3          # loop-average yaw rates [rad/s]
+    truth = 0.0
+    odom.set_gyro(rates[0], 0.0)                              # the gyro runs before the wheels
+    for k in range(n):
+        t = (k + 1) * dt
+        late = rng.random() < 0.5
+        if not late:
+            odom.set_gyro(rates[k], t)
+        odom.update(-10.0, 10.0, dt, t + 0.001)
+        if late:
+            odom.set_gyro(rates[k], t + 0.002)
+        truth += rates[k] * dt
+    odom.update(-10.0, 10.0, dt, (n + 1) * dt)                # one more loop catches up
+    truth += rates[-1] * dt
+    assert abs(math.remainder(odom.state.yaw - truth, 2 * math.pi)) < 0.01

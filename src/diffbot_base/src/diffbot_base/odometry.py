@@ -111,13 +111,31 @@ class WheelOdometry:
         self.gyro_z = 0.0
         self.gyro_time: Optional[float] = None
         self.gyro_bias = 0.0
+        # the gyro's turn integrated over time (raw, bias not removed) up to gyro_time, and the
+        # value of that integral the heading has used up to (None: start again from the rate)
+        self.gyro_integral = 0.0
+        self.gyro_used: Optional[float] = None
+        self.gyro_used_time = 0.0
         self.last_update_time: Optional[float] = None
         self._scale_lin = rpm_to_speed(1.0, config.geometry)  # m/s per rpm
 
     def set_gyro(self, yaw_rate: float, now: float = 0.0) -> None:
-        """Latest gyro yaw rate [rad/s] received at ``now`` [s] (used only with ``use_imu``)."""
+        """Latest gyro yaw rate [rad/s] received at ``now`` [s] (used only with ``use_imu``).
+
+        The readings are integrated over time, each over the interval since the previous one
+        (within ``gyro_timeout``; after a longer gap or a time jump back the integral starts
+        again), and each :meth:`update` takes the mean rate of that integral since the last
+        update, extrapolated with the latest rate up to its own time, over its loop's dt. So a
+        reading that comes after the rpm message of the same firmware loop (separate subscriber
+        threads, a bag replay) corrects the next update instead of being lost: the latest rate
+        alone counted one loop twice and dropped the next. When the updates do not come about
+        dt apart (a burst of queued messages, a gap), the latest rate is used."""
         if not math.isfinite(yaw_rate):
             raise InvalidInput(f"gyro yaw rate is not finite ({yaw_rate!r}); ignored")
+        if self.gyro_time is not None and 0.0 <= now - self.gyro_time <= self.config.gyro_timeout:
+            self.gyro_integral += float(yaw_rate) * (now - self.gyro_time)
+        else:
+            self.gyro_integral, self.gyro_used = 0.0, None
         self.gyro_z = float(yaw_rate)
         self.gyro_time = now
 
@@ -154,7 +172,16 @@ class WheelOdometry:
             # wheels and gyro disagree on the turn rate: a wheel slips (or the robot is pushed)
             s.slip_rate = abs(dyaw / dt - gyro_rate)
             s.slipping = s.slip_rate > cfg.slip_threshold
-            dyaw = cfg.alpha * dyaw + (1.0 - cfg.alpha) * gyro_rate * dt
+            integral_now = self.gyro_integral + self.gyro_z * (now - self.gyro_time)
+            window = now - self.gyro_used_time
+            if self.gyro_used is not None and 0.5 * dt <= window <= 1.5 * dt:
+                dyaw_gyro = ((integral_now - self.gyro_used) / window - self.gyro_bias) * dt
+            else:
+                dyaw_gyro = gyro_rate * dt
+            self.gyro_used, self.gyro_used_time = integral_now, now
+            dyaw = cfg.alpha * dyaw + (1.0 - cfg.alpha) * dyaw_gyro
+        else:
+            self.gyro_used = None
         ds *= cfg.linear_scale_positive if ds > 0 else cfg.linear_scale_negative
         dyaw *= cfg.angular_scale_positive if dyaw > 0 else cfg.angular_scale_negative
         s.x, s.y, s.yaw = integrate_arc(s.x, s.y, s.yaw, ds, dyaw)
