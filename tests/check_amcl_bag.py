@@ -17,7 +17,9 @@ Private params: ~bag (path), ~global_localization (false: call the service befor
 message), ~windows (list of [from, to] or [from, to, tol_d, tol_a] in s of bag time since its
 start; default [[~check_after, end]]), ~tol_d [m], ~tol_a [rad] (the default tolerances),
 ~scan_timeout [wall s] (how long to wait for amcl's answer to one scan, 30), ~max_cov_xx [m^2]
-(the last amcl_pose's x variance must be below it, 0.1). Before the bag starts the node
+(the last amcl_pose's x variance must be below it, 0.1), ~spread ([from, to, cov_xx]: some
+amcl_pose stamped in [from, to] s of bag time must have an x variance >= cov_xx [m^2], e.g. the
+cloud spreading after a kidnapping; default: not checked). Before the bag starts the node
 publishes /clock (bag start − 1 s) until amcl has its map (map_server waits for a clock).
 """
 import io
@@ -65,6 +67,7 @@ class AmclBagTest(unittest.TestCase):
         self.tol_a = float(rospy.get_param("~tol_a", 0.1))
         self.scan_timeout = float(rospy.get_param("~scan_timeout", 30.0))
         self.max_cov_xx = float(rospy.get_param("~max_cov_xx", 0.1))
+        self.spread = rospy.get_param("~spread", None)
         self.transform_tolerance = float(rospy.get_param("amcl/transform_tolerance", 0.1))
         with rosbag.Bag(self.bag) as bag:
             self.bag_start = bag.get_start_time()
@@ -205,12 +208,22 @@ class AmclBagTest(unittest.TestCase):
         with self.cond:
             poses = list(self.poses)
         self.assertGreater(len(poses), 5, "amcl_pose not published")
-        for start, end, tol_d, tol_a in self.windows:
-            self.check_window(truth, start, end, tol_d, tol_a)
+        # every window's figures are printed before the first failure is reported
+        failures = [f for window in self.windows for f in self.check_window(truth, *window)]
+        self.assertEqual(failures, [], "; ".join(failures))
         self.assertLess(poses[-1].pose.covariance[0], self.max_cov_xx, "the final cloud is still spread out")
+        if self.spread is not None:
+            start, end, cov_xx = (float(v) for v in self.spread)
+            spreads = [p.pose.covariance[0] for p in poses
+                       if start <= p.header.stamp.to_sec() - self.bag_start <= end]
+            self.assertTrue(spreads, f"no amcl_pose in [{start}, {end}] s")
+            print(f"[check_amcl_bag] amcl_pose x variance in [{start:.0f}, {end:.0f}] s: max {max(spreads):.3f} m^2")
+            self.assertGreaterEqual(max(spreads), cov_xx, f"the cloud did not spread in [{start}, {end}] s "
+                                    f"(x variance at most {max(spreads):.3f} m^2)")
 
     def check_window(self, truth, start, end, tol_d, tol_a):
-        """map -> base_link against the truth at every ground-truth stamp in [start, end]."""
+        """map -> base_link against the truth at every ground-truth stamp in [start, end];
+        returns the failed bounds (messages)."""
         errors, misses = [], 0
         for stamp, p in truth:
             if not start <= stamp.to_sec() - self.bag_start <= end:
@@ -238,8 +251,12 @@ class AmclBagTest(unittest.TestCase):
                    f"max {worst_a[2]:.3f} rad (t={worst_a[0]:.1f} s)")
         rospy.loginfo(summary)
         print("[" + summary + "]")
-        self.assertLessEqual(worst_d[1], tol_d, f"position error {worst_d[1]:.3f} m at t={worst_d[0]:.1f} s")
-        self.assertLessEqual(worst_a[2], tol_a, f"yaw error {worst_a[2]:.3f} rad at t={worst_a[0]:.1f} s")
+        failed = []
+        if worst_d[1] > tol_d:
+            failed.append(f"[{start}, {end}] s: position error {worst_d[1]:.3f} m > {tol_d} m at t={worst_d[0]:.1f} s")
+        if worst_a[2] > tol_a:
+            failed.append(f"[{start}, {end}] s: yaw error {worst_a[2]:.3f} rad > {tol_a} rad at t={worst_a[0]:.1f} s")
+        return failed
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Shared fixtures of the amcl tests: a hand-made, non-symmetric room and a ray-cast laser.
 
-Used by the unit tests (test_amcl*.py), bench_amcl.py and make_amcl_bags.py (the synthetic rostest bags, until the simulator bags of tests/record_bags.py replace them). No ROS.
+Used by the unit tests (test_amcl*.py), the interface rostests (rostest_amcl_*.py) and bench_amcl.py
+(the update timings). No ROS.
 """
 from __future__ import annotations
 
