@@ -1,10 +1,9 @@
-<!-- Shared set-up of the amcl bag rostests: sim time, map_server with the world the bag was
-     recorded in (the thesis's elevator lobby), amcl with the robot's config/amcl.yaml plus one
-     override: the beam sensor model with 30 beams. With config/amcl.yaml's likelihood_field
-     (upstream's flat 1 + sum pz^3 weighting) the simulated Kinect's 57° / 4 m view of the 10 x 7 m
-     lobby leaves the estimate wandering by 0.3-0.6 m even on perfect odometry, and global
-     localisation on these bags converges to a wrong pose (docs/testing.md); the beam model holds
-     it within 0.11 m. The test node (check_amcl_bag.py) plays the bag itself. -->
+<!-- Shared set-up of the amcl bag rostests (amcl_*.test): sim time, map_server with the world the
+     bag was recorded in, amcl with the robot's config/amcl.yaml, the sensor model pinned to the
+     beam model with 30 beams (whatever config/amcl.yaml says: with the likelihood field the
+     simulated Kinect's 57° / 4 m view leaves the estimate wandering by 0.3-0.6 m and global
+     localisation converges to a wrong pose, docs/testing.md "AMCL"), seed 1. The test node
+     (check_amcl_bag.py) plays the bag itself, paced on amcl. -->
 <launch>
   <arg name="world" default="lobby"/>
   <arg name="initial_pose_x" default="0.0"/>
