@@ -37,17 +37,20 @@ TARGET = 5e-3                     # [s] issue 6: 5000 particles x 30 beams per u
 UPSTREAM_CPU_PER_S = 5.0 / 238.0  # C++ amcl: ~5 CPU-s over a 238 s drive at 5000 particles
 
 
-def _update_time(n: int, beams: int, model: str, repeats: int) -> float:
+def _update_time(n: int, beams: int, model: str, repeats: int, free_space_weight: float = 0.0) -> float:
     occupancy = F.room_map()
     mm = MapModel.from_map(occupancy, 2.0)
-    pf = ParticleFilter(mm, LaserModelParams(model=model, max_beams=beams), np.random.default_rng(0),
+    params = LaserModelParams(model=model, max_beams=beams, free_space_weight=free_space_weight)
+    pf = ParticleFilter(mm, params, np.random.default_rng(0),
                         min_particles=n, max_particles=n, odom_model="diff-corrected",
                         alphas=(0.05, 0.02, 0.02, 0.02, 0.0))
     pose = (3.0, 2.2, 0.3)
     pf.init_gaussian(pose, np.diag([0.3, 0.3, 0.1]))
     angles = F.kinect_angles()
     r = F.simulate_scan(occupancy, pose, angles, 5.0, np.random.default_rng(1), laser_offset=F.LASER_OFFSET)
-    r[r > 4.0] = np.nan
+    # beyond the 4 m range: NaN (a Kinect pixel with no return), or +Inf when the max-range
+    # beams count (laser_free_space_weight: depthimage_to_laserscan's use_inf)
+    r[r > 4.0] = np.inf if free_space_weight > 0 else np.nan
     scan = prepare_scan(r, angles, 0.45, 4.0, laser_pose=(F.LASER_OFFSET[0], 0.0, 0.0))
 
     def update():
@@ -81,6 +84,10 @@ def rows():
                                 "ms/update", TARGET / t, "of the <= 5 ms target (>1 = met)"))
                 out.append((f"amcl: {model} update, {n} particles x {beams} beams", t * 1e3,
                             "ms/update", SCAN_BUDGET / t, "of real time at 30 Hz scans"))
+    for n in (500, 5000):
+        t = _update_time(n, 30, "likelihood_field", 5, free_space_weight=3.0)
+        out.append((f"amcl: likelihood_field + free space (laser_free_space_weight 3), {n} particles x 30 beams",
+                    t * 1e3, "ms/update", SCAN_BUDGET / t, "of real time at 30 Hz scans"))
     bag = amcl_bag_eval.read_bag(BAG)
     length = bag[0][-1].header.stamp.to_sec() - bag[5]
     for label, repeats, overrides in (("config/amcl.yaml, KLD 500-5000 particles", 3, {}),

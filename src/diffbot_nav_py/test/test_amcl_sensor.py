@@ -144,3 +144,26 @@ def test_laser_max_and_min_range_overrides():
                         laser_max_range=4.0)
     assert scan.range_max == 4.0
     assert_allclose(scan.ranges, [4.0, 2.0, 5.0])
+
+
+def test_free_space_weight_counts_max_range_beams_by_their_free_ray():
+    # a robot facing the wall (x = 1.5) reads +inf straight ahead: a particle whose ray would
+    # cross the wall within the 4 m range is unlikely, one facing away (-x) rays off the map
+    # (the border does not block) and counts as free; readings below range_min replaced by
+    # range_max and NaN are not free-space evidence; weight 0 is upstream (beams skipped)
+    mm = MapModel.from_map(wall_map(), 2.0)
+    particles = np.array([[0.55, 1.05, 0.0], [0.55, 1.05, math.pi]])
+    low = Z_RAND / RMAX
+    params = LaserModelParams(max_beams=30, free_space_weight=2.0)
+    got = likelihood_field(particles, scan_of([np.inf, RMAX + 1.0], [0.0, 0.0]), mm, params)
+    assert_allclose(got, [math.log(1.0 + 2 * 2.0 * low ** 3),
+                          math.log(1.0 + 2 * 2.0 * (Z_HIT + low) ** 3)], rtol=1e-5)
+    # a too-close reading (0.01 < range_min 0.05) and NaN: nothing, as upstream
+    assert_allclose(likelihood_field(particles, scan_of([0.01, np.nan], [0.0, 0.0]), mm, params),
+                    [0.0, 0.0], atol=1e-12)
+    upstream = LaserModelParams(max_beams=30)
+    assert_allclose(likelihood_field(particles, scan_of([np.inf], [0.0]), mm, upstream), [0.0, 0.0])
+    # with a hit beam too, both terms add up inside the log
+    got = likelihood_field(particles[:1], scan_of([1.0, np.inf], [0.0, math.pi / 2]), mm, params)
+    # the +pi/2 ray from (0.55, 1.05) runs up to y = 5.05, off the 2 m map: free
+    assert_allclose(got, [math.log(1.0 + pz(0.0) ** 3 + 2.0 * (Z_HIT + low) ** 3)], rtol=1e-5)

@@ -79,6 +79,9 @@ class AmclConfig:
     tf_timeout: float = 0.25              # [s] wait for odom->base at the scan stamp
     laser_likelihood_exponent: float = 1.0  # weights *= p^exponent: < 1 tempers an over-sharp
                                           # model (e.g. likelihood_field_prob with many beams)
+    laser_free_space_weight: float = 0.0  # likelihood_field: max-range beams count too, with this
+                                          # weight: free along the ray as far as the sensor saw
+                                          # (docs/amcl.md); 0 = upstream (skipped), >= 0
     publish_cluster_covariance: bool = False  # amcl_pose covariance of the heaviest cluster
                                           # instead of the whole set (upstream: whole set)
     restore_defaults: bool = False        # dynamic_reconfigure flag of upstream; accepted, no effect
@@ -108,7 +111,7 @@ class AmclConfig:
                      "initial_cov_xx", "initial_cov_yy", "initial_cov_aa",
                      "laser_z_hit", "laser_z_short", "laser_z_max", "laser_z_rand",
                      "odom_alpha1", "odom_alpha2", "odom_alpha3", "odom_alpha4", "odom_alpha5",
-                     "beam_skip_distance"):
+                     "beam_skip_distance", "laser_free_space_weight"):
             if not getattr(self, name) >= 0:
                 raise bad(name, ">= 0")
         for name in ("recovery_alpha_slow", "recovery_alpha_fast", "beam_skip_threshold",

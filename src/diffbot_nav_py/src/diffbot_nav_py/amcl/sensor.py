@@ -5,7 +5,13 @@ all N particles at once (the filter adds it to its log weights):
 
 - ``likelihood_field``: log(1 + Σ_k pz_k³), pz = z_hit·exp(−d²/2σ²) + z_rand/range_max, with d
   the distance from the beam end point to the nearest occupied cell (capped at
-  laser_likelihood_max_dist; off the map counts as the cap). Max-range and NaN readings skipped.
+  laser_likelihood_max_dist; off the map counts as the cap). Max-range and NaN readings skipped
+  — unless ``laser_free_space_weight`` > 0 (our extension): then each max-range reading adds
+  weight·pz³ with pz = z_hit + z_rand/range_max if the particle's ray is free for the whole range
+  the sensor saw free (sample points every FREE_SPACE_STEP from range_min on, none within half a
+  step of an occupied cell, so no wall is stepped over), else z_rand/range_max. A 57° depth
+  camera looking down a hall reads mostly max range: without this term those beams say nothing,
+  and global localisation in the lobby settled on look-alike places metres away.
 - ``likelihood_field_prob``: Σ_k log pz_k (a true product of the beam likelihoods), with
   optional beam skipping: once the filter has converged, beams whose end point lies within
   beam_skip_distance of an obstacle for at most beam_skip_threshold of the particles are left
@@ -41,12 +47,17 @@ class LaserData:
     bearings: (R,) beam directions in the base frame [rad].
     range_max: [m] the maximum range in use (the scan's, or laser_max_range if smaller).
     laser_pose: (x, y, yaw) of the laser in the base frame [m, m, rad].
+    range_min: [m] the minimum range in use.
+    saw_free: (R,) bool, True where the reading itself was at or beyond range_max (+Inf: nothing
+        within range), not a reading below range_min replaced by it (laser_free_space_weight).
     """
 
     ranges: np.ndarray
     bearings: np.ndarray
     range_max: float
     laser_pose: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    range_min: float = 0.0
+    saw_free: Optional[np.ndarray] = None
 
 
 def prepare_scan(ranges: Sequence[float], bearings: Sequence[float], range_min: float,
@@ -72,8 +83,9 @@ def prepare_scan(ranges: Sequence[float], bearings: Sequence[float], range_min: 
     if laser_min_range > 0.0:
         rmin = max(rmin, float(laser_min_range))
     with np.errstate(invalid="ignore"):
+        saw_free = r >= rmax
         r[r <= rmin] = rmax
-    return LaserData(r, b, rmax, tuple(float(v) for v in laser_pose))
+    return LaserData(r, b, rmax, tuple(float(v) for v in laser_pose), max(rmin, 0.0), saw_free)
 
 
 def beam_bearings(angle_min: float, angle_increment: float, count: int,
@@ -117,6 +129,7 @@ class LaserModelParams:
     beam_skip_threshold: float = 0.3
     beam_skip_error_threshold: float = 0.9
     log_scale: float = 1.0   # factor on the log-likelihood (a "squash" exponent; 1 = upstream)
+    free_space_weight: float = 0.0   # likelihood_field: weight of the max-range beams (0 = upstream)
 
     @classmethod
     def from_config(cls, cfg) -> "LaserModelParams":
@@ -124,7 +137,7 @@ class LaserModelParams:
                    cfg.laser_z_max, cfg.laser_z_rand, cfg.laser_sigma_hit, cfg.laser_lambda_short,
                    cfg.laser_likelihood_max_dist, cfg.do_beamskip, cfg.beam_skip_distance,
                    cfg.beam_skip_threshold, cfg.beam_skip_error_threshold,
-                   cfg.laser_likelihood_exponent)
+                   cfg.laser_likelihood_exponent, cfg.laser_free_space_weight)
 
 
 @dataclass
@@ -189,6 +202,9 @@ class MapModel:
         if kind == "near":
             table = (d < params.beam_skip_distance).astype(np.float32)
             table[0, :] = table[-1, :] = table[:, 0] = table[:, -1] = 0.0
+        elif kind == "wall_near":      # free-space samples: a wall within half a step
+            table = d <= 0.5 * FREE_SPACE_STEP
+            table[0, :] = table[-1, :] = table[:, 0] = table[:, -1] = False
         else:
             pz = params.z_hit * np.exp(-(d * d) / (2.0 * params.sigma_hit ** 2)) + params.z_rand / range_max
             with np.errstate(divide="ignore"):
@@ -299,17 +315,46 @@ def _lookup(table: np.ndarray, cells: np.ndarray, name: str) -> np.ndarray:
     return np.take(table, cells, out=buf)
 
 
+FREE_SPACE_STEP = 0.2    # [m] sample spacing along a max-range ray (laser_free_space_weight)
+
+
+def free_space_sum(particles: np.ndarray, scan: LaserData, mmap: MapModel,
+                   params: LaserModelParams) -> Optional[np.ndarray]:
+    """weight·Σ pz³ over the max-range beams (see the module docstring), or None without any."""
+    if scan.saw_free is None:
+        return None
+    idx = subsample_indices(scan.ranges.size, params.max_beams)
+    at_max, b = scan.saw_free[idx], scan.bearings[idx]
+    start = max(float(scan.range_min), FREE_SPACE_STEP)
+    steps = np.arange(start, scan.range_max + 1e-9, FREE_SPACE_STEP)
+    if not at_max.any() or steps.size == 0:
+        return None
+    bearings = b[at_max]
+    cells = endpoint_cells(particles, np.tile(steps, bearings.size), np.repeat(bearings, steps.size),
+                           scan.laser_pose, mmap.info, out=np.empty((bearings.size * steps.size,
+                                                                      particles.shape[0]), np.int32))
+    near = mmap.padded_table("wall_near", params, scan.range_max).ravel()
+    blocked = np.take(near, cells).reshape(bearings.size, steps.size, -1).any(axis=1)
+    low = params.z_rand / scan.range_max
+    free, hit = low ** 3, (params.z_hit + low) ** 3
+    return params.free_space_weight * np.where(blocked, free, hit).sum(axis=0)
+
+
 def likelihood_field(particles: np.ndarray, scan: LaserData, mmap: MapModel,
                      params: LaserModelParams) -> np.ndarray:
-    """log(1 + Σ pz³) per particle (upstream LikelihoodFieldModel)."""
+    """log(1 + Σ pz³) per particle (upstream LikelihoodFieldModel; + the max-range beams with
+    ``free_space_weight`` > 0)."""
     r, b, _ = _used_beams(scan, params, skip_max=True)
+    extra = free_space_sum(particles, scan, mmap, params) if params.free_space_weight > 0 else None
     if r.size == 0:
-        return np.zeros(particles.shape[0])
+        return np.zeros(particles.shape[0]) if extra is None else np.log1p(extra)
     table = mmap.padded_table("cube", params, scan.range_max).ravel()
     cells = endpoint_cells(particles, r, b, scan.laser_pose, mmap.info)
     # float32 sum of at most a few hundred terms in [0, 1]: ~1e-7 relative, far below the noise
-    p = _lookup(table, cells, "values").sum(axis=0)
-    return np.log1p(p.astype(np.float64))
+    p = _lookup(table, cells, "values").sum(axis=0).astype(np.float64)
+    if extra is not None:
+        p += extra
+    return np.log1p(p)
 
 
 def likelihood_field_prob(particles: np.ndarray, scan: LaserData, mmap: MapModel,
