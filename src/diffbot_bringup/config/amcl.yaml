@@ -25,6 +25,10 @@ laser_min_range: 0.45
 laser_max_range: 4.0         # the Kinect's depth is unreliable beyond ~4 m
 laser_max_beams: 60          # a narrow view: more beams than upstream's 30
 laser_model_type: likelihood_field   # flat (1 + sum pz^3): robust global localisation with a narrow view
+# our extension (0 = upstream): max-range (+Inf) beams count as free-space evidence. Looking down
+# the lobby most Kinect beams read +Inf; without them global localisation settled on look-alike
+# places metres away (docs/amcl.md, "Extension: free space")
+laser_free_space_weight: 3.0
 laser_z_hit: 0.95
 laser_z_short: 0.1
 laser_z_max: 0.05
