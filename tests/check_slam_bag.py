@@ -22,10 +22,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from diffbot_nav_py.conversions import msg_to_occupancy_map
 from diffbot_nav_py.evaluation import map_precision_recall, rmse
 from diffbot_nav_py.mapio import load_map
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+from diffbot_base.conversions import quaternion_to_yaw as yaw_of
 
 
 class SlamBagTest(unittest.TestCase):

@@ -25,13 +25,10 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String
+from diffbot_base.conversions import quaternion_to_yaw as yaw_of
 
 FOOTPRINT = [(-0.15, -0.125), (-0.15, 0.125), (0.15, 0.125), (0.15, -0.125)]   # the thesis robot
 STATE_NAMES = {v: k for k, v in GoalStatus.__dict__.items() if k.isupper() and isinstance(v, int)}
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class NavProbe:
@@ -156,6 +153,22 @@ class NavProbe:
 
     def send(self, x, y, yaw=0.0):
         self.client.send_goal(self.goal(x, y, yaw))
+
+    def freeze_mid_goal(self, test, goal, node):
+        """Send ``goal``, wait until the robot has moved 0.25 m, freeze ``node``; the wall time
+        of the fault."""
+        self.wait_ready()
+        t0 = time.time()
+        self.send(*goal)
+        test.assertTrue(self.wait_for(lambda: self.moved_since(t0) > 0.25, 120.0), "the robot never moved")
+        self.freeze(node)
+        return time.time()
+
+    def assert_stops(self, test, why=""):
+        """The robot comes to rest within 30 s; the wall time it did."""
+        test.assertTrue(self.wait_for(lambda: abs(self.pose()[3]) < 0.005 and abs(self.pose()[4]) < 0.01, 30.0),
+                        f"the robot still moves{why}: {self.pose()}")
+        return time.time()
 
     def wait_result(self, timeout):
         """(state name, result text) of the current goal, ('TIMEOUT', '') after ``timeout`` wall s."""
