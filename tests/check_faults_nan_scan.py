@@ -41,19 +41,12 @@ class NanScanFault(unittest.TestCase):
 
     def test_nan_scans_stop_the_robot(self):
         probe = self.probe
-        probe.wait_ready()
-        t0 = time.time()
-        probe.send(*GOAL)
-        self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.25, 120.0), "the robot never moved")
-        probe.freeze("/depthimage_to_laserscan")
-        t_fault = time.time()
+        t_fault = probe.freeze_mid_goal(self, GOAL, "/depthimage_to_laserscan")
         template = copy.deepcopy(probe.last_scan)
         threading.Thread(target=self.publish_nan_scans, args=(template,), daemon=True).start()
         self.assertTrue(probe.wait_for(lambda: probe.monitor_state() == "no_data", 30.0),
                         f"collision monitor state {probe.monitor_state()}: it trusts the NaN scans")
-        self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005 and abs(probe.pose()[4]) < 0.01, 30.0),
-                        f"the robot still moves on NaN scans: {probe.pose()}")
-        t_stop = time.time()
+        t_stop = probe.assert_stops(self, " on NaN scans")
         coast = probe.moved_since(t_fault)
         time.sleep(4.0)
         self.assertLess(probe.moved_since(t_stop), 0.02)

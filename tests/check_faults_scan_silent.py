@@ -21,18 +21,11 @@ class ScanSilentFault(unittest.TestCase):
 
     def test_scan_silent_then_back(self):
         probe = self.probe
-        probe.wait_ready()
-        t0 = time.time()
-        probe.send(*GOAL)
-        self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.25, 120.0), "the robot never moved")
-        probe.freeze("/depthimage_to_laserscan")
-        t_fault = time.time()
+        t_fault = probe.freeze_mid_goal(self, GOAL, "/depthimage_to_laserscan")
         scans = probe.scans
         self.assertTrue(probe.wait_for(lambda: probe.monitor_state() == "no_data", 30.0),
                         f"collision monitor state {probe.monitor_state()}")
-        self.assertTrue(probe.wait_for(lambda: abs(probe.pose()[3]) < 0.005 and abs(probe.pose()[4]) < 0.01, 30.0),
-                        f"the robot still moves: {probe.pose()}")
-        t_stop = time.time()
+        t_stop = probe.assert_stops(self)
         coast = probe.moved_since(t_fault)
         time.sleep(4.0)
         self.assertLessEqual(probe.scans - scans, 2, "the scan was not silent")
