@@ -14,7 +14,10 @@ Private parameters:
   ``~obstacle_goal`` ({name, x, y, yaw}, or empty), ``~obstacle_ahead`` [m] (1.2),
   ``~obstacle_radius`` [m] (0.2), ``~obstacle_after`` [m] (0.3), ``~obstacle_bearing`` [deg] (20), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
   ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~converge_turn_rate``
-  [rad/s] (0.3), ``~converge_min_turn`` [rad] (2 pi: turn at least this much), ``~plan_topic``,
+  [rad/s] (0.3), ``~converge_min_turn`` [rad] (2 pi: turn at least this much), ``~converge_leg``
+  [m] (1.0: after each full turn drive up to this far towards the most open heading seen, then
+  turn again; 0: turn on the spot only), ``~converge_speed`` [m/s] (0.15), ``~converge_min_front``
+  [m] (0.8: end a leg this far from what is ahead), ``~scan_topic`` (``scan``), ``~plan_topic``,
   ``~localize``: ``global`` (global_localization, then turn until converged) or
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says);
 Times are ROS (simulated) seconds; all progress goes to the log.
@@ -38,6 +41,7 @@ from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseArray, Twist
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty
 from visualization_msgs.msg import Marker
@@ -45,6 +49,7 @@ from visualization_msgs.msg import Marker
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 
 from ..evaluation import compose, invert, path_length
+from ..experiments.explore import LocalisationDrive
 
 STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
@@ -124,6 +129,29 @@ class ExperimentStage:
     def on_cloud(self, msg: PoseArray) -> None:
         pts = np.array([(p.position.x, p.position.y, quaternion_to_yaw(p.orientation)) for p in msg.poses])
         self.latest_cloud = (msg.header.stamp.to_sec() or rospy.get_time(), pts.reshape(-1, 3))
+
+    def on_converge_scan(self, msg: LaserScan, policy: LocalisationDrive) -> None:
+        """Feed the localisation drive a scan: beam headings in the base frame (any laser mounting,
+        from tf; a laser that cannot be placed yet is skipped), at the latest odometry pose."""
+        frame = msg.header.frame_id.lstrip("/")
+        try:
+            t = self.tf_buffer.lookup_transform("base_link", frame, rospy.Time(0))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as e:
+            rospy.logwarn_throttle(10.0, "experiment: scan frame %r not in tf yet (%s)", frame, e)
+            return
+        angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
+        q = t.transform.rotation
+        # beam directions (cos a, sin a, 0) rotated into the base frame: the first two rows of R
+        r00 = 1 - 2 * (q.y * q.y + q.z * q.z)
+        r01 = 2 * (q.x * q.y - q.z * q.w)
+        r10 = 2 * (q.x * q.y + q.z * q.w)
+        r11 = 1 - 2 * (q.x * q.x + q.z * q.z)
+        headings = np.arctan2(r10 * np.cos(angles) + r11 * np.sin(angles), r00 * np.cos(angles) + r01 * np.sin(angles))
+        ranges = np.asarray(msg.ranges, dtype=float)
+        with self.lock:
+            if not self.odom:
+                return
+            policy.add_scan(self.odom[-1][1:], headings, ranges)
 
     def on_plan(self, msg: Path) -> None:
         self.latest_plan = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses]).reshape(-1, 2)
@@ -248,21 +276,39 @@ class ExperimentStage:
             if self.latest_cloud is not None and cloud_spread(self.latest_cloud[1])[0] > 1.0:
                 break
         t0 = rospy.get_time()
-        rospy.loginfo("experiment: global_localization called; turning in place until the cloud converges")
-        if self.latest_cloud is not None:
-            self.clouds.append(self.latest_cloud)
         timeout = float(rospy.get_param("~converge_timeout", 120.0))
-        converged_at = None
-        twist = Twist()
-        twist.angular.z = float(rospy.get_param("~converge_turn_rate", 0.3))
-        next_snapshot = t0 + 5.0
+        turn_rate = float(rospy.get_param("~converge_turn_rate", 0.3))
         # a cloud can collapse on a look-alike place within a quarter turn of a 57 degree view:
         # convergence counts only once the robot has turned ~converge_min_turn (a full turn) and
         # so has shown amcl the whole room
         min_turn = float(rospy.get_param("~converge_min_turn", 2.0 * math.pi))
+        leg = float(rospy.get_param("~converge_leg", 1.0))
+        # turning on the spot shows amcl one place only; where two places look alike the cloud keeps
+        # both, so after each full turn the robot drives a leg towards open floor (explore.py)
+        policy = LocalisationDrive(turn_rate=turn_rate, speed=float(rospy.get_param("~converge_speed", 0.15)),
+                                   leg=leg, min_front=float(rospy.get_param("~converge_min_front", 0.8)),
+                                   full_turn=min_turn if leg > 0.0 else math.inf)
+        scan_sub = rospy.Subscriber(rospy.get_param("~scan_topic", "scan"), LaserScan,
+                                    self.on_converge_scan, callback_args=policy, queue_size=1)
+        rospy.loginfo("experiment: global_localization called; turning%s until the cloud converges",
+                      " and driving %.1f m legs" % leg if leg > 0.0 else " in place")
+        if self.latest_cloud is not None:
+            self.clouds.append(self.latest_cloud)
+        converged_at = None
+        twist = Twist()
+        next_snapshot = t0 + 5.0
         with self.lock:
             odom_start = len(self.odom)
+        legs = 0
         while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
+            with self.lock:
+                pose = self.odom[-1] if len(self.odom) > odom_start else None
+            if pose is not None:
+                with self.lock:
+                    twist.linear.x, twist.angular.z = policy.command(pose[1:], pose[0])
+                if policy.legs != legs:
+                    legs = policy.legs
+                    rospy.loginfo("experiment: localising: leg %d driven, turning again", legs)
             cmd_pub.publish(twist)
             rospy.sleep(0.2)
             cloud = self.latest_cloud
@@ -279,8 +325,10 @@ class ExperimentStage:
                 converged_at = rospy.get_time() - t0
                 self.result["converged_stamp"] = rospy.get_time()
                 break
-            rospy.loginfo_throttle(5.0, "experiment: localising: %d particles, spread %.2f m / %.0f deg",
-                                   len(cloud[1]), pos, math.degrees(yaw))
+            rospy.loginfo_throttle(5.0, "experiment: localising (%s): %d particles, spread %.2f m / %.0f deg",
+                                   policy.phase, len(cloud[1]), pos, math.degrees(yaw))
+        scan_sub.unregister()
+        self.result["converge_legs"] = policy.legs
         cmd_pub.publish(Twist())
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
