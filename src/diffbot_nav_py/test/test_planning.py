@@ -190,6 +190,15 @@ def test_start_inside_inflation_can_leave():
     assert p.make_plan(cm, (1.8, 1.0), (0.5, 1.0, 0.0), clear_radius=0.135).ok
 
 
+@pytest.mark.parametrize("start", [(0.02, 1.0), (2.98, 1.0), (1.0, 0.02), (1.0, 2.98), (2.98, 2.98)])
+def test_start_at_the_costmap_edge(start):
+    # within clear_radius of the edge the cleared patch is clipped to the grid (it was a shape
+    # mismatch that failed every control cycle of a robot localised at the map's edge)
+    cm = Costmap2D(GridInfo(0.05, 60, 60))
+    r = NavfnPlanner().make_plan(cm, start, (1.5, 1.5, 0.0), clear_radius=0.15)
+    assert r.ok, r.message
+
+
 def test_map_grid_wavefront_goes_around_obstacles():
     cm = Costmap2D(GridInfo(1.0, 10, 10))
     cm.data[5, 0:9] = LETHAL_OBSTACLE

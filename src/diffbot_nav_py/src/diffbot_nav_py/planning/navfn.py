@@ -226,7 +226,9 @@ class NavfnPlanner:
             # the robot may start inside inflation (navigation#5685): cells within the inscribed
             # radius that are not lethal become passable at the highest cost
             k = int(math.ceil(clear_radius / costmap.resolution))
-            rs, cs = slice(max(r0 - k, 0), r0 + k + 1), slice(max(c0 - k, 0), c0 + k + 1)
+            # clipped to the grid: a robot within k cells of the map's edge (mgrid does not clip)
+            rs = slice(max(r0 - k, 0), min(r0 + k + 1, costs.shape[0]))
+            cs = slice(max(c0 - k, 0), min(c0 + k + 1, costs.shape[1]))
             rr, cc = np.mgrid[rs, cs]
             near = np.hypot(rr - r0, cc - c0) * costmap.resolution <= clear_radius
             block = costs[rs, cs]
