@@ -115,3 +115,37 @@ def test_phases_in_order():
 def test_rejects_too_few_bins():
     with pytest.raises(ValueError):
         LocalisationDrive(bins=2)
+
+
+def box_grid(half_x=5.0, half_y=1.5, resolution=0.05):
+    """Occupancy of the box's walls (one cell thick) on a grid centred on the origin."""
+    from diffbot_nav_py.grid import GridInfo
+    info = GridInfo(resolution, int(2 * half_x / resolution) + 3, int(2 * half_y / resolution) + 3,
+                    -half_x - resolution, -half_y - resolution)
+    xs, ys = info.cell_to_world(*np.meshgrid(np.arange(info.width), np.arange(info.height)))
+    occupied = (np.abs(np.abs(xs) - half_x) < resolution / 2 + 1e-9) | (np.abs(np.abs(ys) - half_y) < resolution / 2 + 1e-9)
+    occupied &= (np.abs(xs) <= half_x + 1e-9) & (np.abs(ys) <= half_y + 1e-9)
+    return occupied, info
+
+
+def turn_scans(pose, steps=12):
+    x, y, yaw = pose
+    return [((x, y, yaw + k * 2 * math.pi / steps), FOV, box_scan((x, y, yaw + k * 2 * math.pi / steps)))
+            for k in range(steps)]
+
+
+def test_scan_fit_tells_the_true_pose_from_a_wrong_one():
+    from diffbot_nav_py.experiments.explore import ScanFit
+    occupied, info = box_grid()
+    fit = ScanFit(occupied, info, tolerance=0.2)
+    scans = turn_scans((1.0, 0.3, 0.2))
+    share, count = fit.fit(scans)
+    assert count > 300 and share > 0.95
+    # the same scans placed 1 m along the corridor and turned by 30 deg: most endpoints miss
+    wrong = [((p[0] + 1.0, p[1], p[2] + math.radians(30)), h, r) for p, h, r in scans]
+    assert fit.fit(wrong)[0] < 0.5
+    # endpoints off the grid count as misses; scans without a finite reading count for nothing
+    off = [((p[0] + 20.0, p[1], p[2]), h, r) for p, h, r in scans]
+    assert fit.fit(off)[0] == 0.0
+    share, count = fit.fit([((0.0, 0.0, 0.0), FOV, np.full(60, np.nan))])
+    assert count == 0 and math.isnan(share)

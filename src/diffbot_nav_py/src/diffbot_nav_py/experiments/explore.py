@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from ..grid import distance_field
+
 TURN, FACE, DRIVE = "turn", "face", "drive"
 
 
@@ -122,3 +124,34 @@ class LocalisationDrive:
         self._clearance[:] = np.inf
         self._seen[:] = False
         self._front = math.inf
+
+
+class ScanFit:
+    """How well scans fit a map at given poses: the share of the finite readings whose endpoint lies
+    within ``tolerance`` of an occupied cell. A cloud that has collapsed on a look-alike place fits
+    the scans of the turn that led there badly (the true place fits them within the map's error),
+    so the caller can call global_localization again instead of driving on a wrong pose."""
+
+    def __init__(self, occupied: np.ndarray, info, tolerance: float = 0.2) -> None:
+        self.info = info
+        self.tolerance = float(tolerance)
+        self.dist = distance_field(occupied, info.resolution, max_dist=1.0)
+
+    def fit(self, scans) -> tuple:
+        """scans: iterable of (pose in the map frame, beam headings, ranges). Returns (share of
+        finite readings that fit, their count); (nan, 0) when there is no finite reading."""
+        hits = total = 0
+        for (x, y, yaw), headings, ranges in scans:
+            headings, ranges = np.asarray(headings, dtype=float), np.asarray(ranges, dtype=float)
+            ok = np.isfinite(ranges)
+            if not ok.any():
+                continue
+            ex = x + ranges[ok] * np.cos(yaw + headings[ok])
+            ey = y + ranges[ok] * np.sin(yaw + headings[ok])
+            c, r = self.info.world_to_cell(ex, ey)
+            inside = self.info.in_bounds(c, r)
+            d = np.full(len(ex), np.inf)
+            d[inside] = self.dist[r[inside], c[inside]]
+            hits += int((d <= self.tolerance).sum())
+            total += len(ex)
+        return (hits / total if total else float("nan")), total

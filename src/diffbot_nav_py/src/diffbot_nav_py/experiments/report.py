@@ -72,6 +72,23 @@ class NavigationRun:
     goals: List[GoalOutcome]
     obstacle: Optional[Tuple[float, float, float]] = None   # (x, y, radius) of the unknown obstacle
     notes: List[str] = field(default_factory=list)
+    converge_legs: int = 0         # legs driven during the last global localisation attempt
+    converge_fits: List[float] = field(default_factory=list)   # scan fit at each converged cloud
+
+
+def _convergence_details(run: NavigationRun) -> str:
+    """How global localisation went: legs driven, and the clouds refused because the scans of the
+    turn before did not fit the map there (experiment_stage ~converge_min_fit)."""
+    text = f", with {run.converge_legs} leg(s) driven between full turns" if run.converge_legs else ""
+    converged = run.convergence_time is not None
+    refused = run.converge_fits[:-1] if converged else run.converge_fits
+    if refused:
+        text += (f"; the cloud had collapsed {len(refused)} time(s) on a place where the scans of the last "
+                 "turn did not fit the map (" + ", ".join(f"{f:.0%}" for f in refused) + " of the readings "
+                 "within 0.2 m of a wall), and global_localization was called again")
+    if converged and run.converge_fits:
+        text += f"; at the accepted pose {run.converge_fits[-1]:.0%} of them fit"
+    return text
 
 
 def _extent(info) -> List[float]:
@@ -242,6 +259,7 @@ def write_report(out_dir: str, mapping: List[MappingRun], navigation: List[Navig
         plot_cloud(run, os.path.join(out_dir, cloud_png))
         plot_errors(run, os.path.join(out_dir, err_png))
         conv = (f"{run.convergence_time:.1f} s" if run.convergence_time is not None else "**did not converge**")
+        conv += _convergence_details(run)
         lines += [f"### World `{run.world_name}`", "",
                   f"Global localisation from a uniform cloud: converged after {conv}. AMCL's errors "
                   "below count from convergence on, against the ground truth carried into the saved "

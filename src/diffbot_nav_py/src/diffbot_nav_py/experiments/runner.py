@@ -182,7 +182,8 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
     truth_track = Track("ground truth", truth[:, 0], truth[:, 1:])
     run = NavigationRun(world, load_map(os.path.join(maps_dir, f"{world}.yaml")), saved, truth_track,
                         estimates, [(t + truth[0, 0], c) for t, c in clouds], result.get("convergence_time"),
-                        goals, obstacle, list(result.get("notes", [])))
+                        goals, obstacle, list(result.get("notes", [])),
+                        int(result.get("converge_legs", 0)), [float(f) for f in result.get("converge_fits", [])])
     run.cpu = result.get("cpu", {})
     return run
 

@@ -40,7 +40,7 @@ import tf2_ros
 from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseArray, Twist
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty
@@ -49,7 +49,8 @@ from visualization_msgs.msg import Marker
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 
 from ..evaluation import compose, invert, path_length
-from ..experiments.explore import LocalisationDrive
+from ..conversions import msg_to_occupancy_map, transform_to_matrix
+from ..experiments.explore import LocalisationDrive, ScanFit
 
 STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
@@ -102,6 +103,9 @@ class ExperimentStage:
         self.clouds = []                 # (t, particles)
         self.latest_cloud = None
         self.latest_plan = None
+        self.converge_scans = []         # (t, odom pose, beam headings, ranges) while localising
+        self.converge_fit_window = 0.0
+        self.scan_fit = None
         self.result = {"stage": self.stage, "notes": []}
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -140,18 +144,50 @@ class ExperimentStage:
             rospy.logwarn_throttle(10.0, "experiment: scan frame %r not in tf yet (%s)", frame, e)
             return
         angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
-        q = t.transform.rotation
-        # beam directions (cos a, sin a, 0) rotated into the base frame: the first two rows of R
-        r00 = 1 - 2 * (q.y * q.y + q.z * q.z)
-        r01 = 2 * (q.x * q.y - q.z * q.w)
-        r10 = 2 * (q.x * q.y + q.z * q.w)
-        r11 = 1 - 2 * (q.x * q.x + q.z * q.z)
-        headings = np.arctan2(r10 * np.cos(angles) + r11 * np.sin(angles), r00 * np.cos(angles) + r01 * np.sin(angles))
+        m = transform_to_matrix(t.transform)
+        # beam directions (cos a, sin a, 0) rotated into the base frame
+        headings = np.arctan2(m[1, 0] * np.cos(angles) + m[1, 1] * np.sin(angles),
+                              m[0, 0] * np.cos(angles) + m[0, 1] * np.sin(angles))
         ranges = np.asarray(msg.ranges, dtype=float)
         with self.lock:
             if not self.odom:
                 return
-            policy.add_scan(self.odom[-1][1:], headings, ranges)
+            pose = self.odom[-1]
+            policy.add_scan(pose[1:], headings, ranges)
+            # the scans of the last turn, for the fit check at convergence (4 a second is plenty)
+            if not self.converge_scans or pose[0] - self.converge_scans[-1][0] >= 0.25:
+                self.converge_scans.append((pose[0], pose[1:], headings, ranges))
+                while self.converge_scans and pose[0] - self.converge_scans[0][0] > self.converge_fit_window:
+                    self.converge_scans.pop(0)
+
+    def on_converge_map(self, msg: OccupancyGrid) -> None:
+        try:
+            grid = msg_to_occupancy_map(msg)
+        except ValueError as e:
+            rospy.logwarn("experiment: map for the fit check refused: %s", e)
+            return
+        self.scan_fit = ScanFit(grid.occupied, grid.info)
+
+    def converge_fit(self, truth: bool = False):
+        """(share of the last turn's readings that fit the map at amcl's estimate, count), or None
+        without map or map -> odom. ``truth``: at the true pose instead (for the log)."""
+        if self.scan_fit is None:
+            return None
+        if truth:
+            with self.lock:
+                if not self.truth or not self.odom:
+                    return None
+                true_in_map = compose(invert(self.result.get("map_in_world", [0.0, 0.0, 0.0])), self.truth[-1][1:])
+                map_odom = compose(true_in_map, invert(self.odom[-1][1:]))
+        else:
+            try:
+                t = self.tf_buffer.lookup_transform("map", "odom", rospy.Time(0))
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+                return None
+            map_odom = (t.transform.translation.x, t.transform.translation.y, quaternion_to_yaw(t.transform.rotation))
+        with self.lock:
+            scans = [(compose(map_odom, pose), headings, ranges) for _, pose, headings, ranges in self.converge_scans]
+        return self.scan_fit.fit(scans)
 
     def on_plan(self, msg: Path) -> None:
         self.latest_plan = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses]).reshape(-1, 2)
@@ -265,16 +301,31 @@ class ExperimentStage:
                       goal["name"], status, outcome["duration"], outcome["path_length"], outcome["final_error"])
         return outcome
 
-    def converge(self, cmd_pub) -> None:
+    def global_localization(self) -> None:
+        """Call global_localization until the cloud has spread over the map (amcl ignores the call
+        until it has its map: wait for its first cloud)."""
         rospy.wait_for_service("global_localization", 60.0)
-        # amcl ignores global_localization until it has its map: wait for its first cloud, then
-        # call until the cloud has spread over the map
         self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
         for _ in range(20):
             rospy.ServiceProxy("global_localization", Empty)()
             rospy.sleep(1.0)
             if self.latest_cloud is not None and cloud_spread(self.latest_cloud[1])[0] > 1.0:
                 break
+
+    def estimate_error(self) -> str:
+        """The latest map -> base_link against the ground truth (for the log: the simulator's truth
+        is what the recording is for; nothing here drives by it)."""
+        truth = self.truth_now()
+        with self.lock:
+            est = self.estimate[-1][1:] if self.estimate else None
+        if truth is None or est is None:
+            return "no estimate yet"
+        x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est)
+        return "%.2f m / %.0f deg from the truth" % (math.hypot(x - truth[0], y - truth[1]),
+                                                     abs(math.degrees(math.remainder(yaw - truth[2], 2 * math.pi))))
+
+    def converge(self, cmd_pub) -> None:
+        self.global_localization()
         t0 = rospy.get_time()
         timeout = float(rospy.get_param("~converge_timeout", 120.0))
         turn_rate = float(rospy.get_param("~converge_turn_rate", 0.3))
@@ -283,13 +334,21 @@ class ExperimentStage:
         # so has shown amcl the whole room
         min_turn = float(rospy.get_param("~converge_min_turn", 2.0 * math.pi))
         leg = float(rospy.get_param("~converge_leg", 1.0))
-        # turning on the spot shows amcl one place only; where two places look alike the cloud keeps
-        # both, so after each full turn the robot drives a leg towards open floor (explore.py)
-        policy = LocalisationDrive(turn_rate=turn_rate, speed=float(rospy.get_param("~converge_speed", 0.15)),
-                                   leg=leg, min_front=float(rospy.get_param("~converge_min_front", 0.8)),
-                                   full_turn=min_turn if leg > 0.0 else math.inf)
+        # ... and only if the scans of that turn fit the map at the estimate: a cloud collapsed on
+        # a look-alike place fits them badly, and then global_localization is called again
+        min_fit = float(rospy.get_param("~converge_min_fit", 0.6))
+        self.converge_fit_window = min_turn / max(turn_rate, 1e-3) + 5.0
+
+        def new_policy():
+            # turning on the spot shows amcl one place only; where two places look alike the cloud
+            # keeps both, so after each full turn the robot drives a leg towards open floor
+            return LocalisationDrive(turn_rate=turn_rate, speed=float(rospy.get_param("~converge_speed", 0.15)),
+                                     leg=leg, min_front=float(rospy.get_param("~converge_min_front", 0.8)),
+                                     full_turn=min_turn if leg > 0.0 else math.inf)
+        policy = new_policy()
         scan_sub = rospy.Subscriber(rospy.get_param("~scan_topic", "scan"), LaserScan,
-                                    self.on_converge_scan, callback_args=policy, queue_size=1)
+                                    lambda msg: self.on_converge_scan(msg, policy), queue_size=1)
+        map_sub = rospy.Subscriber("map", OccupancyGrid, self.on_converge_map, queue_size=1)
         rospy.loginfo("experiment: global_localization called; turning%s until the cloud converges",
                       " and driving %.1f m legs" % leg if leg > 0.0 else " in place")
         if self.latest_cloud is not None:
@@ -299,7 +358,8 @@ class ExperimentStage:
         next_snapshot = t0 + 5.0
         with self.lock:
             odom_start = len(self.odom)
-        legs = 0
+        legs = attempts = 0
+        fits = []
         while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
             with self.lock:
                 pose = self.odom[-1] if len(self.odom) > odom_start else None
@@ -322,13 +382,35 @@ class ExperimentStage:
                 yaws = np.array([row[3] for row in self.odom[odom_start:]])
             turned = float(np.abs(np.diff(np.unwrap(yaws))).sum()) if len(yaws) > 1 else 0.0
             if pos < 0.25 and yaw < 0.25 and turned >= min_turn:
+                fit = self.converge_fit()
+                if fit is not None:
+                    fits.append(round(fit[0], 3))
+                    rospy.loginfo("experiment: cloud converged; %.0f%% of the last turn's %d readings "
+                                  "fit the map there (%s; at the true pose %s)", 100.0 * fit[0], fit[1],
+                                  self.estimate_error(), "%.0f%%" % (100.0 * (self.converge_fit(truth=True) or [float("nan")])[0]))
+                if fit is not None and fit[0] < min_fit:
+                    attempts += 1
+                    rospy.logwarn("experiment: the scans do not fit the map at amcl's estimate (%.0f%% < "
+                                  "%.0f%%): a look-alike place; global_localization again",
+                                  100.0 * fit[0], 100.0 * min_fit)
+                    cmd_pub.publish(Twist())
+                    self.global_localization()
+                    with self.lock:
+                        odom_start = len(self.odom)
+                        self.converge_scans = []
+                        policy = new_policy()
+                    legs = 0
+                    continue
                 converged_at = rospy.get_time() - t0
                 self.result["converged_stamp"] = rospy.get_time()
                 break
             rospy.loginfo_throttle(5.0, "experiment: localising (%s): %d particles, spread %.2f m / %.0f deg",
                                    policy.phase, len(cloud[1]), pos, math.degrees(yaw))
         scan_sub.unregister()
+        map_sub.unregister()
         self.result["converge_legs"] = policy.legs
+        self.result["converge_fits"] = fits
+        self.result["converge_retries"] = attempts
         cmd_pub.publish(Twist())
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
