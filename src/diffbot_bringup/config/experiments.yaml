@@ -12,15 +12,19 @@ mapping:
            [7.0, 1.0, -6.283], [7.0, 3.5, 6.283], [3.5, 3.2, 6.283], [0.5, 3.2, 6.283],
            [-1.0, 1.5, 6.283], [0.0, 0.0]]
     tour_timeout: 900
-  # experiment 1b: a cluttered room opening onto a corridor
+  # experiment 1b: a cluttered room opening onto a corridor. The full turns in the room map the
+  # tables, chairs and walls round the start: without them most of the room stayed unknown, and
+  # global localisation there had little to go on (the scans of a turn at the start fit the
+  # saved map only ~70% at the true pose)
   room_corridor:
-    tour: [[2.7, 0.5], [2.5, -0.7], [2.5, -2.0], [2.5, -3.2], [7.0, -3.2], [12.5, -3.2], [7.0, -3.1],
-           [2.5, -3.2], [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [-0.6, 0.5], [0.0, 0.0]]
+    tour: [[2.7, 0.5, 6.283], [2.5, -0.7], [2.5, -2.0], [2.5, -3.2], [7.0, -3.2], [12.5, -3.2], [7.0, -3.1],
+           [2.5, -3.2], [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [-0.6, 0.5, 6.283], [-0.3, 1.8, 6.283],
+           [0.0, 0.0]]
     tour_timeout: 1200
 navigation:
-  # experiments 2 and 3 on the map saved by experiment 1a. (On the room + corridor map, global
-  # localisation through the Kinect's 57° view converged to a wrong pose in the cluttered room in
-  # our run, and the goals after it were unreachable: see docs/experiments.md.)
+  # experiments 2 and 3 on the maps saved by experiment 1. Global localisation: turns and 1 m legs
+  # until the cloud converges, and global_localization again whenever the scans of the last turn
+  # do not fit the map at the estimate (experiment_stage ~converge_min_fit)
   lobby:
     goals:
       - {name: "east corridor", x: 9.0, y: 1.0, yaw: 0.0}
@@ -28,4 +32,12 @@ navigation:
     # experiment 3: on the way a person steps onto the path 1.2 m ahead of the robot
     obstacle_goal: {name: "past a person", x: 0.5, y: 3.0, yaw: 3.14159}
     goal_timeout: 300
-    converge_timeout: 120
+    converge_timeout: 180
+  room_corridor:
+    goals:
+      - {name: "room to corridor", x: 2.5, y: -3.2, yaw: 0.0}
+      - {name: "corridor end", x: 12.0, y: -3.2, yaw: 3.14159}
+    # experiment 3 on the way back along the corridor
+    obstacle_goal: {name: "back past a person", x: 4.0, y: -3.3, yaw: 3.14159}
+    goal_timeout: 300
+    converge_timeout: 200
