@@ -17,8 +17,11 @@ Private parameters:
   [rad/s] (0.3), ``~converge_min_turn`` [rad] (2 pi: turn at least this much), ``~converge_leg``
   [m] (1.0: after each full turn drive up to this far towards the most open heading seen, then
   turn again; 0: turn on the spot only), ``~converge_speed`` [m/s] (0.15), ``~converge_min_front``
-  [m] (0.8: end a leg this far from what is ahead), ``~scan_topic`` (``scan``), ``~plan_topic``,
-  ``~localize``: ``global`` (global_localization, then turn until converged) or
+  [m] (0.8: end a leg this far from what is ahead), ``~converge_min_fit`` (0.6: a converged cloud
+  counts only if this share of the last turn's finite readings lies within 0.2 m of a wall of
+  ``map`` at amcl's estimate; below it, global_localization is called again), ``~scan_topic``
+  (``scan``), ``~plan_topic``,
+  ``~localize``: ``global`` (global_localization, then turns and legs until converged) or
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says);
 Times are ROS (simulated) seconds; all progress goes to the log.
 """
