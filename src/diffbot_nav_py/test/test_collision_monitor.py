@@ -260,3 +260,89 @@ def test_config_validation():
         CollisionMonitorConfig(near_memory_range=-1.0)
     with pytest.raises(ValueError, match="near_memory_time"):
         CollisionMonitorConfig(near_memory_time=-1.0)
+
+
+# --- seen floor: backing up only onto floor the scan has seen free ---------------------------------
+
+def wall_scan(laser_pose, wall_x=8.0):
+    """Kinect-like ranges from the laser pose (x, y, yaw) to the wall x = wall_x (NaN in the dead
+    zone, +Inf beyond range_max)."""
+    lx, ly, lyaw = laser_pose
+    a = lyaw + KINECT["angle_min"] + KINECT["angle_increment"] * np.arange(160)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(np.cos(a) > 0, (wall_x - lx) / np.cos(a), np.inf)
+    r = np.where(t > KINECT["range_max"], np.inf, t)
+    return np.where(r < KINECT["range_min"], np.nan, r)
+
+
+def reverse_towards_wall(blind_reverse, turn_first=False, dt=0.1, steps=150):
+    """The robot faces away from a wall 2 m behind it (x = 8, it stands at x = 6 facing west) and
+    backs up at 0.15 m/s, as the thesis's min_vel_x -0.15 lets a planner do. With turn_first it
+    has looked round first (a full turn on the spot). Returns (smallest gap [m], states seen)."""
+    cfg = CollisionMonitorConfig(blind_reverse=blind_reverse, near_memory_time=30.0)
+    m = CollisionMonitor(cfg)
+    footprint = np.asarray(cfg.footprint)
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    x, y, yaw, t = 6.0, 0.0, math.pi, 0.0
+    if turn_first:
+        for k in range(64):
+            a = math.pi + k * 2 * math.pi / 64
+            m.update_scan(wall_scan((x + 0.1 * math.cos(a), y + 0.1 * math.sin(a), a)), *args, (x, y, a), t)
+            t += dt
+    gap, states = float("inf"), set()
+    for _ in range(steps):
+        c, s = math.cos(yaw), math.sin(yaw)
+        wall = np.stack([np.full(50, 8.0), np.linspace(-1, 1, 50)], 1) - [x, y]
+        local = np.stack([c * wall[:, 0] + s * wall[:, 1], -s * wall[:, 0] + c * wall[:, 1]], 1)
+        gap = min(gap, float(distance_to_polygon(local, footprint).min()))
+        m.update_scan(wall_scan((x + 0.1 * c, y + 0.1 * s, yaw)), *args, (x, y, yaw), t)
+        verdict = m.check(-0.15, 0.0, t)
+        states.add(verdict.state)
+        x, y, yaw = integrate_arc(x, y, yaw, verdict.v * dt, verdict.omega * dt)
+        t += dt
+    return gap, states
+
+
+def test_backing_up_blind_hits_what_the_kinect_never_saw():
+    gap, states = reverse_towards_wall(blind_reverse=True)
+    assert gap <= 0.0 and states == {"free"}       # the old rule: nothing known behind, so free
+
+
+def test_seen_floor_refuses_to_back_onto_unseen_floor():
+    gap, states = reverse_towards_wall(blind_reverse=False)
+    assert gap > 1.5                              # it backs only over the floor under it, barely
+    assert "blind_reverse" in states
+
+
+def test_seen_floor_lets_the_robot_back_over_floor_it_has_seen():
+    # after a look round, the floor up to the wall is seen free: the robot backs up to it and the
+    # known points of the wall (near memory) stop it before contact
+    gap, states = reverse_towards_wall(blind_reverse=False, turn_first=True)
+    assert 0.0 < gap < 0.5, gap
+
+
+def test_seen_floor_keeps_the_robots_own_trail_and_forgets_it():
+    cfg = CollisionMonitorConfig(blind_reverse=False, near_memory_time=5.0)
+    m = CollisionMonitor(cfg)
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    blind = np.full(160, 0.3)          # a wall right in front (closer than range_min: no ray marks)
+    for k in range(20):                # drove 1 m forward along +x, seeing nothing free
+        m.update_scan(blind, *args, (0.05 * k, 0.0, 0.0), 0.1 * k)
+    assert m.check(-0.15, 0.0, 2.0).state != "blind_reverse"       # back along its own trail
+    assert m.check(-0.15, 0.0, 2.0).v == -0.15
+    assert m.check(-0.15, 0.5, 2.0).state == "blind_reverse"       # a reversing arc leaves the trail
+    assert m.check(0.0, 0.5, 2.0).state != "blind_reverse"         # turning on the spot is not reversing
+    assert m.check(-0.15, 0.0, 7.5).state == "blind_reverse"       # the trail is forgotten after 5 s
+    assert m.check(-0.15, 0.0, 7.5).v == 0.0
+
+
+def test_seen_floor_survives_recentring():
+    from diffbot_nav_py.safety.collision_monitor import SeenFloor
+    floor = SeenFloor()
+    floor.mark_rays(0.0, 0.0, np.array([1.0]), np.array([0.0]), 1.0)
+    assert floor.seen(np.array([0.5]), np.array([0.02]), 0.5).all()
+    floor.mark_rays(3.0, 2.5, np.array([3.5]), np.array([2.5]), 2.0)     # moved 3.9 m: re-centred
+    assert floor.seen(np.array([0.5, 3.2]), np.array([0.02, 2.52]), 0.5).all()
+    assert not floor.seen(np.array([0.5]), np.array([0.02]), 1.5).any()   # older than asked
+    floor.mark_rays(30.0, 0.0, np.array([31.0]), np.array([0.0]), 3.0)   # far away: nothing overlaps
+    assert not floor.seen(np.array([0.5]), np.array([0.02]), 0.0).any()

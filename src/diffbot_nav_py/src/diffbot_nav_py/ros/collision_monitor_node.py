@@ -2,7 +2,7 @@
 
 Sub ``cmd_vel_in`` (geometry_msgs/Twist) and ``scan`` (sensor_msgs/LaserScan); pub ``cmd_vel_out``
 (the command that is safe to send), ``~state`` (std_msgs/String, latched: free, slowdown, approach,
-stop, no_data) and the zones ``~polygon_stop`` and ``~polygon_slowdown`` (geometry_msgs/PolygonStamped
+stop, no_data, blind_reverse) and the zones ``~polygon_stop`` and ``~polygon_slowdown`` (geometry_msgs/PolygonStamped
 in ``~base_frame_id``) for RViz. Parameters: the fields of CollisionMonitorConfig (``~footprint`` as
 a list or as costmap_2d's string form).
 """
@@ -22,7 +22,7 @@ from diffbot_base.conversions import quaternion_to_yaw
 from diffbot_base.ros import load_config
 
 from ..conversions import strip_frame, transform_to_matrix
-from ..safety.collision_monitor import CollisionMonitor, CollisionMonitorConfig, STOP, NO_DATA
+from ..safety.collision_monitor import BLIND_REVERSE, NO_DATA, STOP, CollisionMonitor, CollisionMonitorConfig
 
 
 class CollisionMonitorNode:
@@ -131,9 +131,10 @@ class CollisionMonitorNode:
     def set_state(self, state: str) -> None:
         if state == self.state:
             return
-        if state in (STOP, NO_DATA):
-            rospy.logwarn("collision_monitor: %s (%s)", state.upper(),
-                          "no recent valid scan" if state == NO_DATA else "obstacle in the stop zone or contact imminent")
+        if state in (STOP, NO_DATA, BLIND_REVERSE):
+            why = {NO_DATA: "no recent valid scan", STOP: "obstacle in the stop zone or contact imminent",
+                   BLIND_REVERSE: "backing up onto floor the scan has not seen free: only the turn is sent"}
+            rospy.logwarn("collision_monitor: %s (%s)", state.upper(), why[state])
         else:
             rospy.loginfo("collision_monitor: %s", state)
         self.state = state

@@ -31,6 +31,13 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
   or beyond them (or +Inf: free to range_max) they are dropped. Points out of the field of
   view are kept for ``near_memory_time`` after they were last in it: nothing can tell whether
   they are still there.
+- **seen floor** (``blind_reverse: false``): a forward-looking sensor never sees what is behind
+  the robot, and a planner allowed to back up (the thesis's ``min_vel_x: -0.15``) can reverse a
+  long way, blind. The monitor keeps, in the odometry frame, the floor the scan has seen free
+  (each beam's ray short of its reading, or to range_max for +Inf) and the floor under the
+  footprint, for ``near_memory_time``; a command that backs up is reduced to its turn on the
+  spot while the footprint's outline along the command (``time_before_collision``) leaves that
+  floor. The default ``true`` checks reversing against the known points only.
 """
 from __future__ import annotations
 
@@ -41,9 +48,12 @@ import numpy as np
 
 from diffbot_base.kinematics import integrate_arc
 
+from ..grid import GridInfo, trace_rays
+
 THESIS_FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 
 FREE, SLOWDOWN, APPROACH, STOP, NO_DATA = "free", "slowdown", "approach", "stop", "no_data"
+BLIND_REVERSE = "blind_reverse"     # backing up onto floor not seen free: only the turn is sent
 
 
 def pad_polygon(polygon: np.ndarray, padding: float) -> np.ndarray:
@@ -94,6 +104,7 @@ class CollisionMonitorConfig:
     near_memory_range: float = 1.0        # remember unseen points this close to the base [m] (0: off)
     near_memory_time: float = 2.0         # ... and out of view for at most this long [s]
     odom_frame_id: str = "odom"           # frame the near memory is kept in (odometry, no map)
+    blind_reverse: bool = True            # False: back up only onto floor seen free (seen floor)
 
     def __post_init__(self) -> None:
         fp = self.footprint
@@ -144,6 +155,79 @@ MEMORY_RANGE_TOLERANCE = 0.05     # [m] a reading this much short of a point occ
 MEMORY_SEEN_FRACTION = 0.75       # share of those beams that must see a point to drop it
 
 
+SEEN_CELL = 0.05          # seen-floor grid cell [m]
+SEEN_HALF = 4.0           # the seen-floor grid spans this far round its centre [m]
+SEEN_RECENTRE = 1.5       # re-centred on the robot when it is this far from the centre [m]
+SEEN_SHORT = 0.05         # a ray counts as free this far short of its reading [m]
+SEEN_REACH = 3.0          # ... and at most this far from the laser [m]
+OUTLINE_STEP = 0.05       # footprint outline sampled this finely for the seen-floor check [m]
+
+
+class SeenFloor:
+    """Last time [s] each cell of an odometry-frame grid round the robot was seen free."""
+
+    def __init__(self) -> None:
+        n = int(round(2 * SEEN_HALF / SEEN_CELL))
+        self.time = np.full((n, n), -np.inf)
+        self.info = None
+
+    def _centre(self, x: float, y: float) -> None:
+        n = self.time.shape[0]
+        if self.info is not None:
+            cx = self.info.origin_x + SEEN_HALF
+            cy = self.info.origin_y + SEEN_HALF
+            if abs(x - cx) <= SEEN_RECENTRE and abs(y - cy) <= SEEN_RECENTRE:
+                return
+        ox = SEEN_CELL * np.floor((x - SEEN_HALF) / SEEN_CELL)
+        oy = SEEN_CELL * np.floor((y - SEEN_HALF) / SEEN_CELL)
+        new = np.full((n, n), -np.inf)
+        if self.info is not None:   # copy the overlap
+            dc = int(round((ox - self.info.origin_x) / SEEN_CELL))
+            dr = int(round((oy - self.info.origin_y) / SEEN_CELL))
+            src_c, src_r = slice(max(dc, 0), min(n, n + dc)), slice(max(dr, 0), min(n, n + dr))
+            dst_c, dst_r = slice(max(-dc, 0), min(n, n - dc)), slice(max(-dr, 0), min(n, n - dr))
+            if src_c.start < src_c.stop and src_r.start < src_r.stop:
+                new[dst_r, dst_c] = self.time[src_r, src_c]
+        self.time = new
+        self.info = GridInfo(SEEN_CELL, n, n, ox, oy)
+
+    def mark_rays(self, x0: float, y0: float, x1: np.ndarray, y1: np.ndarray, stamp: float) -> None:
+        self._centre(x0, y0)
+        cols, rows, _ = trace_rays(self.info, x0, y0, x1, y1)
+        self.time[rows, cols] = stamp
+
+    def mark_points(self, x: np.ndarray, y: np.ndarray, stamp: float) -> None:
+        c, r = self.info.world_to_cell(x, y)
+        ok = self.info.in_bounds(c, r)
+        self.time[r[ok], c[ok]] = stamp
+
+    def seen(self, x: np.ndarray, y: np.ndarray, since: float) -> np.ndarray:
+        if self.info is None:
+            return np.zeros(np.shape(x), dtype=bool)
+        c, r = self.info.world_to_cell(x, y)
+        ok = self.info.in_bounds(c, r)
+        out = np.zeros(np.shape(x), dtype=bool)
+        out[ok] = self.time[r[ok], c[ok]] >= since
+        return out
+
+
+def polygon_outline(polygon: np.ndarray, step: float) -> np.ndarray:
+    """Points (M, 2) along a closed polygon's edges, at most ``step`` apart, vertices included."""
+    pts = []
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        pts.append(a + (b - a) * (np.arange(n) / n)[:, None])
+    return np.vstack(pts)
+
+
+def polygon_cells(polygon: np.ndarray, step: float) -> np.ndarray:
+    """Points (M, 2) on a ``step`` lattice inside a polygon, and its outline."""
+    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step))
+    grid = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    return np.vstack([grid[points_in_polygon(grid, polygon)], polygon_outline(polygon, step)])
+
+
 class CollisionMonitor:
     """``update_scan`` (or ``update_points``) with each scan, ``check`` each command."""
 
@@ -156,6 +240,10 @@ class CollisionMonitor:
         self.points_time: float | None = None
         self.memory = np.zeros((0, 4))      # near points (x, y, z, time last in view) in the odometry frame
         self.blind_time: float | None = None   # time of the last blind scan
+        self.seen_floor = SeenFloor()
+        self.base_in_odom = None             # (x, y, yaw) at the latest accepted scan (seen floor)
+        self._outline = polygon_outline(self.footprint, OUTLINE_STEP)
+        self._inside = polygon_cells(self.footprint, OUTLINE_STEP)
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -179,6 +267,9 @@ class CollisionMonitor:
         laser_to_base = np.asarray(laser_to_base, dtype=float)
         local = scan_to_points(ranges, angle_min, angle_increment, range_min, range_max)
         base = (np.column_stack([local, np.zeros(len(local)), np.ones(len(local))]) @ laser_to_base.T)[:, :3]
+        if not cfg.blind_reverse:
+            self._see_floor(ranges, angle_min, angle_increment, range_min, range_max, laser_to_base,
+                            base_in_odom, stamp)
         if cfg.near_memory_range <= 0 or base_in_odom is None:
             self.memory = np.zeros((0, 4))
             self.update_points(base[:, :2], stamp)
@@ -215,6 +306,47 @@ class CollisionMonitor:
         self.update_points(np.vstack([base[:, :2], kept[:, :2]]), stamp)
         return ScanUpdate(True, nan_fraction, int(len(kept)))
 
+    def _see_floor(self, ranges, angle_min, angle_increment, range_min, range_max, laser_to_base,
+                   base_in_odom, stamp) -> None:
+        """Mark the floor this scan saw free, and the floor under the footprint (seen floor)."""
+        if base_in_odom is None:
+            self.base_in_odom = None
+            return
+        ox, oy, oyaw = (float(v) for v in base_in_odom)
+        self.base_in_odom = (ox, oy, oyaw)
+        c, s = np.cos(oyaw), np.sin(oyaw)
+        # beams no further apart at SEEN_REACH than a cell (every other Kinect beam)
+        stride = max(1, int(SEEN_CELL / max(abs(angle_increment) * SEEN_REACH, 1e-9)))
+        angles = (angle_min + angle_increment * np.arange(ranges.size))[::stride]
+        ranges = ranges[::stride]
+        reach = np.where(np.isposinf(ranges), range_max,
+                         np.where(np.isfinite(ranges) & (ranges >= range_min), np.minimum(ranges, range_max) - SEEN_SHORT, np.nan))
+        reach = np.minimum(reach, SEEN_REACH)
+        ok = np.isfinite(reach) & (reach > 0)
+        ends = np.column_stack([reach[ok] * np.cos(angles[ok]), reach[ok] * np.sin(angles[ok]),
+                                np.zeros(ok.sum()), np.ones(ok.sum())]) @ np.asarray(laser_to_base).T
+        lx, ly = laser_to_base[0, 3], laser_to_base[1, 3]
+        self.seen_floor.mark_rays(ox + c * lx - s * ly, oy + s * lx + c * ly,
+                                  ox + c * ends[:, 0] - s * ends[:, 1], oy + s * ends[:, 0] + c * ends[:, 1], stamp)
+        self.seen_floor.mark_points(ox + c * self._inside[:, 0] - s * self._inside[:, 1],
+                                    oy + s * self._inside[:, 0] + c * self._inside[:, 1], stamp)
+
+    def reverse_is_blind(self, v: float, omega: float, now: float) -> bool:
+        """True when backing up at (v < 0, omega) moves the footprint's outline, within
+        ``time_before_collision``, onto floor not seen free for ``near_memory_time`` (seen floor)."""
+        cfg = self.config
+        if cfg.blind_reverse or v >= 0.0:
+            return False
+        if self.base_in_odom is None:
+            return True
+        ox, oy, oyaw = self.base_in_odom
+        times = self._times if self._times.size else np.array([cfg.simulation_time_step])
+        x, y, yaw = integrate_arc(ox, oy, oyaw, v * times, omega * times)
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        px = np.asarray(x)[:, None] + c * self._outline[None, :, 0] - s * self._outline[None, :, 1]
+        py = np.asarray(y)[:, None] + s * self._outline[None, :, 0] + c * self._outline[None, :, 1]
+        return not self.seen_floor.seen(px, py, now - cfg.near_memory_time).all()
+
     def _points_in_moved(self, v: float, omega: float, times: np.ndarray, polygon: np.ndarray) -> np.ndarray:
         """(T, N) mask: point n inside ``polygon`` carried by the robot after times[t] of (v, omega)."""
         x, y, yaw = integrate_arc(0.0, 0.0, 0.0, v * times, omega * times)
@@ -246,9 +378,15 @@ class CollisionMonitor:
 
     def check(self, v: float, omega: float, now: float) -> Verdict:
         """The command (v [m/s], omega [rad/s]) that may be sent at time ``now`` [s], and why."""
-        cfg = self.config
         if not (np.isfinite(v) and np.isfinite(omega)):
             return Verdict(STOP, 0.0, 0.0, 0.0)
+        if self.reverse_is_blind(v, omega, now):
+            turn = self._check(0.0, omega, now)
+            return Verdict(BLIND_REVERSE, turn.scale, 0.0, turn.omega, turn.time_to_collision)
+        return self._check(v, omega, now)
+
+    def _check(self, v: float, omega: float, now: float) -> Verdict:
+        cfg = self.config
         if self.points_time is None or now - self.points_time > cfg.source_timeout:
             if self.blind_time is not None and now - self.blind_time <= cfg.source_timeout:
                 # the scan arrives but sees nothing (e.g. an obstacle inside the Kinect's dead zone
