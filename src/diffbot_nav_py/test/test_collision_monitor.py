@@ -341,8 +341,26 @@ def test_seen_floor_survives_recentring():
     floor = SeenFloor()
     floor.mark_rays(0.0, 0.0, np.array([1.0]), np.array([0.0]), 1.0)
     assert floor.seen(np.array([0.5]), np.array([0.02]), 0.5).all()
-    floor.mark_rays(3.0, 2.5, np.array([3.5]), np.array([2.5]), 2.0)     # moved 3.9 m: re-centred
+    floor.centre(3.0, 2.5)                                                # moved 3.9 m: re-centred
+    floor.mark_rays(3.0, 2.5, np.array([3.5]), np.array([2.5]), 2.0)
     assert floor.seen(np.array([0.5, 3.2]), np.array([0.02, 2.52]), 0.5).all()
     assert not floor.seen(np.array([0.5]), np.array([0.02]), 1.5).any()   # older than asked
-    floor.mark_rays(30.0, 0.0, np.array([31.0]), np.array([0.0]), 3.0)   # far away: nothing overlaps
+    floor.centre(30.0, 0.0)                                               # far away: nothing overlaps
+    floor.mark_rays(30.0, 0.0, np.array([31.0]), np.array([0.0]), 3.0)
     assert not floor.seen(np.array([0.5]), np.array([0.02]), 0.0).any()
+
+
+def test_seen_floor_from_no_depth_beams_starts_at_range_min():
+    # a depth camera's NaN ("no depth": nothing within reach, or something in the dead zone) frees
+    # the floor from range_min on, not before it
+    m = CollisionMonitor(CollisionMonitorConfig(blind_reverse=False, near_memory_time=30.0))
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    ranges = np.full(160, np.nan)
+    ranges[:20] = np.inf                      # 12.5 % of the beams +Inf (at the right edge): not blind
+    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.0)
+    ahead = np.linspace(0.1 + 0.5, 0.1 + 2.9, 20)            # along the laser's axis, 0.5-2.9 m out
+    assert m.seen_floor.seen(ahead, np.full(20, -0.02), -1.0).all()
+    # just in front of the footprint, inside the dead zone of the beams that read NaN (not on an +Inf beam)
+    a = KINECT["angle_min"] + KINECT["angle_increment"] * 140
+    near = 0.1 + 0.3 * np.array([math.cos(a)]), -0.02 + 0.3 * np.array([math.sin(a)])
+    assert not m.seen_floor.seen(*near, -1.0).any()

@@ -191,12 +191,20 @@ class SeenFloor:
         self.time = new
         self.info = GridInfo(SEEN_CELL, n, n, ox, oy)
 
-    def mark_rays(self, x0: float, y0: float, x1: np.ndarray, y1: np.ndarray, stamp: float) -> None:
-        self._centre(x0, y0)
+    def centre(self, x: float, y: float) -> None:
+        """Keep the grid round (x, y): re-centred once that is SEEN_RECENTRE off its centre."""
+        self._centre(float(x), float(y))
+
+    def mark_rays(self, x0, y0, x1: np.ndarray, y1: np.ndarray, stamp: float) -> None:
+        """Cells crossed by the segments (x0, y0) -> (x1, y1) seen free at ``stamp``."""
+        if self.info is None:
+            self.centre(np.ravel(x0)[0], np.ravel(y0)[0])
         cols, rows, _ = trace_rays(self.info, x0, y0, x1, y1)
         self.time[rows, cols] = stamp
 
     def mark_points(self, x: np.ndarray, y: np.ndarray, stamp: float) -> None:
+        if self.info is None:
+            self.centre(np.ravel(x)[0], np.ravel(y)[0])
         c, r = self.info.world_to_cell(x, y)
         ok = self.info.in_bounds(c, r)
         self.time[r[ok], c[ok]] = stamp
@@ -243,7 +251,8 @@ class CollisionMonitor:
         self.seen_floor = SeenFloor()
         self.base_in_odom = None             # (x, y, yaw) at the latest accepted scan (seen floor)
         self._outline = polygon_outline(self.footprint, OUTLINE_STEP)
-        self._inside = polygon_cells(self.footprint, OUTLINE_STEP)
+        # the floor under the footprint, half a cell wider (the outline must not fall between cells)
+        self._inside = polygon_cells(pad_polygon(self.footprint, SEEN_CELL / 2), SEEN_CELL / 2)
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -314,19 +323,25 @@ class CollisionMonitor:
             return
         ox, oy, oyaw = (float(v) for v in base_in_odom)
         self.base_in_odom = (ox, oy, oyaw)
+        self.seen_floor.centre(ox, oy)
         c, s = np.cos(oyaw), np.sin(oyaw)
         # beams no further apart at SEEN_REACH than a cell (every other Kinect beam)
         stride = max(1, int(SEEN_CELL / max(abs(angle_increment) * SEEN_REACH, 1e-9)))
         angles = (angle_min + angle_increment * np.arange(ranges.size))[::stride]
         ranges = ranges[::stride]
-        reach = np.where(np.isposinf(ranges), range_max,
+        # a reading: free up to it; +Inf: free to range_max; NaN (a depth camera's "no depth": too
+        # close or too far): free from range_min on, as anything in between would have read
+        reach = np.where(np.isnan(ranges) | np.isposinf(ranges), range_max,
                          np.where(np.isfinite(ranges) & (ranges >= range_min), np.minimum(ranges, range_max) - SEEN_SHORT, np.nan))
+        start = np.where(np.isnan(ranges), range_min, 0.0)
         reach = np.minimum(reach, SEEN_REACH)
-        ok = np.isfinite(reach) & (reach > 0)
-        ends = np.column_stack([reach[ok] * np.cos(angles[ok]), reach[ok] * np.sin(angles[ok]),
-                                np.zeros(ok.sum()), np.ones(ok.sum())]) @ np.asarray(laser_to_base).T
-        lx, ly = laser_to_base[0, 3], laser_to_base[1, 3]
-        self.seen_floor.mark_rays(ox + c * lx - s * ly, oy + s * lx + c * ly,
+        ok = np.isfinite(reach) & (reach > start)
+        ca, sa = np.cos(angles[ok]), np.sin(angles[ok])
+        lb = np.asarray(laser_to_base, dtype=float)
+        ones = np.ones(ok.sum())
+        ends = np.column_stack([reach[ok] * ca, reach[ok] * sa, 0 * ones, ones]) @ lb.T
+        starts = np.column_stack([start[ok] * ca, start[ok] * sa, 0 * ones, ones]) @ lb.T
+        self.seen_floor.mark_rays(ox + c * starts[:, 0] - s * starts[:, 1], oy + s * starts[:, 0] + c * starts[:, 1],
                                   ox + c * ends[:, 0] - s * ends[:, 1], oy + s * ends[:, 0] + c * ends[:, 1], stamp)
         self.seen_floor.mark_points(ox + c * self._inside[:, 0] - s * self._inside[:, 1],
                                     oy + s * self._inside[:, 0] + c * self._inside[:, 1], stamp)
