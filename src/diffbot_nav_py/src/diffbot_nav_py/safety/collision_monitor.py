@@ -34,10 +34,11 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 - **seen floor** (``blind_reverse: false``): a forward-looking sensor never sees what is behind
   the robot, and a planner allowed to back up (the thesis's ``min_vel_x: -0.15``) can reverse a
   long way, blind. The monitor keeps, in the odometry frame, the floor the scan has seen free
-  (each beam's ray short of its reading, or to range_max for +Inf) and the floor under the
-  footprint, for ``near_memory_time``; a command that backs up is reduced to its turn on the
-  spot while the footprint's outline along the command (``time_before_collision``) leaves that
-  floor. The default ``true`` checks reversing against the known points only.
+  (each beam's ray short of its reading, to range_max for +Inf, from range_min on for NaN) and
+  the floor under the footprint, for ``near_memory_time``; a command that backs up is reduced to
+  its turn on the spot while the footprint's outline along the command
+  (``time_before_collision``) leaves that floor. The default ``true`` checks reversing against
+  the known points only (config/collision_monitor.yaml keeps it: docs/safety.md says why).
 """
 from __future__ import annotations
 
