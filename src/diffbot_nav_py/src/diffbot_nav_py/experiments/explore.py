@@ -19,13 +19,11 @@ import math
 
 import numpy as np
 
+from diffbot_base.kinematics import wrap_angle as wrap
+
 from ..grid import distance_field
 
 TURN, FACE, DRIVE = "turn", "face", "drive"
-
-
-def wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class LocalisationDrive:

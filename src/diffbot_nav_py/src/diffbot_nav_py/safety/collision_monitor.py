@@ -49,6 +49,8 @@ import numpy as np
 
 from diffbot_base.kinematics import integrate_arc
 
+from ..costmap.costmap2d import shift_grid
+from ..costmap.footprint import outline_points, place, polygon_cells
 from ..grid import GridInfo, trace_rays
 
 THESIS_FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
@@ -181,15 +183,9 @@ class SeenFloor:
                 return
         ox = SEEN_CELL * np.floor((x - SEEN_HALF) / SEEN_CELL)
         oy = SEEN_CELL * np.floor((y - SEEN_HALF) / SEEN_CELL)
-        new = np.full((n, n), -np.inf)
-        if self.info is not None:   # copy the overlap
-            dc = int(round((ox - self.info.origin_x) / SEEN_CELL))
-            dr = int(round((oy - self.info.origin_y) / SEEN_CELL))
-            src_c, src_r = slice(max(dc, 0), min(n, n + dc)), slice(max(dr, 0), min(n, n + dr))
-            dst_c, dst_r = slice(max(-dc, 0), min(n, n - dc)), slice(max(-dr, 0), min(n, n - dr))
-            if src_c.start < src_c.stop and src_r.start < src_r.stop:
-                new[dst_r, dst_c] = self.time[src_r, src_c]
-        self.time = new
+        if self.info is not None:   # keep the overlap (costmap_2d's rolling window shift)
+            self.time = shift_grid(self.time, int(round((ox - self.info.origin_x) / SEEN_CELL)),
+                                   int(round((oy - self.info.origin_y) / SEEN_CELL)), -np.inf)
         self.info = GridInfo(SEEN_CELL, n, n, ox, oy)
 
     def centre(self, x: float, y: float) -> None:
@@ -203,12 +199,12 @@ class SeenFloor:
         cols, rows, _ = trace_rays(self.info, x0, y0, x1, y1)
         self.time[rows, cols] = stamp
 
-    def mark_points(self, x: np.ndarray, y: np.ndarray, stamp: float) -> None:
+    def mark_polygon(self, polygon: np.ndarray, stamp: float) -> None:
+        """The cells a world polygon covers (the floor under the footprint) seen free at ``stamp``."""
         if self.info is None:
-            self.centre(np.ravel(x)[0], np.ravel(y)[0])
-        c, r = self.info.world_to_cell(x, y)
-        ok = self.info.in_bounds(c, r)
-        self.time[r[ok], c[ok]] = stamp
+            self.centre(*np.asarray(polygon, dtype=float).mean(axis=0))
+        cols, rows = polygon_cells(self.info, polygon)
+        self.time[rows, cols] = stamp
 
     def seen(self, x: np.ndarray, y: np.ndarray, since: float) -> np.ndarray:
         if self.info is None:
@@ -218,23 +214,6 @@ class SeenFloor:
         out = np.zeros(np.shape(x), dtype=bool)
         out[ok] = self.time[r[ok], c[ok]] >= since
         return out
-
-
-def polygon_outline(polygon: np.ndarray, step: float) -> np.ndarray:
-    """Points (M, 2) along a closed polygon's edges, at most ``step`` apart, vertices included."""
-    pts = []
-    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
-        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
-        pts.append(a + (b - a) * (np.arange(n) / n)[:, None])
-    return np.vstack(pts)
-
-
-def polygon_cells(polygon: np.ndarray, step: float) -> np.ndarray:
-    """Points (M, 2) on a ``step`` lattice inside a polygon, and its outline."""
-    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
-    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step))
-    grid = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    return np.vstack([grid[points_in_polygon(grid, polygon)], polygon_outline(polygon, step)])
 
 
 class CollisionMonitor:
@@ -251,9 +230,9 @@ class CollisionMonitor:
         self.blind_time: float | None = None   # time of the last blind scan
         self.seen_floor = SeenFloor()
         self.base_in_odom = None             # (x, y, yaw) at the latest accepted scan (seen floor)
-        self._outline = polygon_outline(self.footprint, OUTLINE_STEP)
+        self._outline = outline_points(self.footprint, OUTLINE_STEP)
         # the floor under the footprint, half a cell wider (the outline must not fall between cells)
-        self._inside = polygon_cells(pad_polygon(self.footprint, SEEN_CELL / 2), SEEN_CELL / 2)
+        self._floor_footprint = pad_polygon(self.footprint, SEEN_CELL / 2)
         steps = int(np.ceil(config.time_before_collision / config.simulation_time_step - 1e-9))
         self._times = config.simulation_time_step * np.arange(1, steps + 1)
 
@@ -344,8 +323,7 @@ class CollisionMonitor:
         starts = np.column_stack([start[ok] * ca, start[ok] * sa, 0 * ones, ones]) @ lb.T
         self.seen_floor.mark_rays(ox + c * starts[:, 0] - s * starts[:, 1], oy + s * starts[:, 0] + c * starts[:, 1],
                                   ox + c * ends[:, 0] - s * ends[:, 1], oy + s * ends[:, 0] + c * ends[:, 1], stamp)
-        self.seen_floor.mark_points(ox + c * self._inside[:, 0] - s * self._inside[:, 1],
-                                    oy + s * self._inside[:, 0] + c * self._inside[:, 1], stamp)
+        self.seen_floor.mark_polygon(place(self._floor_footprint, ox, oy, oyaw), stamp)
 
     def reverse_is_blind(self, v: float, omega: float, now: float) -> bool:
         """True when backing up at (v < 0, omega) moves the footprint's outline, within
