@@ -34,7 +34,7 @@ def _inverse(pose):
     return (-(c * pose[0] + s * pose[1]), s * pose[0] - c * pose[1], -pose[2])
 
 
-def _distance_lookup(occupied: np.ndarray, info: GridInfo, x, y) -> np.ndarray:
+def distance_lookup(occupied: np.ndarray, info: GridInfo, x, y) -> np.ndarray:
     """Distance [m] from world points to the nearest occupied cell of a grid (inf off the grid)."""
     if not occupied.any():
         return np.full(np.shape(x), np.inf)
@@ -62,16 +62,16 @@ def map_precision_recall(map_occupied: np.ndarray, map_info: GridInfo, truth_occ
     mr, mc = np.nonzero(map_occupied)
     mx, my = map_info.cell_to_world(mc, mr)
     tx_of_map, ty_of_map = _transform(mx, my, map_in_truth)
-    to_truth = _distance_lookup(truth_occupied, truth_info, tx_of_map, ty_of_map)
+    to_truth = distance_lookup(truth_occupied, truth_info, tx_of_map, ty_of_map)
     tr, tc = np.nonzero(truth_occupied)
     tx, ty = truth_info.cell_to_world(tc, tr)
     mx_of_truth, my_of_truth = _transform(tx, ty, _inverse(map_in_truth))
     c, r = map_info.world_to_cell(mx_of_truth, my_of_truth)
     considered = map_info.in_bounds(c, r)
     if observed is not None:
-        near_known = _distance_lookup(np.asarray(observed, bool), map_info, mx_of_truth, my_of_truth) <= tol
+        near_known = distance_lookup(np.asarray(observed, bool), map_info, mx_of_truth, my_of_truth) <= tol
         considered &= near_known
-    to_map = _distance_lookup(map_occupied, map_info, mx_of_truth[considered], my_of_truth[considered])
+    to_map = distance_lookup(map_occupied, map_info, mx_of_truth[considered], my_of_truth[considered])
     n_map, n_truth = int(mr.size), int(considered.sum())
     precision = float((to_truth <= tol).mean()) if n_map else 0.0
     recall = float((to_map <= tol).mean()) if n_truth else 0.0

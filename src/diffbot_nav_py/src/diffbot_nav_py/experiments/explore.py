@@ -21,7 +21,7 @@ import numpy as np
 
 from diffbot_base.kinematics import wrap_angle as wrap
 
-from ..grid import distance_field
+from ..evaluation import distance_lookup
 
 TURN, FACE, DRIVE = "turn", "face", "drive"
 
@@ -131,25 +131,21 @@ class ScanFit:
     so the caller can call global_localization again instead of driving on a wrong pose."""
 
     def __init__(self, occupied: np.ndarray, info, tolerance: float = 0.2) -> None:
+        self.occupied = np.asarray(occupied, dtype=bool)
         self.info = info
         self.tolerance = float(tolerance)
-        self.dist = distance_field(occupied, info.resolution, max_dist=1.0)
 
     def fit(self, scans) -> tuple:
         """scans: iterable of (pose in the map frame, beam headings, ranges). Returns (share of
         finite readings that fit, their count); (nan, 0) when there is no finite reading."""
-        hits = total = 0
+        xs, ys = [], []
         for (x, y, yaw), headings, ranges in scans:
             headings, ranges = np.asarray(headings, dtype=float), np.asarray(ranges, dtype=float)
             ok = np.isfinite(ranges)
-            if not ok.any():
-                continue
-            ex = x + ranges[ok] * np.cos(yaw + headings[ok])
-            ey = y + ranges[ok] * np.sin(yaw + headings[ok])
-            c, r = self.info.world_to_cell(ex, ey)
-            inside = self.info.in_bounds(c, r)
-            d = np.full(len(ex), np.inf)
-            d[inside] = self.dist[r[inside], c[inside]]
-            hits += int((d <= self.tolerance).sum())
-            total += len(ex)
-        return (hits / total if total else float("nan")), total
+            xs.append(x + ranges[ok] * np.cos(yaw + headings[ok]))
+            ys.append(y + ranges[ok] * np.sin(yaw + headings[ok]))
+        ex = np.concatenate(xs) if xs else np.zeros(0)
+        if ex.size == 0:
+            return float("nan"), 0
+        d = distance_lookup(self.occupied, self.info, ex, np.concatenate(ys))   # inf off the map
+        return float((d <= self.tolerance).mean()), int(ex.size)
