@@ -87,7 +87,8 @@ def _local_rows():
 
     def cycle():
         lp.set_plan(plan)
-        lp.compute_velocity_commands(lcm.master, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0))
+        lp.compute_velocity_commands(lcm.master, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                     None, lcm.seen())
 
     cycle_ms = _best(cycle, 10)
     samples = config.vx_samples * config.vtheta_samples + config.vtheta_samples + 1

@@ -31,3 +31,7 @@ TrajectoryPlannerROS:
   # and along it, so that following a curving or diagonal plan is progress (with thesis's
   # pdist_scale 1.0 > gdist_scale 0.8 and 4-connected hops the robot can stand still on it)
   goal_distance_metric: plan
+  # not in the thesis (our extension, default true = upstream): back up only onto floor the local
+  # costmap has observed. The Kinect looks forward only; with min_vel_x -0.15 upstream may reverse
+  # metres into a wall it never saw (docs/move_base.md)
+  blind_reverse: false

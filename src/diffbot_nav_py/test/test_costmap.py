@@ -289,3 +289,42 @@ def test_footprint_cost_equals_the_previous_implementation(seed):
     assert_array_equal(hit, ref_hit)
     assert hit[:7].all() and (cost[:7] == NO_INFORMATION).all()
     assert 0 < hit.mean() < 1
+
+
+def _kinect_cone(yaw, n=57, reach=2.0):
+    """Points of a 57-degree fan ``reach`` metres from the origin, centred on ``yaw``."""
+    a = yaw + np.radians(np.linspace(-28.5, 28.5, n))
+    return np.column_stack([reach * np.cos(a), reach * np.sin(a), np.full(n, 0.3)])
+
+
+def test_seen_floor_is_what_the_rays_and_the_footprint_covered_and_rolls_with_the_window():
+    params = {"global_frame": "odom", "rolling_window": True, "width": 6.0, "height": 6.0,
+              "resolution": 0.05, "observation_sources": "scan", "footprint": THESIS_FOOTPRINT,
+              "obstacle_range": 1.5, "raytrace_range": 3.0,
+              "scan": {"data_type": "LaserScan", "marking": True, "clearing": True}}
+    costmap, _ = build_costmap(params)
+    assert costmap.seen() is None                       # nothing observed yet
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    costmap.layers_of("obstacle")[0].add_observation("scan", (0.1, 0, 0.3), _kinect_cone(0.0), 0.0, 0.0)
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    seen = costmap.seen()
+    info = costmap.master.info
+
+    def at(x, y):
+        c, r = info.world_to_cell(x, y)
+        return bool(seen[r, c])
+    assert at(1.0, 0.0) and at(1.5, 0.3)                # in the cone
+    assert at(-0.12, 0.0) and at(0.0, 0.1)              # under the footprint
+    assert not at(-0.5, 0.0) and not at(0.5, 1.0)       # behind the robot, beside the cone
+    assert not costmap.master.cost_at(-0.5, 0.0) == NO_INFORMATION   # ... which the costmap calls free
+    # the window follows the robot: the same world cells stay seen
+    costmap.layers_of("obstacle")[0].buffers["scan"].observations = []
+    costmap.update_map(0.6, 0.3, 0.0, 1.0)
+    info = costmap.master.info
+    seen = costmap.seen()
+    assert at(1.0, 0.0) and at(1.5, 0.3) and not at(-0.5, 0.0)
+    # clear_costmaps' "clear around" forgets obstacles, not the floor; reset forgets everything
+    costmap.clear_around(0.6, 0.3, 0.5, ["obstacles"])
+    assert at(1.5, 0.3)
+    costmap.reset()
+    assert costmap.seen() is None

@@ -430,3 +430,87 @@ def test_robot_in_the_inscribed_zone_can_still_leave():
     lp.set_plan(np.column_stack([np.linspace(0, -2.0, 41), np.zeros(41), np.full(41, math.pi)]))
     cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     assert cmd.ok and (cmd.vx < 0 or abs(cmd.vtheta) > 0)
+
+
+def test_blind_reverse_false_backs_up_only_onto_seen_floor():
+    # thesis's min_vel_x -0.15: with the goal 1.5 m behind, upstream's choice is to back up, even
+    # though the forward-looking sensor never saw the floor behind (the costmap calls it free)
+    cm = _empty_local()
+    plan = np.column_stack([np.linspace(0, -1.5, 31), np.zeros(31), np.full(31, math.pi)])
+    ahead = np.zeros(cm.data.shape, dtype=bool)
+    xs, _ = cm.info.cell_to_world(np.arange(cm.info.width), np.arange(cm.info.height))
+    ahead[:, xs >= 0.0] = True              # seen: the floor ahead only (and, always, under the robot)
+
+    def best(config, seen):
+        tp = TrajectoryPlanner(config, FOOTPRINT, *footprint_radii(FOOTPRINT))
+        tp.seen = seen
+        assert tp.update_plan(cm, plan)
+        sample, cost, ro, _ = tp.find_best(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return sample, cost, ro
+
+    upstream, cost, _ = best(THESIS, ahead)
+    assert cost >= 0 and upstream[0] < -0.05                        # backs up blind
+    guarded = TrajectoryPlannerConfig(**{**THESIS.__dict__, "blind_reverse": False})
+    sample, cost, ro = best(guarded, ahead)
+    assert cost >= 0 and sample[0] >= 0.0                           # turns or drives forward instead
+    back = ro.samples[:, 0] < -0.02                                 # > 6 cm in sim_time 3 s
+    assert back.sum() >= 8 * THESIS.vtheta_samples and (ro.cost[back] == -1).all()
+    # floor seen behind (say, before a turn): backing up is allowed again, as upstream chose
+    sample, cost, _ = best(guarded, np.ones_like(ahead))
+    assert cost >= 0 and np.array_equal(sample, upstream)
+    # nothing seen yet: no backing up at all
+    sample, cost, _ = best(guarded, None)
+    assert cost >= 0 and sample[0] >= 0.0
+
+
+def test_blind_reverse_false_through_the_local_planner_and_move_base_cycle():
+    from diffbot_nav_py.costmap.layered import build_costmap
+    params = {"global_frame": "odom", "rolling_window": True, "width": 5.0, "height": 5.0,
+              "resolution": 0.05, "observation_sources": "scan", "footprint": FOOTPRINT.tolist(),
+              "scan": {"data_type": "LaserScan", "marking": True, "clearing": True}}
+    costmap, _ = build_costmap(params)
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    a = np.radians(np.linspace(-28.5, 28.5, 57))
+    cone = np.column_stack([2.0 * np.cos(a), 2.0 * np.sin(a), np.full(57, 0.3)])
+    costmap.layers_of("obstacle")[0].add_observation("scan", (0.1, 0.0, 0.3), cone, 0.0, 0.0)
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    plan = np.column_stack([np.linspace(0, -1.5, 31), np.zeros(31), np.full(31, math.pi)])
+    out = {}
+    for blind in (True, False):
+        cfg = TrajectoryPlannerConfig(**{**THESIS.__dict__, "blind_reverse": blind})
+        lp = LocalPlanner(cfg, FOOTPRINT, *footprint_radii(FOOTPRINT))
+        lp.set_plan(plan)
+        out[blind] = lp.compute_velocity_commands(costmap.master, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                                  (0.0, 0.0, 0.0), None, costmap.seen())
+    assert out[True].ok and out[True].vx < -0.05
+    assert out[False].ok and out[False].vx >= 0.0 and abs(out[False].vtheta) > 0.0
+
+
+def test_replanning_does_not_reset_the_oscillation_flags():
+    # a goal behind the robot, backing up refused (floor behind unseen), a new global plan every
+    # second (planner_frequency 1 Hz): the robot must turn round (one way, after at most one change of mind). Resetting the flags on
+    # each plan (as we once did; upstream's setPlan keeps them) made it turn left and right in
+    # turn for ever (e2e_obstacle, 2026-12-13)
+    cfg = TrajectoryPlannerConfig(**{**THESIS.__dict__, "blind_reverse": False, "goal_distance_metric": "plan"})
+    lp = LocalPlanner(cfg, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    cm = _empty_local()
+    xs, _ = cm.info.cell_to_world(np.arange(cm.info.width), np.arange(cm.info.height))
+    seen = np.zeros(cm.data.shape, dtype=bool)
+    seen[:, xs <= 0.0] = True                 # the robot faces west: it has seen the west only
+    plan = np.column_stack([np.linspace(0, 1.5, 31), np.zeros(31), np.zeros(31)])
+    yaw, omega, turns = math.pi - 0.3, 0.0, []
+    for i in range(300):                      # 30 s at 10 Hz
+        if i % 10 == 0:
+            lp.set_plan(plan)
+        cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, yaw), (0.0, 0.0, omega), (0.0, 0.0, 0.0), None, seen)
+        assert cmd.ok and cmd.vx >= 0.0
+        if cmd.vx > 0.0:
+            break                             # facing the goal well enough to drive off
+        omega = limit_acceleration((0.0, 0.0, omega), (cmd.vx, 0.0, cmd.vtheta), cfg, 0.1)[2]
+        yaw += omega * 0.1
+        if cmd.vtheta != 0.0:
+            turns.append(math.copysign(1.0, cmd.vtheta))
+    # upstream's flags allow one change of direction (the second sets stuck_left/right)
+    changes = int(np.count_nonzero(np.diff(turns)))
+    assert turns and changes <= 1, turns
+    assert cmd.vx > 0.0 and abs(float(np.angle(np.exp(1j * yaw)))) < math.pi / 2, (i, yaw)   # drives off east

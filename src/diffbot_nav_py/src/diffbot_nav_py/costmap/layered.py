@@ -187,6 +187,15 @@ class LayeredCostmap:
     def is_current(self, now: float) -> bool:
         return all(l.is_current(now) for l in self.layers_of("obstacle"))
 
+    def seen(self) -> Optional[np.ndarray]:
+        """Bool grid (master geometry) of the cells an obstacle layer has observed (the seen
+        floor; beyond upstream), None before the first update or without an obstacle layer."""
+        grids = [l.seen for l in self.layers_of("obstacle")
+                 if l.seen is not None and l.info == self.master.info]
+        if not grids:
+            return None
+        return np.logical_or.reduce(grids) if len(grids) > 1 else grids[0]
+
     def reset(self) -> None:
         """clear_costmaps: every layer back to its initial state, the master re-made."""
         for layer in self.layers:

@@ -227,6 +227,9 @@ class ObstacleLayer:
         self.config = config
         self.buffers: Dict[str, ObservationBuffer] = {s.name: ObservationBuffer(s) for s in config.sources}
         self.grid: Optional[np.ndarray] = None
+        # beyond upstream: the cells this layer has observed (cleared, marked or under the
+        # footprint), whatever track_unknown_space says; the local planner's seen floor
+        self.seen: Optional[np.ndarray] = None
         self.info: Optional[GridInfo] = None
         self.warnings: List[str] = []      # for the node to log (throttled)
 
@@ -251,6 +254,7 @@ class ObstacleLayer:
         if self.grid is None or self.info is None:
             self.info = master.info
             self.grid = np.full(master.info.shape, self.default_value, dtype=np.uint8)
+            self.seen = np.zeros(master.info.shape, dtype=bool)
             return
         if self.info == master.info:
             return
@@ -259,20 +263,31 @@ class ObstacleLayer:
             cell_ox = int(round((new.origin_x - old.origin_x) / new.resolution))
             cell_oy = int(round((new.origin_y - old.origin_y) / new.resolution))
             self.grid = shift_grid(self.grid, cell_ox, cell_oy, self.default_value)
+            if self.seen is not None:
+                self.seen = shift_grid(self.seen, cell_ox, cell_oy, False)
         else:
             self.grid = np.full(new.shape, self.default_value, dtype=np.uint8)
+            self.seen = np.zeros(new.shape, dtype=bool)
         self.info = new
 
     def reset(self) -> None:
         if self.grid is not None:
             self.grid.fill(self.default_value)
+            self.seen = None
         for b in self.buffers.values():
             b.observations = []
 
     def clear_outside(self, mask_keep: np.ndarray) -> None:
-        """Set every cell outside ``mask_keep`` to NO_INFORMATION (clear_costmap_recovery)."""
+        """Set every cell outside ``mask_keep`` to NO_INFORMATION (clear_costmap_recovery).
+
+        ``seen`` is kept: the recovery forgets obstacles that may have gone, not the floor."""
         if self.grid is not None and self.grid.shape == mask_keep.shape:
             self.grid[~mask_keep] = NO_INFORMATION
+
+    def _see(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        if self.seen is None or self.seen.shape != self.grid.shape:
+            self.seen = np.zeros(self.grid.shape, dtype=bool)
+        self.seen[rows, cols] = True
 
     def raytrace(self, info: GridInfo, obs: Observation) -> None:
         """Clear the cells crossed by the rays from the sensor to each point (end cell kept)."""
@@ -294,6 +309,7 @@ class ObstacleLayer:
         y1 = np.clip(y1, info.origin_y + eps, info.origin_y + info.size_y - eps)
         cols, rows, _ = grid.trace_rays(info, ox, oy, x1, y1)
         self.grid[rows, cols] = FREE_SPACE
+        self._see(rows, cols)
 
     def mark(self, info: GridInfo, obs: Observation) -> None:
         if obs.points.size == 0:
@@ -304,6 +320,7 @@ class ObstacleLayer:
         cols, rows = info.world_to_cell(pts[:, 0], pts[:, 1])
         ok = info.in_bounds(cols, rows)
         self.grid[rows[ok], cols[ok]] = LETHAL_OBSTACLE
+        self._see(rows[ok], cols[ok])
 
     def update_costs(self, master: Costmap2D, now: float = 0.0, footprint_world=None, **_) -> None:
         self._match(master)
@@ -323,6 +340,7 @@ class ObstacleLayer:
         if self.config.footprint_clearing_enabled and footprint_world is not None:
             cols, rows = polygon_cells(info, footprint_world)
             self.grid[rows, cols] = FREE_SPACE
+            self._see(rows, cols)
         method = self.config.combination_method
         if method == 1:
             update_with_max(master.data, self.grid)

@@ -243,7 +243,8 @@ class MoveBase:
             return out
         cmd = self.local_planner.compute_velocity_commands(
             inp.local_costmap.master, inp.local_pose, inp.velocity, inp.global_to_local,
-            inp.global_costmap.master if inp.global_costmap is not None else None)
+            inp.global_costmap.master if inp.global_costmap is not None else None,
+            inp.local_costmap.seen())
         if cmd.ok:
             self.last_valid_control = inp.now
             out.cmd = (cmd.vx, cmd.vy, cmd.vtheta)

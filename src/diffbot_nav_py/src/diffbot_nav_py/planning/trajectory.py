@@ -76,6 +76,12 @@ class TrajectoryPlannerConfig:
     # extra (not upstream): "hops" (upstream's 4-connected distance to the local goal) or "plan"
     # (back to the nearest plan cell, then along the plan)
     goal_distance_metric: str = "hops"
+    # extra (not upstream, default true = upstream): false refuses rollouts that back up (vx < 0,
+    # escape included) with the footprint onto cells the local costmap's obstacle layer has never
+    # observed. A forward-looking sensor (the Kinect) never sees behind the robot: with thesis's
+    # negative min_vel_x upstream may choose to reverse metres into a wall it never saw. The
+    # collision monitor's parameter of the same name does the same check on the commands.
+    blind_reverse: bool = True
 
     def __post_init__(self) -> None:
         if self.vx_samples < 1 or self.vtheta_samples < 1:
@@ -248,6 +254,9 @@ class TrajectoryPlanner:
         self.prev_xy = (0.0, 0.0)
         self._cells_key = None
         self._cells = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+        # the seen floor (bool grid in the local costmap's geometry; None: nothing seen yet), used
+        # by find_best when blind_reverse is false
+        self.seen: Optional[np.ndarray] = None
 
     def reset_oscillation(self) -> None:
         self.stuck_left = self.stuck_right = False
@@ -354,8 +363,12 @@ class TrajectoryPlanner:
             np.add.accumulate(out, axis=1, out=out)
         return poses, steps, dt
 
-    def score(self, costmap: Costmap2D, poses: np.ndarray, steps: np.ndarray, dt: np.ndarray) -> np.ndarray:
-        """Upstream's trajectory cost for each rollout (-1 collision / off map, -2 no path)."""
+    def score(self, costmap: Costmap2D, poses: np.ndarray, steps: np.ndarray, dt: np.ndarray,
+              reverse=None) -> np.ndarray:
+        """Upstream's trajectory cost for each rollout (-1 collision / off map, -2 no path).
+
+        ``reverse`` (mask (K,), costmap): the footprints of those rollouts are looked up in that
+        costmap instead (blind_reverse false: the seen-floor costmap)."""
         c = self.config
         K, S, _ = poses.shape
         valid_step = np.arange(S)[None, :] < steps[:, None]
@@ -376,8 +389,11 @@ class TrajectoryPlanner:
         # only the steps each rollout really simulates (rollouts have different step counts)
         fcost = np.zeros((K, S))
         hit = np.zeros((K, S), dtype=bool)
-        fcost[valid_step], hit[valid_step] = footprint_cost(costmap, self.footprint, x[valid_step],
-                                                            y[valid_step], th[valid_step])
+        groups = [(valid_step, costmap)]
+        if reverse is not None and reverse[0].any():
+            groups = [(valid_step & ~reverse[0][:, None], costmap), (valid_step & reverse[0][:, None], reverse[1])]
+        for use, grid in groups:
+            fcost[use], hit[use] = footprint_cost(grid, self.footprint, x[use], y[use], th[use])
         bad = (~inside | hit) & valid_step
         occ = np.where(valid_step, np.maximum(fcost, centre), 0.0).max(1)
         n_cells = costmap.data.size
@@ -434,10 +450,30 @@ class TrajectoryPlanner:
         gx, gy = self.final_goal
         return np.abs(wrap(np.arctan2(gy - y, gx - x) - th))
 
-    def rollouts(self, costmap: Costmap2D, pose, vel, samples: np.ndarray) -> Rollouts:
+    def rollouts(self, costmap: Costmap2D, pose, vel, samples: np.ndarray, check_seen: bool = False) -> Rollouts:
         poses, steps, dt = self.simulate(pose, vel, samples)
-        cost = self.score(costmap, poses, steps, dt)
-        return Rollouts(np.asarray(samples, float).reshape(-1, 3), poses, steps, cost)
+        samples = np.asarray(samples, float).reshape(-1, 3)
+        reverse = None
+        if check_seen and not self.config.blind_reverse:
+            # blind_reverse false: rollouts that back up are scored where unseen floor is lethal
+            reverse = (samples[:, 0] < 0.0, self.seen_floor_costmap(costmap, pose))
+        cost = self.score(costmap, poses, steps, dt, reverse)
+        return Rollouts(samples, poses, steps, cost)
+
+    def seen_floor_costmap(self, costmap: Costmap2D, pose) -> Costmap2D:
+        """``costmap`` with every cell outside the seen floor lethal. The seen floor is
+        ``self.seen`` (None: nothing) and the cells under the footprint now: the robot stands
+        there, and the obstacle layer cleared the footprint at its last update, a few
+        centimetres ago."""
+        seen = np.zeros(costmap.data.shape, dtype=bool)
+        if self.seen is not None and self.seen.shape == seen.shape:
+            seen |= self.seen
+        if len(self.footprint) >= 3:
+            cols, rows = self.footprint_cells(costmap.info, pose)
+            seen[rows, cols] = True
+        out = Costmap2D(costmap.info, costmap.default_value)
+        out.data = np.where(seen, costmap.data, np.uint8(LETHAL_OBSTACLE))
+        return out
 
     # selection --------------------------------------------------------------------------------
     def velocity_window(self, pose, vel) -> Tuple[float, float, float, float]:
@@ -478,7 +514,7 @@ class TrajectoryPlanner:
         samples[n_fwd:n_str, 1] = strafe
         samples[n_str:n_rot, 2] = limited
         samples[n_rot, 0] = c.escape_vel
-        ro = self.rollouts(costmap, pose, vel, samples)
+        ro = self.rollouts(costmap, pose, vel, samples, check_seen=True)
         cost = ro.cost
         best, best_cost = -1, -1.0
         if n_fwd:
@@ -576,12 +612,15 @@ class LocalPlanner:
         self.reached_goal = False
 
     def set_plan(self, plan: np.ndarray) -> None:
-        """A new global plan (N, 3) in the global frame: resets the goal latch (as upstream)."""
+        """A new global plan (N, 3) in the global frame: resets the goal latch (as upstream).
+
+        The oscillation flags stay (as upstream: only moving oscillation_reset_dist resets them).
+        Resetting them here, with planner_frequency 1 Hz, let the robot turn left and right in
+        turn for ever in front of a goal behind it."""
         self.plan = np.asarray(plan, dtype=float).reshape(-1, 3).copy()
         self.xy_latch = False
         self.rotating_to_goal = False
         self.reached_goal = False
-        self.planner.reset_oscillation()
 
     def is_goal_reached(self) -> bool:
         return self.reached_goal
@@ -632,10 +671,13 @@ class LocalPlanner:
         return blocked
 
     def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local,
-                                  global_costmap: Optional[Costmap2D] = None) -> Command:
+                                  global_costmap: Optional[Costmap2D] = None,
+                                  seen: Optional[np.ndarray] = None) -> Command:
         """One control step. ``pose`` (x, y, yaw) and ``vel`` (vx, vy, vθ; from odom) in the local
-        costmap frame; ``global_to_local`` (tx, ty, yaw) maps plan coordinates into it."""
+        costmap frame; ``global_to_local`` (tx, ty, yaw) maps plan coordinates into it; ``seen``
+        the local costmap's seen floor (used with blind_reverse false)."""
         c = self.config
+        self.planner.seen = seen
         if len(self.plan) == 0:
             return Command(False, message="no plan")
         raw = costmap                   # the wavefronts see lethal cells under the footprint as lethal
