@@ -514,3 +514,28 @@ def test_replanning_does_not_reset_the_oscillation_flags():
     changes = int(np.count_nonzero(np.diff(turns)))
     assert turns and changes <= 1, turns
     assert cmd.vx > 0.0 and abs(float(np.angle(np.exp(1j * yaw)))) < math.pi / 2, (i, yaw)   # drives off east
+
+
+def test_reverse_arcs_do_not_count_as_rotations_for_the_oscillation_flags():
+    # upstream flags every sample that is not forward; with the thesis's negative min_vel_x a
+    # reverse arc then blocked the in-place rotations and the reset point moved with the robot
+    cm = _empty_local()
+    plan = np.column_stack([np.linspace(0, -1.5, 31), np.zeros(31), np.full(31, math.pi)])
+    tp = TrajectoryPlanner(THESIS, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    assert tp.update_plan(cm, plan)
+    tp.prev_xy = (5.0, 5.0)
+    sample, cost, _, _ = tp.find_best(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cost >= 0 and sample[0] < 0                     # backs up (see above)
+    assert not (tp.rotating_left or tp.rotating_right or tp.stuck_left or tp.stuck_right)
+    assert tp.prev_xy == (5.0, 5.0)                        # the reset point does not move along
+    # an in-place rotation still sets them and the point to move away from
+    tp.reset_oscillation()
+    tp.prev_xy = (5.0, 5.0)
+    plan_side = np.column_stack([np.zeros(31), np.linspace(0, 1.5, 31), np.full(31, math.pi / 2)])
+    wall = _empty_local()
+    wall.data[:, 50 + 5:] = LETHAL_OBSTACLE                 # a wall 0.25 m ahead: no forward arc
+    assert tp.update_plan(wall, plan_side)
+    sample, cost, _, _ = tp.find_best(wall, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cost >= 0 and sample[0] == 0.0 and sample[2] != 0.0   # turns on the spot
+    assert tp.rotating_left or tp.rotating_right
+    assert tp.prev_xy == (0.0, 0.0)

@@ -554,7 +554,11 @@ class TrajectoryPlanner:
                     best, best_cost, heading_dist = k, float(cost[k]), ahead
         if best >= 0 and best_cost >= 0:
             s = samples[best]
-            if not s[0] > 0:
+            # upstream: "not vx > 0", meant for in-place rotation and strafing; with a negative
+            # min_vel_x (the thesis's -0.15) that also took reverse arcs for rotations and, as
+            # each one moved the reset point along, kept the robot creeping backwards at the
+            # slowest reverse sample with both rotations blocked (e2e_navigation, 2026-12-13)
+            if s[0] == 0.0:
                 if s[2] < 0:
                     if self.rotating_right:
                         self.stuck_right = True
