@@ -254,7 +254,6 @@ class ObstacleLayer:
         if self.grid is None or self.info is None:
             self.info = master.info
             self.grid = np.full(master.info.shape, self.default_value, dtype=np.uint8)
-            self.seen = np.zeros(master.info.shape, dtype=bool)
             return
         if self.info == master.info:
             return
@@ -267,7 +266,7 @@ class ObstacleLayer:
                 self.seen = shift_grid(self.seen, cell_ox, cell_oy, False)
         else:
             self.grid = np.full(new.shape, self.default_value, dtype=np.uint8)
-            self.seen = np.zeros(new.shape, dtype=bool)
+            self.seen = None
         self.info = new
 
     def reset(self) -> None:
@@ -285,7 +284,8 @@ class ObstacleLayer:
             self.grid[~mask_keep] = NO_INFORMATION
 
     def _see(self, rows: np.ndarray, cols: np.ndarray) -> None:
-        if self.seen is None or self.seen.shape != self.grid.shape:
+        """Mark cells observed (``seen`` is made on the first observation)."""
+        if self.seen is None:
             self.seen = np.zeros(self.grid.shape, dtype=bool)
         self.seen[rows, cols] = True
 
