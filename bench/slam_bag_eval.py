@@ -3,7 +3,7 @@
 
     /usr/bin/python3 bench/slam_bag_eval.py drive.bag --world maps/lobby.yaml
                      [--params src/diffbot_bringup/config/gmapping.yaml] [-p name=value ...]
-                     [--oracle] [--plot out.png] [--save basename]
+                     [--oracle] [--seeds N] [--plot out.png] [--save basename]
 
 The bag holds /scan, /tf, /tf_static and /base_pose_ground_truth (record the mapping stage with
 ``rosbag record /scan /tf /tf_static /odom /base_pose_ground_truth``). The scans, the odometry at
@@ -99,6 +99,17 @@ def render_scans(d, world_yaml, range_max, every, seed=1):
     return out
 
 
+def run_filter(cfg, scans, odom, range_min, range_max, truth):
+    """The filter over the drive: (slam, position errors, yaw errors, map in world, map, poses)."""
+    slam = GridSlam(cfg)
+    for s, o in zip(scans, odom):
+        slam.process(s, o, range_min, range_max)
+    st, poses = slam.trajectory()
+    map_in_world = compose(interpolate_poses(truth[:, 0], truth[:, 1:], st[:1])[0], invert(poses[0]))
+    s_err, s_yaw = trajectory_errors(st, compose(map_in_world, poses), truth[:, 0], truth[:, 1:])
+    return slam, s_err, s_yaw, map_in_world, slam.occupancy_map(), poses
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("bag")
@@ -111,6 +122,8 @@ def main():
     parser.add_argument("--render", type=float, metavar="RANGE_MAX",
                         help="re-render the scans at the true poses with this range_max [m]")
     parser.add_argument("--every", type=int, default=3, help="with --render: every n-th scan")
+    parser.add_argument("--seeds", type=int, default=0,
+                        help="run the filter with seeds 1..N and print each score and their mean and worst")
     parser.add_argument("--plot")
     parser.add_argument("--save")
     args = parser.parse_args()
@@ -137,6 +150,7 @@ def main():
     scans = [Scan(d["angles"], r, float(d["laser"][0]), float(d["laser"][1]), float(t))
              for r, t in zip(d["ranges"], d["stamps"])]
     range_min, range_max = map(float, d["limits"])
+    runs = []
     if args.oracle:
         max_range, max_urange = cfg.ranges_for(range_max)
         maps = ParticleMaps(1, cfg.delta, cfg.xmin, cfg.ymin)
@@ -155,14 +169,23 @@ def main():
         s_yaw = np.zeros(1)
         poses = true_at
     else:
-        slam = GridSlam(cfg)
-        for s, o in zip(scans, odom):
-            slam.process(s, o, range_min, range_max)
-        st, poses = slam.trajectory()
-        map_in_world = compose(interpolate_poses(truth[:, 0], truth[:, 1:], st[:1])[0], invert(poses[0]))
-        sx = compose(map_in_world, poses)
-        s_err, s_yaw = trajectory_errors(st, sx, truth[:, 0], truth[:, 1:])
-        occ = slam.occupancy_map()
+        world = load_map(args.world)
+        for seed in range(1, args.seeds + 1):
+            # the filter's own randomness moves the map's score by +-0.1 on one drive: compare settings
+            # by the mean and the worst over seeds
+            slam, s_err, s_yaw, map_in_world, occ, poses = run_filter(
+                cfg.__class__(**{**cfg.__dict__, "seed": seed}), scans, odom, range_min, range_max, truth)
+            score = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
+                                         observed=occ.data >= 0, map_in_truth=tuple(map_in_world))
+            runs.append((rmse(s_err), score.precision, score.recall))
+            print(f"seed {seed}: SLAM RMSE {runs[-1][0]:.3f} m  map P/R {score.precision:.3f}/{score.recall:.3f}")
+        if runs:
+            r = np.array(runs)
+            print(f"over {len(r)} seeds: precision mean {r[:, 1].mean():.3f} min {r[:, 1].min():.3f}, recall "
+                  f"mean {r[:, 2].mean():.3f} min {r[:, 2].min():.3f}, SLAM RMSE mean {r[:, 0].mean():.3f} m "
+                  f"max {r[:, 0].max():.3f} m")
+            return
+        slam, s_err, s_yaw, map_in_world, occ, poses = run_filter(cfg, scans, odom, range_min, range_max, truth)
     world = load_map(args.world)
     score = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
                                  observed=occ.data >= 0, map_in_truth=tuple(map_in_world))

@@ -124,6 +124,32 @@ def test_selective_resampling_follows_neff_threshold():
     assert kept.entropy < 0.1
 
 
+def _weights_after_a_small_offset(minimum_score):
+    """2 particles share a first scan; particle 1 is then moved 0.1 m, within the matcher's reach."""
+    cfg = GmappingConfig(particles=2, temporalUpdate=0.0, minimumScore=minimum_score, srr=0.0, srt=0.0,
+                         str=0.0, stt=0.0, xmin=-2, ymin=-2, xmax=14, ymax=10)
+    slam = GridSlam(cfg, np.random.default_rng(0))
+    pose, scan = _room_scan()
+    assert slam.process(scan, pose, 0.0, 8.0)
+    slam.poses[1] += np.array([0.1, -0.05, 0.02])
+    kept = slam.poses.copy()
+    assert slam.process(Scan(scan.angles, scan.ranges, stamp=1.0), pose, 0.0, 8.0)
+    return slam, pose, kept
+
+
+def test_weight_is_the_likelihood_at_the_pose_kept():
+    # accepted: the displaced particle matches back and weighs as much as the other one
+    slam, pose, _ = _weights_after_a_small_offset(0.0)
+    assert_allclose(slam.poses, np.tile(pose, (2, 1)), atol=0.02)
+    assert abs(slam.weight_sum[0] - slam.weight_sum[1]) < 5.0
+    # refused (score below minimumScore): each particle keeps its pose, and its weight is the scan's
+    # likelihood there (upstream), not at the match it did not take
+    slam, pose, kept = _weights_after_a_small_offset(1e9)
+    assert_allclose(slam.poses, kept)
+    assert slam.weight_sum[0] > slam.weight_sum[1] + 50.0
+    assert slam.best_index == 0
+
+
 def test_maps_grow_beyond_bounds_and_keep_content():
     maps = ParticleMaps(2, 0.1, anchor_x=-1.0, anchor_y=-1.0, grow_margin=0.5)
     scan = prepare_scan(Scan(np.array([0.0]), np.array([1.0])), 0.0, 5.0, 5.0)

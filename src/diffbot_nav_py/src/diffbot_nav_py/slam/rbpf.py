@@ -6,7 +6,7 @@ Each particle carries a pose and its own occupancy map (:class:`ParticleMaps`). 
    processed scan (or ``temporalUpdate`` s passed, or this is the first scan), the scan is
    processed: each particle is scan-matched against its own map (:mod:`.matcher`), keeping the
    odometry pose when the score is below ``minimumScore``; its log-weight grows by the scan's
-   log-likelihood at the matched pose; weights are normalised with gmapping's smoothing
+   log-likelihood at the pose it keeps (as upstream); weights are normalised with gmapping's smoothing
    ``w ∝ exp((l - l_max) / (ogain N))``; when ``N_eff / N < resampleThreshold`` the particles
    (and their maps) are resampled systematically; finally the scan is registered into every
    particle's map at its pose.
@@ -26,7 +26,7 @@ from ..grid import GridInfo
 from ..mapio import OccupancyMap
 from .config import GmappingConfig
 from .maps import ParticleMaps
-from .matcher import match
+from .matcher import build_fields, hill_climb, log_likelihood, scan_window
 from .motion import sample_motion
 from .pose import compose, inverse, relative
 from .scan import Scan, prepare_scan
@@ -35,6 +35,7 @@ log = logging.getLogger(__name__)
 
 MIN_PRIOR_XY = 0.02    # m, floor of the matcher prior's width (priorWeight > 0)
 MIN_PRIOR_YAW = 0.01   # rad
+MATCH_MARGIN = 1.0     # m, the matcher's window around the scan's end points
 
 
 @dataclass
@@ -145,9 +146,13 @@ class GridSlam:
                 # nothing (along a wall) the particle stays where the odometry puts it
                 predicted = compose(self.history[-1].poses, relative(self.odom_at_update, odom))
                 prior = (cfg.priorWeight, sigma_xy, sigma_yaw, predicted)
-            matched, scores, loglik = match(
-                self.maps, self.poses, points, cfg.occ_thresh, cfg.kernelSize, cfg.sigma, cfg.lsigma,
-                cfg.lstep, cfg.astep, cfg.iterations, prior=prior)
+            fields = None
+            matched, scores = self.poses.copy(), np.zeros(cfg.particles)
+            if len(points):
+                fields = build_fields(self.maps, cfg.occ_thresh, cfg.kernelSize, cfg.sigma, cfg.lsigma,
+                                      scan_window(self.poses, points, MATCH_MARGIN))
+                matched, scores = hill_climb(fields, self.poses, points, cfg.lstep, cfg.astep,
+                                             cfg.iterations, prior=prior)
             good = scores > cfg.minimumScore
             if prior is not None and cfg.priorGate > 0:
                 # a correction beyond priorGate motion-noise stds is a slide, not a fix: keep odometry
@@ -158,6 +163,9 @@ class GridSlam:
             if not good.all():
                 log.debug("scan match score below minimumScore for %d particles", int((~good).sum()))
             self.poses = np.where(good[:, None], matched, self.poses)
+            # the weight is the scan's likelihood at the pose the particle keeps (upstream computes it
+            # after choosing between the match and the odometry pose)
+            loglik = np.zeros(cfg.particles) if fields is None else log_likelihood(fields, self.poses, points)
             self.last_scores = scores
             self.log_weights += loglik
             self.weight_sum += loglik
