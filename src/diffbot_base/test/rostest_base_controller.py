@@ -187,6 +187,15 @@ class BaseControllerTest(unittest.TestCase):
         rospy.sleep(0.5)
         self.assertTrue(self.close(self.pose_of(self.latest()), held, 1e-12))
 
+        # the bursts above leave gaps while the wheels turn: a moving robot's pose is never
+        # re-published at a later stamp (tf would stop and then jump by the motion in the gap)
+        with self.lock:
+            odoms = list(self.odoms)
+        repeats = [(a.header.stamp.to_sec(), b.header.stamp.to_sec()) for a, b in zip(odoms, odoms[1:])
+                   if b.header.stamp > a.header.stamp and self.close(self.pose_of(a), self.pose_of(b), 1e-12)
+                   and (b.twist.twist.linear.x != 0.0 or b.twist.twist.angular.z != 0.0)]
+        self.assertEqual(repeats, [], "a moving pose was re-stamped (stamps %s)" % repeats[:3])
+
     def scenario_imu(self):
         alpha = rospy.get_param("~alpha")
         gyro = 0.2

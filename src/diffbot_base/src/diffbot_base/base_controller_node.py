@@ -98,8 +98,15 @@ class BaseControllerNode:
             v, omega = self.odometry.twist(now.to_sec())
             covariance = diagonal_covariance(self.odometry.covariance_diagonal())
             x, y, yaw = state.x, state.y, state.yaw
-            # a fresh measurement is stamped with its own time; otherwise the pose is held at 'now'
-            stamp = self.last_stamp if self.last_stamp > self.published_stamp else now
+            # a fresh measurement is stamped with its own time. Without one the pose is held at 'now'
+            # only once the input is stale (the wheels are taken as stopped) or the wheels were at
+            # rest: a moving robot whose next rpm is merely late is somewhere else by now, and
+            # the held pose at a later stamp would make tf stop and jump (up to one loop of motion)
+            fresh = self.last_stamp > self.published_stamp
+            moving = state.moving
+            stamp = self.last_stamp if fresh else now
+        if not fresh and moving and not stale:
+            return
         if stale and self.odometry.last_update_time is not None:
             rospy.logwarn_throttle(5.0, "base_controller: no valid rpm for more than %.2f s; "
                                    "publishing zero twist", self.config.rpm_timeout)
