@@ -171,7 +171,7 @@ def main():
     else:
         world = load_map(args.world)
         for seed in range(1, args.seeds + 1):
-            # the filter's own randomness moves the map's score by +-0.1 on one drive: compare settings
+            # the filter's own randomness moves one drive's map score by up to 0.3: compare settings
             # by the mean and the worst over seeds
             slam, s_err, s_yaw, map_in_world, occ, poses = run_filter(
                 cfg.__class__(**{**cfg.__dict__, "seed": seed}), scans, odom, range_min, range_max, truth)

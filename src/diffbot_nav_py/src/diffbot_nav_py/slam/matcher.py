@@ -218,17 +218,27 @@ def scan_window(poses: np.ndarray, points: np.ndarray, margin: float):
             float(y.max()) + margin)
 
 
-def match(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh: float, kernel_size: int,
+def climb(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh: float, kernel_size: int,
           sigma: float, lsigma: float, lstep: float, astep: float, iterations: int, margin: float = 1.0,
           prior=None):
     """Scan-match every particle against its own map (``prior``: see :func:`hill_climb`).
 
-    Returns (matched poses (N, 3), scores (N,), log-likelihoods at the matched poses (N,)).
+    Returns (fields, or None without points; matched poses (N, 3); scores (N,)).
     """
     poses = np.asarray(poses, dtype=float)
     if len(points) == 0:
-        return poses.copy(), np.zeros(len(poses)), np.zeros(len(poses))
-    bounds = scan_window(poses, points, margin)
-    fields = build_fields(maps, occ_thresh, kernel_size, sigma, lsigma, bounds)
-    poses, scores = hill_climb(fields, poses, points, lstep, astep, iterations, prior=prior)
-    return poses, scores, log_likelihood(fields, poses, points)
+        return None, poses.copy(), np.zeros(len(poses))
+    fields = build_fields(maps, occ_thresh, kernel_size, sigma, lsigma, scan_window(poses, points, margin))
+    matched, scores = hill_climb(fields, poses, points, lstep, astep, iterations, prior=prior)
+    return fields, matched, scores
+
+
+def match(maps: ParticleMaps, poses: np.ndarray, points: np.ndarray, occ_thresh: float, kernel_size: int,
+          sigma: float, lsigma: float, lstep: float, astep: float, iterations: int, margin: float = 1.0,
+          prior=None):
+    """:func:`climb`, returning (matched poses (N, 3), scores (N,), log-likelihoods there (N,))."""
+    fields, matched, scores = climb(maps, poses, points, occ_thresh, kernel_size, sigma, lsigma, lstep, astep,
+                                    iterations, margin, prior)
+    if fields is None:
+        return matched, scores, np.zeros(len(matched))
+    return matched, scores, log_likelihood(fields, matched, points)

@@ -26,7 +26,7 @@ from ..grid import GridInfo
 from ..mapio import OccupancyMap
 from .config import GmappingConfig
 from .maps import ParticleMaps
-from .matcher import build_fields, hill_climb, log_likelihood, scan_window
+from .matcher import climb, log_likelihood
 from .motion import sample_motion
 from .pose import compose, inverse, relative
 from .scan import Scan, prepare_scan
@@ -35,7 +35,6 @@ log = logging.getLogger(__name__)
 
 MIN_PRIOR_XY = 0.02    # m, floor of the matcher prior's width (priorWeight > 0)
 MIN_PRIOR_YAW = 0.01   # rad
-MATCH_MARGIN = 1.0     # m, the matcher's window around the scan's end points
 
 
 @dataclass
@@ -146,13 +145,9 @@ class GridSlam:
                 # nothing (along a wall) the particle stays where the odometry puts it
                 predicted = compose(self.history[-1].poses, relative(self.odom_at_update, odom))
                 prior = (cfg.priorWeight, sigma_xy, sigma_yaw, predicted)
-            fields = None
-            matched, scores = self.poses.copy(), np.zeros(cfg.particles)
-            if len(points):
-                fields = build_fields(self.maps, cfg.occ_thresh, cfg.kernelSize, cfg.sigma, cfg.lsigma,
-                                      scan_window(self.poses, points, MATCH_MARGIN))
-                matched, scores = hill_climb(fields, self.poses, points, cfg.lstep, cfg.astep,
-                                             cfg.iterations, prior=prior)
+            fields, matched, scores = climb(self.maps, self.poses, points, cfg.occ_thresh, cfg.kernelSize,
+                                            cfg.sigma, cfg.lsigma, cfg.lstep, cfg.astep, cfg.iterations,
+                                            prior=prior)
             good = scores > cfg.minimumScore
             if prior is not None and cfg.priorGate > 0:
                 # a correction beyond priorGate motion-noise stds is a slide, not a fix: keep odometry
