@@ -488,7 +488,7 @@ class ExperimentStage:
             m.scale.x = m.scale.y = 2 * radius
             m.scale.z = 1.7
             pub.publish(m)
-            placed.update(x=x, y=y)
+            placed.update(x=x, y=y, t=rospy.get_time())
             rospy.loginfo("experiment: a person steps onto the path at (%.2f, %.2f), %.1f m ahead of the robot",
                           x, y, ahead)
             return {"obstacle": [x, y, radius]}
@@ -497,6 +497,9 @@ class ExperimentStage:
         if placed:
             with self.lock:
                 rows = np.array(self.truth).reshape(-1, 4)
+            # from when the person stood there: earlier goals may have driven through that spot
+            after = rows[rows[:, 0] >= placed["t"]]
+            rows = after if len(after) else rows
             clearance = float(np.hypot(rows[:, 1] - placed["x"], rows[:, 2] - placed["y"]).min()) - radius
             outcome["note"] = f"obstacle placed; closest approach {clearance:.2f} m from its edge"
             outcome["obstacle_clearance"] = clearance
