@@ -110,6 +110,12 @@ def run_filter(cfg, scans, odom, range_min, range_max, truth):
     return slam, s_err, s_yaw, map_in_world, slam.occupancy_map(), poses
 
 
+def score_map(occ, world, map_in_world=(0.0, 0.0, 0.0)):
+    """Occupied precision/recall within 2 cells of the built map against the world."""
+    return map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
+                                observed=occ.data >= 0, map_in_truth=tuple(map_in_world))
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("bag")
@@ -150,7 +156,7 @@ def main():
     scans = [Scan(d["angles"], r, float(d["laser"][0]), float(d["laser"][1]), float(t))
              for r, t in zip(d["ranges"], d["stamps"])]
     range_min, range_max = map(float, d["limits"])
-    runs = []
+    world = load_map(args.world)
     if args.oracle:
         max_range, max_urange = cfg.ranges_for(range_max)
         maps = ParticleMaps(1, cfg.delta, cfg.xmin, cfg.ymin)
@@ -169,14 +175,13 @@ def main():
         s_yaw = np.zeros(1)
         poses = true_at
     else:
-        world = load_map(args.world)
+        runs = []
         for seed in range(1, args.seeds + 1):
             # the filter's own randomness moves one drive's map score by up to 0.3: compare settings
             # by the mean and the worst over seeds
             slam, s_err, s_yaw, map_in_world, occ, poses = run_filter(
                 cfg.__class__(**{**cfg.__dict__, "seed": seed}), scans, odom, range_min, range_max, truth)
-            score = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
-                                         observed=occ.data >= 0, map_in_truth=tuple(map_in_world))
+            score = score_map(occ, world, map_in_world)
             runs.append((rmse(s_err), score.precision, score.recall))
             print(f"seed {seed}: SLAM RMSE {runs[-1][0]:.3f} m  map P/R {score.precision:.3f}/{score.recall:.3f}")
         if runs:
@@ -186,11 +191,8 @@ def main():
                   f"max {r[:, 0].max():.3f} m")
             return
         slam, s_err, s_yaw, map_in_world, occ, poses = run_filter(cfg, scans, odom, range_min, range_max, truth)
-    world = load_map(args.world)
-    score = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
-                                 observed=occ.data >= 0, map_in_truth=tuple(map_in_world))
-    score0 = map_precision_recall(occ.data == 100, occ.info, world.occupied, world.info, 2.0,
-                                  observed=occ.data >= 0)
+    score = score_map(occ, world, map_in_world)
+    score0 = score_map(occ, world)
     print(f"updates {slam.updates}  SLAM RMSE {rmse(s_err):.3f} m (max {s_err.max():.2f}, yaw "
           f"{np.degrees(rmse(s_yaw)):.1f} deg)  odometry {rmse(o_err):.3f} m (yaw "
           f"{np.degrees(rmse(o_yaw)):.1f} deg)  map P/R anchored {score.precision:.3f}/{score.recall:.3f}"
