@@ -130,6 +130,59 @@ def test_room():
     return c.save("test_room")
 
 
+# look-alike worlds for global localisation (bench/global_localization_battery.py): each has
+# places that look alike to a 57 deg Kinect with a 4 m range, and something a robot can reach
+# by driving a couple of metres that tells them apart (a perfectly symmetric world cannot be
+# localised by anyone).
+def twin_rooms():
+    """A 14 x 2 m corridor with two identical rooms off its north side (4.5 x 4.5 m each, the
+    same 1 m door 1.75 m from the room's west wall, the same table, cabinet and chair), 6 m
+    apart: from inside either room everything in sight is the same. The corridor's ends
+    differ: the west end has a niche (1.2 m wide, 0.6 m deep) in its end wall and a bench
+    against the south wall; the east end is a plain wall. Each door is within 4-5 m of an end."""
+    c = Canvas(-2.5, -2.0, 13.5, 6.5)
+    c.free(-1.5, -1.0, 12.5, 1.0)                   # the corridor, 2 m wide
+    c.free(-2.1, -0.6, -1.5, 0.6)                   # niche in the west end wall
+    c.box(0.0, -0.8, 1.2, 0.4)                      # bench along the south wall, west end
+    for x0 in (0.5, 6.5):                           # the twin rooms (west edge x0), 0.2 m walls
+        c.free(x0, 1.2, x0 + 4.5, 5.7)
+        c.free(x0 + 1.75, 1.0, x0 + 2.75, 1.2)      # door, 1 m
+        c.box(x0 + 1.5, 3.6, 1.2, 0.8)              # table
+        c.box(x0 + 4.1, 5.0, 0.5, 0.9)              # cabinet in the north-east corner
+        c.box(x0 + 3.0, 2.2, 0.4, 0.4)              # chair
+    return c.save("twin_rooms")
+
+
+def symmetric_hall():
+    """A 10 x 8 m hall whose four pillars (0.5 m) stand 180 deg-symmetrically about its centre
+    (2.5, 1.5), (-2.5, -1.5), (-1, 2.5), (1, -2.5): every place looks like the one opposite it
+    under a half turn, except near one small feature, a 1.2 m door recess 0.4 m deep in the north
+    wall at x 2.8..4.0 (its twin spot on the south wall is flat)."""
+    c = Canvas(-6.0, -5.0, 6.0, 5.0)
+    c.free(-5.0, -4.0, 5.0, 4.0)                    # the hall
+    for x, y in ((2.5, 1.5), (-1.0, 2.5)):          # pillars and their half-turn twins
+        c.box(x, y, 0.5, 0.5)
+        c.box(-x, -y, 0.5, 0.5)
+    c.free(2.8, 4.0, 4.0, 4.4)                      # the one asymmetric feature: a door recess
+    return c.save("symmetric_hall")
+
+
+def long_corridor():
+    """A 19 x 2 m corridor (x -1..18), flat walls for most of its length with three recesses of
+    different sizes (north 1.0 m at x 1.5, south 1.5 m at x 5, north 0.8 m at x 12; widths and
+    depths differ so no two look alike) and different ends: the west end a plain wall, the
+    east end a bench across its north half. Between x 6.5 and 12 (5.5 m) the walls are bare:
+    a robot there sees two parallel walls and must drive to a recess to know where it is."""
+    c = Canvas(-1.5, -2.0, 18.5, 2.0)
+    c.free(-1.0, -1.0, 18.0, 1.0)                   # the corridor
+    c.free(1.5, 1.0, 2.5, 1.3)                      # recesses: north 1.0 x 0.3 m
+    c.free(5.0, -1.5, 6.5, -1.0)                    # south 1.5 x 0.5 m
+    c.free(12.0, 1.0, 12.8, 1.4)                    # north 0.8 x 0.4 m
+    c.box(17.6, 0.45, 0.8, 1.1)                     # bench at the east end, north half
+    return c.save("long_corridor")
+
+
 if __name__ == "__main__":
-    for make in (lobby, room_corridor, office_loop, open_hall, test_room):
+    for make in (lobby, room_corridor, office_loop, open_hall, test_room, twin_rooms,
+                 symmetric_hall, long_corridor):
         print(*make())
