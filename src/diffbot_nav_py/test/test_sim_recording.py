@@ -10,7 +10,7 @@ from diffbot_base.odometry import OdometryConfig, WheelOdometry
 from diffbot_nav_py.grid import raycast
 from diffbot_nav_py.mapio import load_map
 from diffbot_nav_py.sim.recording import Scenario, Teleport, fixed_joints, frame_in_base, record
-from diffbot_nav_py.teleop import OperatorConfig
+from diffbot_nav_py.teleop import OperatorConfig, WaypointTour
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "..", "..")
 WORLD = os.path.join(ROOT, "maps", "test_room.yaml")
@@ -137,3 +137,94 @@ def test_bad_scenarios_are_refused():
         short(scan_rate=0.0)
     with pytest.raises(ValueError):
         list(record(short(start=(-2.2, 0.0, 0.0))))     # inside the west wall
+
+
+# closed loop: record(scenario, driver) ------------------------------------------------------------
+class TurnDriver:
+    """Turns on the spot at ``rate`` until ``stop`` s; records what it was asked and had seen."""
+
+    def __init__(self, rate, stop=float("inf")):
+        self.rate, self.stop, self.done = rate, stop, False
+        self.asked, self.seen_truth_at = [], []
+        self.last_truth = None
+
+    def __call__(self, t):
+        self.asked.append(t)
+        self.seen_truth_at.append(self.last_truth)
+        if t >= self.stop:
+            self.done = True
+        return 0.0, self.rate
+
+
+def drive_closed_loop(scenario, driver):
+    events = []
+    for e in record(scenario, driver):
+        events.append(e)
+        if e.topic == "ground_truth":
+            driver.last_truth = e.time
+    return events
+
+
+def test_a_driver_turning_on_the_spot_turns_the_robot_by_rate_times_time():
+    driver = TurnDriver(0.6)
+    # waypoints and spin are the operator's: with a driver they must not act
+    events = drive_closed_loop(short(sensor="none", max_duration=6.0, spin=-math.pi,
+                                     waypoints=[[1.0, 0.0]]), driver)
+    truth = by_topic(events, "ground_truth")
+    yaw = np.unwrap([e.data["yaw"] for e in truth])
+    turned = yaw[-1] - yaw[0]
+    assert abs(turned - 0.6 * (6.0 - 0.5)) < 0.15          # lead_in 0.5 s, then 0.6 rad/s
+    assert max(math.hypot(e.data["x"], e.data["y"]) for e in truth) < 0.01
+    odom = by_topic(events, "odom")[-1].data
+    assert abs(math.remainder(odom["yaw"] - truth[-1].data["yaw"], 2 * math.pi)) < 0.05
+    # asked at the operator's rate from lead_in on, having seen the ground truth of that instant
+    assert_allclose(driver.asked[0], 0.5) and assert_allclose(np.diff(driver.asked), 0.1, atol=1e-9)
+    assert_allclose(driver.seen_truth_at, driver.asked, atol=1e-9)
+    assert truth[-1].time == pytest.approx(6.0)
+
+
+def test_a_driver_that_is_done_ends_the_drive_after_lead_out():
+    driver = TurnDriver(-0.5, stop=2.0)
+    events = drive_closed_loop(short(sensor="none", max_duration=30.0, lead_out=0.5), driver)
+    assert driver.asked[-1] == pytest.approx(2.0)           # not asked again once done
+    assert events[-1].time == pytest.approx(2.5, abs=0.011)
+    truth = by_topic(events, "ground_truth")
+    yaw = np.unwrap([e.data["yaw"] for e in truth])
+    assert yaw[-1] - yaw[0] == pytest.approx(-0.5 * 1.5, abs=0.12)   # turned 0.5..2.0 s, clockwise
+    stopped = [e.data["omega"] for e in truth if e.time > 2.3]
+    assert stopped and max(abs(w) for w in stopped) < 0.02          # commanded to stand
+
+
+def test_the_default_drive_is_the_operators_and_a_tour_driver_reproduces_it(drive):
+    """The default path (no driver) is WaypointTour on the true pose; a driver running the same
+    tour on the ground-truth events the consumer saw must give the identical recording, bit for
+    bit: the events reach the consumer before the command of their instant is asked."""
+
+    class TourDriver:
+        def __init__(self, scenario):
+            self.tour = WaypointTour(scenario.operator)
+            self.pose = None
+
+        @property
+        def done(self):
+            return self.tour.done
+
+        def __call__(self, t):
+            return self.tour.command(*self.pose)
+
+    scenario = short()
+    driver = TourDriver(scenario)
+    closed = []
+    for e in record(scenario, driver):
+        closed.append(e)
+        if e.topic == "ground_truth":
+            driver.pose = (e.data["x"], e.data["y"], e.data["yaw"])
+    assert driver.done
+    assert [(e.time, e.topic) for e in closed] == [(e.time, e.topic) for e in drive]
+    for a, b in zip(closed, drive):
+        if isinstance(a.data, dict):
+            for key in a.data:
+                np.testing.assert_array_equal(a.data[key], b.data[key])
+        else:
+            assert a.data == b.data
+    assert list(record(scenario, None))[-1] == drive[-1]

@@ -20,14 +20,16 @@ objects in one loop, in simulated time, so a drive is reproducible to the bit an
   averaged over each ``1/gyro_rate`` period, plus optional noise (the live simulator has no IMU).
 
 :func:`record` yields :class:`Event` objects in time order; ``tests/record_bags.py`` turns them into
-ROS messages and writes the bags.
+ROS messages and writes the bags. With a ``driver`` (closed loop: a controller that reads the
+events and commands the robot, :mod:`diffbot_nav_py.localization.battery`) the driver replaces the
+operator.
 """
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass, field, replace
-from typing import Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -188,14 +190,25 @@ def _sensor_mount(scenario: Scenario) -> Tuple[str, np.ndarray]:
     return frame, frame_in_base(joints, scenario.base_frame, frame)
 
 
-def record(scenario: Scenario) -> Iterator[Event]:
+def record(scenario: Scenario, driver: Optional[Callable[[float], Tuple[float, float]]] = None
+           ) -> Iterator[Event]:
     """Run the scenario; yields its events in time order (deterministic for a given seed), times
-    rounded to the nanosecond (the firmware's and the simulator's clocks then agree exactly)."""
-    for event in _record(scenario):
+    rounded to the nanosecond (the firmware's and the simulator's clocks then agree exactly).
+
+    ``driver`` (optional) closes the loop: at each operator command step after ``lead_in`` the
+    recorder calls ``driver(t)`` -> (v [m/s], omega [rad/s]) instead of the tour and the spins
+    (the scenario's ``spin``, a teleport's ``spin``); ``waypoints`` are ignored. The drive ends at
+    ``max_duration``, or ``lead_out`` after the first command step at which ``driver.done``
+    (an optional attribute, false if absent) is true, checked before and after the call; once
+    done the driver is not called again and the robot is commanded to stand. As this is a
+    generator, the consumer has seen every event up to ``t`` (odom, scan, ground_truth,
+    collision, ...) before ``driver(t)`` is asked, so it can feed the driver from them.
+    Without a driver the recording is exactly the operator's."""
+    for event in _record(scenario, driver):
         yield Event(round(event.time, 9), event.topic, event.data)
 
 
-def _record(scenario: Scenario) -> Iterator[Event]:
+def _record(scenario: Scenario, driver=None) -> Iterator[Event]:
     sc = scenario
     world = World.load(sc.world, sc.wall_height)
     robot = SimulatedRobot(world, sc.robot, sc.start, rng=np.random.default_rng(sc.seed))
@@ -269,6 +282,15 @@ def _record(scenario: Scenario) -> Iterator[Event]:
         if step % cmd_every == 0:
             if t < sc.lead_in or done_time is not None:
                 v, omega = 0.0, 0.0
+            elif driver is not None:
+                v, omega = 0.0, 0.0
+                if getattr(driver, "done", False):
+                    done_time = t
+                else:
+                    v, omega = (float(c) for c in driver(t))
+                    if getattr(driver, "done", False):
+                        done_time = t
+                        v, omega = 0.0, 0.0
             elif spin_left > 0:
                 v, omega = 0.0, spin_sign * sc.operator.max_turn
                 spin_left -= sc.operator.max_turn * cmd_every * dt
