@@ -219,3 +219,57 @@ def test_summary_counts_each_outcome():
     good = summarize("w", [res("localized", time=1.0)] * 19 + [res("refused", time=9.0)])
     assert good.meets_bar and good.success_rate == 0.95
     assert not summarize("w", [res("localized", time=1.0)] * 18 + [res("refused")] * 2).meets_bar
+
+
+# the look-alike worlds (maps/make_worlds.py) ------------------------------------------------------
+def region(m, x0, y0, x1, y1):
+    """Map cells whose centres lie in [x0, x1) x [y0, y1)."""
+    c0, r0 = m.info.world_to_cell(x0 + 1e-6, y0 + 1e-6)
+    c1, r1 = m.info.world_to_cell(x1 + 1e-6, y1 + 1e-6)
+    return m.data[r0:r1, c0:c1]
+
+
+def test_twin_rooms_are_identical_and_the_corridor_ends_differ():
+    m = load_map(os.path.join(ROOT, "maps", "twin_rooms.yaml"))
+    # the rooms with their walls and doors, and the corridor 1.5 m either side of the doors
+    a, b = region(m, 0.0, 1.0, 5.5, 6.5), region(m, 6.0, 1.0, 11.5, 6.5)
+    assert a.shape == b.shape and (a == 0).sum() > 6000
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(region(m, 1.5, -2.0, 4.5, 1.0), region(m, 7.5, -2.0, 10.5, 1.0))
+    # but not the whole world shifted by 6 m, and the two 2.5 m ends of the corridor differ
+    assert not np.array_equal(region(m, -2.5, -2.0, 7.5, 6.5), region(m, 3.5, -2.0, 13.5, 6.5))
+    west, east = region(m, -2.5, -2.0, 1.0, 1.0), region(m, 10.0, -2.0, 13.5, 1.0)
+    assert not np.array_equal(west, east[:, ::-1])
+
+
+def test_symmetric_hall_is_half_turn_symmetric_but_for_the_recess():
+    m = load_map(os.path.join(ROOT, "maps", "symmetric_hall.yaml"))
+    assert m.info.origin_x == -m.info.size_x / 2 and m.info.origin_y == -m.info.size_y / 2
+    differ = m.data != np.rot90(m.data, 2)
+    rows, cols = np.nonzero(differ)
+    x, y = m.info.cell_to_world(cols, rows)
+    assert differ.sum() == 2 * (region(m, 2.8, 4.0, 4.0, 4.4) == 0).sum() > 0
+    assert np.all((np.abs(x) > 2.75) & (np.abs(x) < 4.05) & (np.abs(y) > 3.95) & (np.abs(y) < 4.45))
+    assert (m.data != m.data[:, ::-1]).any() and (m.data != m.data[::-1, :]).any()   # no mirror
+
+
+def test_long_corridor_has_a_bare_stretch_and_unlike_recesses():
+    m = load_map(os.path.join(ROOT, "maps", "long_corridor.yaml"))
+    assert m.info.size_x <= 20.0 and m.info.size_y <= 20.0
+    bare = region(m, 6.6, -2.0, 11.9, 2.0)
+    assert np.all(bare == bare[:, :1])                              # every column the same
+    free_rows = np.nonzero(bare[:, 0] == 0)[0]
+    assert len(free_rows) * m.info.resolution == pytest.approx(2.0, abs=0.06)
+    recesses = [region(m, 1.5, 1.0, 2.5, 1.5), region(m, 5.0, -1.6, 6.5, -1.0),
+                region(m, 12.0, 1.0, 12.8, 1.5)]
+    shapes = {((r == 0).any(axis=0).sum(), (r == 0).any(axis=1).sum()) for r in recesses}
+    assert len(shapes) == 3                                         # widths and depths differ
+    assert not np.array_equal(m.data, np.rot90(m.data, 2))
+
+
+def test_every_battery_world_is_within_20_m_and_has_room_for_starts():
+    for name in ("twin_rooms", "symmetric_hall", "long_corridor"):
+        m = load_map(os.path.join(ROOT, "maps", name + ".yaml"))
+        assert m.info.size_x <= 20.0 + 1e-9 and m.info.size_y <= 20.0 + 1e-9, name
+        assert m.info.resolution == 0.05
+        assert len(set(random_starts(m, 50, seed=1))) == 50
