@@ -5,6 +5,7 @@ import os
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from diffbot_base.kinematics import wrap_angle
 from diffbot_nav_py.evaluation import compose
@@ -100,6 +101,34 @@ def test_scan_headings_are_in_the_base_frame():
     ok = np.isfinite(ranges)
     expected = 3.9 / np.cos(headings[ok])                          # a flat wall
     assert np.median(np.abs(ranges[ok] - expected)) < 0.05
+
+
+def test_the_sensor_mount_is_offered_and_puts_the_endpoints_on_the_walls():
+    class Mounted(Stub):
+        mount = None
+
+        def set_sensor_mount(self, pose):
+            assert self.started is None            # before start()
+            self.mount = pose
+
+    made = []
+    start = (1.0, -0.5, 0.3)
+    run_start(WORLD, start, lambda m: made.append(Mounted(m, turn=8.0)) or made[-1], seed=2,
+              timeout=9.0)
+    ctrl = made[0]
+    assert np.allclose(ctrl.mount, (0.10, -0.02, 0.0), atol=1e-9)   # camera_depth_frame
+    m = load_map(WORLD)
+    pts = []
+    for _, odom_pose, headings, ranges in ctrl.scans:
+        ok = np.isfinite(ranges)
+        local = np.stack([ctrl.mount[0] + ranges[ok] * np.cos(headings[ok]),
+                          ctrl.mount[1] + ranges[ok] * np.sin(headings[ok]), 0 * ranges[ok]], -1)
+        pts.append(compose(compose(start, odom_pose), local)[:, :2])
+    pts = np.concatenate(pts)
+    cols, rows = m.info.world_to_cell(pts[:, 0], pts[:, 1])
+    # each endpoint lies on a wall cell or next to one
+    near_wall = ndimage.binary_dilation(m.occupied, iterations=1)
+    assert near_wall[rows, cols].mean() > 0.97
 
 
 def test_a_wrong_pose_is_counted_wrong():

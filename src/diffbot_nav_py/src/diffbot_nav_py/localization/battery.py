@@ -15,7 +15,12 @@ truth. The controller interface (exactly these names):
   kept; Kinect ``use_inf``);
 - ``v, w = ctrl.command(t)`` at each command step (10 Hz, after ``lead_in``);
 - ``ctrl.status`` ("running" | "localized" | "failed"), ``ctrl.message``, ``ctrl.map_odom``
-  ((x, y, yaw) map -> odom once localized).
+  ((x, y, yaw) map -> odom once localized);
+- optional: ``ctrl.set_sensor_mount((x, y, yaw))``, called once before ``start`` if the controller
+  has it, with the scan frame's pose in base_link from the URDF. The headings alone leave out
+  where the beams start: the Kinect's scan frame is 0.10 m ahead of and 0.02 m right of
+  base_link, and endpoints taken from base_link's origin lie 0.10-0.15 m (median) off the walls
+  at the true pose instead of within one cell.
 
 The world map's frame is the world frame, so the accepted pose is
 ``compose(ctrl.map_odom, latest odometry pose)``, compared with the ground truth interpolated at
@@ -171,6 +176,9 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
     t = 0.0
     try:
         ctrl = controller_factory(omap)
+        if hasattr(ctrl, "set_sensor_mount"):
+            m = frame_in_base(joints, scenario.base_frame, scenario.depth_to_scan.output_frame_id)
+            ctrl.set_sensor_mount((float(m[0, 3]), float(m[1, 3]), math.atan2(m[1, 0], m[0, 0])))
         ctrl.start(0.0)
         for event in record(scenario, _Driver(ctrl, check)):
             t = event.time
