@@ -1,0 +1,137 @@
+"""Global pose search (localization/global_search.py): one search over a whole 20 x 20 m map.
+
+The map is a synthetic office at 0.05 m (400 x 400 cells, made below): outer walls, a corridor
+with pillars, nine rooms of different sizes with doors at different places, desks and cabinets
+placed by a seeded generator, one room never mapped (unknown inside). The points are a simulated
+360 degree Kinect turn on the spot (57 degree, 160-beam scans every 0.06 rad of a 0.6 rad/s turn,
+0.45-4 m, 1 cm range noise, NaN beyond range, a little odometry drift in the turn), stitched and
+thinned to 5 cm voxels by stitch_scans, searched with the defaults (8 candidates, keep_ratio 0.5,
+1 m / 45 degree separation, angular step resolution / farthest point). Times are CPU time of this
+process (best of 3, bench/timing.py) for search() alone; the map's likelihood field and pyramid
+are built once before timing (as the node does once per map). Ratio: the 1000 ms target.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "test"))
+
+import amcl_fixtures as F  # noqa: E402
+from diffbot_nav_py.grid import GridInfo  # noqa: E402
+from diffbot_nav_py.localization.global_search import GlobalSearch, stitch_scans  # noqa: E402
+from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
+from timing import best_cpu_time  # noqa: E402
+
+TARGET = 1.0          # [s] per search
+RES = 0.05
+
+
+def office_map(resolution: float = RES, seed: int = 3) -> OccupancyMap:
+    """20 x 20 m office: corridor y in [9, 11], rooms south and north of it, furniture."""
+    n = int(round(20.0 / resolution))
+    info = GridInfo(resolution, n, n, 0.0, 0.0)
+    c = (np.arange(n) + 0.5) * resolution
+    x, y = np.meshgrid(c, c)
+    data = np.zeros((n, n), dtype=np.int8)
+
+    def box(x0, y0, x1, y1):
+        return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+
+    t = 0.1                                            # wall thickness
+    walls = ~box(t, t, 20 - t, 20 - t)
+    walls |= box(0, 9 - t, 20, 9) | box(0, 11, 20, 11 + t)          # corridor walls
+    south = [0, 3.5, 8.0, 11.5, 16.0, 20]
+    north = [0, 5.0, 9.5, 14.0, 20]
+    for xs in south[1:-1]:
+        walls |= box(xs, 0, xs + t, 9)
+    for xs in north[1:-1]:
+        walls |= box(xs, 11, xs + t, 20)
+    walls |= box(16.0, 4.5, 20, 4.5 + t)               # the south-east room split in two
+    walls |= box(5.0, 15.5, 9.5, 15.5 + t)             # and one northern room
+    rng = np.random.default_rng(seed)
+    doors = []
+    for lo, hi in zip(south[:-1], south[1:]):          # doors into the corridor, varied places
+        d = lo + 0.4 + rng.uniform(0, hi - lo - 1.7)
+        doors.append(box(d, 8.7, d + 0.9, 9.3))
+    for lo, hi in zip(north[:-1], north[1:]):
+        d = lo + 0.4 + rng.uniform(0, hi - lo - 1.7)
+        doors.append(box(d, 10.7, d + 0.9, 11.4))
+    doors.append(box(17.0, 4.3, 17.9, 4.8))
+    doors.append(box(6.0, 15.3, 6.9, 15.8))
+    for d in doors:
+        walls &= ~d
+    data[walls] = 100
+    # furniture: desks (1.2 x 0.6) and cabinets (0.4 x 1.0) against walls or free-standing
+    rooms = [(lo + 0.3, 0.3, hi - 0.3, 8.6) for lo, hi in zip(south[:-1], south[1:])]
+    rooms += [(lo + 0.3, 11.5, hi - 0.3, 19.7) for lo, hi in zip(north[:-1], north[1:])]
+    for x0, y0, x1, y1 in rooms:
+        for _ in range(rng.integers(2, 5)):
+            w, h = (1.2, 0.6) if rng.random() < 0.6 else (0.4, 1.0)
+            if rng.random() < 0.5:
+                w, h = h, w
+            bx = rng.uniform(x0, max(x0, x1 - w))
+            by = rng.uniform(y0, max(y0, y1 - h))
+            data[box(bx, by, bx + w, by + h)] = 100
+    for px in (3.0, 8.5, 13.0, 17.5):                  # corridor pillars
+        data[(x - px) ** 2 + (y - 10.0) ** 2 <= 0.15 ** 2] = 100
+    data[box(14.0 + t + 0.01, 11.0 + t + 0.01, 20 - t - 0.01, 20 - t - 0.01) & (data == 0)] = -1
+    return OccupancyMap(data, info)
+
+
+def kinect_turn(occupancy: OccupancyMap, pose, seed: int = 0):
+    """The scans of a full turn on the spot starting at ``pose``: ([(odom pose, beam headings,
+    ranges)], the true map pose at the last scan)."""
+    rng = np.random.default_rng(seed)
+    angles = F.kinect_angles()
+    lo, hi = F.KINECT_RANGE
+    step = 0.06
+    scans = []
+    odom = np.zeros(3)
+    truth = np.asarray(pose, dtype=float)
+    for i in range(int(round(2 * math.pi / step))):
+        if i:
+            truth = truth + (0.0, 0.0, step)
+            odom = odom + (rng.normal(0, 0.002), rng.normal(0, 0.002), step * (1 + rng.normal(0, 0.02)))
+        r = F.simulate_scan(occupancy, tuple(truth), angles, hi + 1.0, rng)
+        r[(r < lo) | (r > hi)] = np.nan
+        scans.append((tuple(odom), angles, r))
+    return scans, tuple(truth)
+
+
+CASES = [("office room", (6.0, 4.0, 0.7)), ("corridor", (12.0, 10.0, 2.0)),
+         ("corner of a small room", (18.9, 2.0, -2.5))]
+
+
+def case_points(occupancy: OccupancyMap, pose, seed: int = 0):
+    """(stitched points in the frame of the last scan's odom pose, true pose there)."""
+    scans, truth = kinect_turn(occupancy, pose, seed)
+    return stitch_scans(scans, scans[-1][0], voxel=0.05), truth
+
+
+def rows():
+    occupancy = office_map()
+    search = GlobalSearch(occupancy.occupied, occupancy.free, occupancy.info)
+    out = []
+    for name, pose in CASES:
+        points, _ = case_points(occupancy, pose)
+        result = {}
+
+        def once():
+            result["c"] = search.search(points)
+        cpu = best_cpu_time(once, 3)
+        stats = search.last_stats
+        out.append((f"global search 20x20 m office @0.05 ({name}, {len(points)} points, "
+                    f"{len(result['c'])} candidates, {stats['nodes'] / 1e3:.0f}k nodes)",
+                    cpu * 1e3, "ms", TARGET / cpu, "1000 ms target / measured"))
+    return out
+
+
+if __name__ == "__main__":
+    for row in rows():
+        print(row)

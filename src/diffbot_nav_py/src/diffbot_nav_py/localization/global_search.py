@@ -1,0 +1,566 @@
+"""Global pose search: where on the map does a stitched 360° set of scan points fit best?
+
+What
+    :func:`stitch_scans` puts the scans of a turn on the spot (each with the odometry pose it was
+    taken at) into one point set in the frame of a reference odometry pose, thinned to one point
+    per voxel. :class:`GlobalSearch` scores every pose on the map for such a point set and returns
+    the ranked, distinct candidate poses (:class:`Candidate`) with a covariance each. No ROS.
+
+How (Olson 2009, "Real-time correlative scan matching"; Hess et al. 2016, "Real-time loop
+closure in 2D LIDAR SLAM", section V)
+    *Score.* The likelihood field ``L = exp(-d² / 2σ²)`` (d: distance from a cell centre to the
+    nearest occupied cell centre, :func:`diffbot_nav_py.grid.distance_field`; ``L = 0`` beyond
+    ``max_dist``). score(pose) = mean over the points of L in the cell the transformed point falls
+    in (0 off the map). The search space: the robot's cell is any FREE cell (pose at the cell
+    centre) and its heading any of ``n = ceil(2π / angular_step)`` headings ``h · 2π / n``; a
+    point p then lands in the robot's cell plus ``floor(R(θ) p / resolution + 0.5)`` per axis,
+    which is exactly where :meth:`GlobalSearch.score` puts it for that pose.
+
+    *Bounds.* Once per map the max-pyramid ``P_k[r, c] = max L over rows [r, r + 2^k) x cols
+    [c, c + 2^k)`` (zero beyond the map) and the free-cell pyramid (any free cell in the block) are
+    built. A node is (level k, block of 2^k x 2^k robot cells, group of G_k consecutive headings).
+    Over the group, a point's cell offset moves by at most ``δ = r_max·(G_k - 1)/2·step/res`` cells
+    from where the group's middle heading puts it, so every leaf of the node reads L inside a
+    window of ``S_k = 2^k + ceil(2δ) + 1 - 1`` cells per axis at a per-point offset: summing the
+    window maxima over the points (the window maxima come from P by the sparse-table trick, two
+    overlapping power-of-two windows per axis) bounds every leaf score in the node. The heading
+    groups are about half the block size in cells of motion at the farthest point
+    (``G_k ≈ 2^(k-1) / (r_max·step/res)``), which for a fixed window size needs the fewest nodes;
+    G_0 = 1, so the leaves (k = 0) are single poses and their bound is their exact score. With G = 1
+    at every level this is Cartographer's per-heading matcher. Children: the 4 sub-blocks x the
+    2 half-groups (or the same group where G does not halve).
+
+    *Branch and bound, best-first in batches.* All nodes are evaluated as numpy arrays, one level
+    at a time: a batch gathers ``P[node origin + point offset]`` for (nodes x points) at once. A
+    pool holds every evaluated, not yet expanded node with its bound. Rounds lower a threshold t
+    from the largest bound in steps of 0.05: each round expands, level by level down to the
+    leaves, every pooled node with bound >= t, and children below t go back to the pool. After a
+    round every leaf with score >= t is known, and none below t has been looked at, so leaves
+    arrive in decreasing score order: the first leaf is the exact optimum over the discretised
+    space, and greedy non-maximum suppression over the leaves in that order is exact too — a leaf
+    is accepted unless it lies within ``min_separation`` metres AND ``min_angle_separation`` of an
+    accepted one. A pooled node whose every leaf lies inside an accepted candidate's suppression
+    zone is dropped without expansion (otherwise the thousands of good poses around the best one
+    would be expanded for nothing). The search stops when ``max_candidates`` are accepted or t
+    has reached ``keep_ratio`` x best (every leaf above that has been decided), or when the work
+    budget (``max_lookups`` point lookups) is spent: then the candidates are exact down to the
+    threshold reached (``last_stats["threshold"]``, ``last_stats["complete"] = False``).
+
+    *Covariance.* Score-weighted second moments of the leaf poses within ±4 cells and ±4 heading
+    steps of the candidate (weights: score minus the window's lowest score), floored in the matrix
+    sense at diag(resolution², resolution², angular_step²), so it is positive definite. It
+    describes the width of the score peak inside that window (a flat corridor saturates at the
+    window size, 0.2 m at 0.05 m cells), not a calibrated probability.
+
+Parameters
+    ``sigma`` (0.1 m), ``max_dist`` (0.5 m) shape the likelihood field (amcl's
+    laser_sigma_hit / laser_likelihood_max_dist). ``levels`` (default: enough that a top block
+    spans at least a quarter of the map, at most 8): number of pyramid levels. ``max_point_range``
+    (5 m): the pad of the pyramid; points farther out are fine, the pyramid is rebuilt with a
+    larger pad on first use. In :meth:`GlobalSearch.search`: ``angular_step`` (default
+    resolution / farthest point range, clipped to [0.5°, 5°], then shrunk so the headings tile
+    2π), ``region`` = (x, y, yaw, dxy, dyaw): only robot cells whose centre is within dxy of
+    (x, y) per axis and headings within dyaw of yaw.
+
+Limits
+    The returned pose is the discrete optimum (a cell centre and a heading of the grid); no
+    sub-cell refinement. Poses are the robot's cell centres: a pose off by up to half a cell and
+    half a heading step from the truth is the best one can expect. The likelihood field has no
+    free-space term: a point set that fits a subset of the walls fits them wherever they are, so
+    symmetric or repetitive maps give several candidates of nearly equal score (which is the
+    point of returning several).
+
+Speed (``/usr/bin/python3 bench/run.py global_search``; one core, OpenBLAS 1 thread)
+    20 x 20 m office-like map at 0.05 m (400 x 400 cells), a simulated 360° Kinect turn
+    (0.45-4 m, 1 cm noise), 8 candidates at keep_ratio 0.5:
+    see the numbers in the bench table (recorded in the commit that last changed them).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, Iterable, List, Optional, Tuple
+
+import numpy as np
+
+from diffbot_base.kinematics import wrap_angle
+from diffbot_nav_py.grid import GridInfo, distance_field
+from diffbot_nav_py.slam.pose import compose, inverse
+
+__all__ = ["Candidate", "GlobalSearch", "stitch_scans"]
+
+_TOL = 1e-5                  # float32 sums: a bound may come out this much below a leaf it covers
+_CHUNK = 1 << 20             # (nodes x points) lookups per numpy batch
+_ROUND_STEP = 0.05           # threshold decrement per round (score units)
+_COV_HALF = 4                # covariance window: +/- cells and +/- heading steps
+
+
+# ------------------------------------------------------------------------------------------------
+# stitching
+# ------------------------------------------------------------------------------------------------
+def stitch_scans(scans, reference_pose, voxel: Optional[float] = 0.05,
+                 max_range: Optional[float] = None) -> np.ndarray:
+    """Endpoints of several scans as one (N, 2) point set in the frame of ``reference_pose``.
+
+    ``scans``: iterable of (odom pose (x, y, yaw) of the base at that scan, beam headings
+    relative to the base heading [rad] (array), ranges [m] (array)). NaN (no reading), +/-inf
+    (nothing within range), ranges <= 0 and, with ``max_range``, ranges beyond it are dropped.
+    Each endpoint is taken from its scan's odom pose into the frame of ``reference_pose`` (an
+    odom pose, normally the latest one). ``voxel`` (> 0): one point per voxel x voxel cell of the
+    reference frame, the mean of the endpoints in it (deterministic; None or 0: no thinning).
+    """
+    ref_inv = inverse(np.asarray(reference_pose, dtype=float))
+    chunks = []
+    for i, scan in enumerate(scans):
+        pose, headings, ranges = scan
+        headings = np.asarray(headings, dtype=float).ravel()
+        ranges = np.asarray(ranges, dtype=float).ravel()
+        if headings.shape != ranges.shape:
+            raise ValueError(f"scan {i}: {headings.size} beam headings but {ranges.size} ranges")
+        ok = np.isfinite(ranges) & np.isfinite(headings) & (ranges > 0.0)
+        if max_range is not None:
+            ok &= ranges <= max_range
+        if not ok.any():
+            continue
+        r, a = ranges[ok], headings[ok]
+        rel = compose(ref_inv, np.asarray(pose, dtype=float))              # scan base in reference
+        local = np.stack([r * np.cos(a), r * np.sin(a), np.zeros_like(r)], axis=-1)
+        chunks.append(compose(rel, local)[:, :2])
+    if not chunks:
+        return np.zeros((0, 2))
+    pts = np.concatenate(chunks)
+    if voxel is None or voxel <= 0:
+        return pts
+    keys = np.floor(pts / voxel).astype(np.int64)
+    _, first, inv, counts = np.unique(keys, axis=0, return_index=True, return_inverse=True,
+                                      return_counts=True)
+    inv = inv.ravel()
+    sums = np.zeros((counts.size, 2))
+    np.add.at(sums, inv, pts)
+    means = sums / counts[:, None]
+    return means[np.argsort(first, kind="stable")]      # in order of first appearance
+
+
+# ------------------------------------------------------------------------------------------------
+# results
+# ------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Candidate:
+    """A pose of the reference frame (the robot) in the map with its score and covariance."""
+
+    x: float
+    y: float
+    yaw: float
+    score: float               # mean per-point likelihood-field value in [0, 1]
+    covariance: np.ndarray = field(repr=False)   # 3x3 (x, y, yaw)
+
+    @property
+    def pose(self) -> Tuple[float, float, float]:
+        return (self.x, self.y, self.yaw)
+
+
+# ------------------------------------------------------------------------------------------------
+# helpers
+# ------------------------------------------------------------------------------------------------
+class _Pyramid:
+    """Power-of-two window maxima of a padded grid (level j: window 2^j), built on demand."""
+
+    def __init__(self, padded: np.ndarray) -> None:
+        self.levels = [padded]
+
+    def get(self, j: int) -> np.ndarray:
+        while len(self.levels) <= j:
+            prev = self.levels[-1]
+            s = 1 << (len(self.levels) - 1)
+            nxt = prev.copy()
+            np.maximum(nxt[:-s, :], prev[s:, :], out=nxt[:-s, :])
+            tmp = nxt.copy()
+            np.maximum(tmp[:, :-s], nxt[:, s:], out=tmp[:, :-s])
+            self.levels.append(tmp)
+        return self.levels[j]
+
+    def window(self, size: int) -> np.ndarray:
+        """max over [i, i + size) per axis for any size >= 1 (two overlapping 2^j windows)."""
+        j = size.bit_length() - 1
+        p = self.get(j)
+        d = size - (1 << j)
+        if d == 0:
+            return p
+        out = p.copy()
+        np.maximum(out[:-d, :], p[d:, :], out=out[:-d, :])
+        tmp = out.copy()
+        np.maximum(tmp[:, :-d], out[:, d:], out=tmp[:, :-d])
+        return tmp
+
+
+# ------------------------------------------------------------------------------------------------
+# the search
+# ------------------------------------------------------------------------------------------------
+class GlobalSearch:
+    """Branch-and-bound search of a map's likelihood field for a point set (see module docstring)."""
+
+    def __init__(self, occupied: np.ndarray, free: np.ndarray, info: GridInfo, sigma: float = 0.1,
+                 max_dist: float = 0.5, levels: Optional[int] = None, max_point_range: float = 5.0,
+                 max_lookups: float = 1.5e9) -> None:
+        occupied = np.asarray(occupied, dtype=bool)
+        free = np.asarray(free, dtype=bool)
+        if occupied.shape != info.shape or free.shape != info.shape:
+            raise ValueError(f"grid shapes {occupied.shape}, {free.shape} do not match info {info.shape}")
+        if not sigma > 0 or not max_dist > 0:
+            raise ValueError(f"sigma and max_dist must be > 0, got {sigma!r}, {max_dist!r}")
+        self.info = info
+        self.sigma = float(sigma)
+        self.max_dist = float(max_dist)
+        self.free = free & ~occupied
+        d = distance_field(occupied, info.resolution)
+        field_ = np.exp(-np.square(d) / (2.0 * self.sigma ** 2))
+        field_[~(d <= self.max_dist)] = 0.0
+        self.likelihood = field_.astype(np.float32)          # (H, W), L per cell
+        H, W = info.shape
+        if levels is None:
+            levels = int(np.clip(math.ceil(math.log2(max(max(H, W), 1) / 4.0)) + 1, 1, 8))
+        if int(levels) < 1:
+            raise ValueError(f"levels must be >= 1, got {levels!r}")
+        self.levels = int(levels)
+        self.max_lookups = float(max_lookups)
+        self.last_stats: Dict[str, float] = {}
+        self._margin = 0
+        self._pyr: Optional[_Pyramid] = None
+        self._windows: Dict[int, np.ndarray] = {}
+        self._free_pyr = self._or_pyramid(self.free)
+        self._build(self._needed_margin(max_point_range, 1 << self.levels))
+
+    # -- precomputation --------------------------------------------------------------------------
+    def _needed_margin(self, r_max: float, s_max: int) -> int:
+        return int(math.ceil(r_max / self.info.resolution)) + int(s_max) + 4
+
+    def _build(self, margin: int) -> None:
+        """The padded likelihood field and its max-pyramid (done once per map, again only if a
+        search's points reach farther than the pad)."""
+        H, W = self.info.shape
+        m = int(margin)
+        padded = np.zeros((H + 2 * m, W + 2 * m), dtype=np.float32)
+        padded[m:m + H, m:m + W] = self.likelihood
+        self._margin = m
+        self._pyr = _Pyramid(padded)
+        for j in range(self.levels):
+            self._pyr.get(j)
+        self._windows = {}
+
+    def _window(self, size: int) -> np.ndarray:
+        w = self._windows.get(size)
+        if w is None:
+            w = self._pyr.window(size)
+            if len(self._windows) > 32:
+                self._windows.clear()
+            self._windows[size] = w
+        return w
+
+    def _or_pyramid(self, mask: np.ndarray) -> List[np.ndarray]:
+        """F_k[r, c]: any True in rows [r, r + 2^k) x cols [c, c + 2^k) (map-sized arrays)."""
+        H, W = mask.shape
+        top = 1 << (self.levels - 1)
+        padded = np.zeros((H + top, W + top), dtype=bool)
+        padded[:H, :W] = mask
+        out = [padded[:H, :W].copy()]
+        cur = padded
+        for k in range(1, self.levels):
+            s = 1 << (k - 1)
+            nxt = cur.copy()
+            nxt[:-s, :] |= cur[s:, :]
+            nxt2 = nxt.copy()
+            nxt2[:, :-s] |= nxt[:, s:]
+            cur = nxt2
+            out.append(cur[:H, :W].copy())
+        return out
+
+    # -- scoring -----------------------------------------------------------------------------------
+    @staticmethod
+    def _check_points(points) -> np.ndarray:
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ValueError(f"points must be an (N, 2) array, got shape {pts.shape}")
+        if pts.shape[0] == 0:
+            raise ValueError("no points to match: the scans had no finite reading")
+        if not np.isfinite(pts).all():
+            raise ValueError("points must be finite (drop NaN/inf readings first, see stitch_scans)")
+        return pts
+
+    def score(self, points, poses) -> np.ndarray:
+        """Scores (M,) of the poses (M, 3) (x, y, yaw of the robot in the map): mean over the
+        points of L in the cell each transformed point falls in, 0 off the map."""
+        pts = self._check_points(points)
+        poses = np.atleast_2d(np.asarray(poses, dtype=float))
+        if poses.shape[-1] != 3:
+            raise ValueError(f"poses must be (M, 3), got shape {poses.shape}")
+        info = self.info
+        H, W = info.shape
+        out = np.empty(poses.shape[0])
+        n = pts.shape[0]
+        step = max(1, _CHUNK // n)
+        for i in range(0, poses.shape[0], step):
+            p = poses[i:i + step]
+            c, s = np.cos(p[:, 2:3]), np.sin(p[:, 2:3])
+            wx = p[:, 0:1] + c * pts[:, 0] - s * pts[:, 1]
+            wy = p[:, 1:2] + s * pts[:, 0] + c * pts[:, 1]
+            col, row = info.world_to_cell(wx, wy)
+            ok = (col >= 0) & (col < W) & (row >= 0) & (row < H)
+            vals = np.zeros(wx.shape, dtype=np.float64)
+            vals[ok] = self.likelihood[row[ok], col[ok]]
+            out[i:i + step] = vals.mean(axis=1)
+        return out
+
+    # -- search ------------------------------------------------------------------------------------
+    def search(self, points, max_candidates: int = 8, min_separation: float = 1.0,
+               min_angle_separation: float = math.radians(45), keep_ratio: float = 0.5,
+               angular_step: Optional[float] = None, region=None) -> List[Candidate]:
+        """Ranked (best first), distinct candidate poses of the robot for ``points`` (N, 2) given
+        in the robot frame; see the module docstring. ``region`` = (x, y, yaw, dxy, dyaw) limits
+        the search to robot cells within dxy (per axis) of (x, y) and headings within dyaw of yaw."""
+        pts = self._check_points(points)
+        if max_candidates < 1:
+            return []
+        info = self.info
+        res = info.resolution
+        H, W = info.shape
+        N = pts.shape[0]
+        r_ext = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+        if angular_step is None:
+            angular_step = float(np.clip(res / max(r_ext, 1e-9), math.radians(0.5), math.radians(5.0)))
+        if not angular_step > 0:
+            raise ValueError(f"angular_step must be > 0, got {angular_step!r}")
+        nh = max(1, int(math.ceil(2.0 * math.pi / angular_step - 1e-9)))
+        step = 2.0 * math.pi / nh
+        K = self.levels - 1
+
+        # heading groups per level: G_k ~ 2^(k-1) / (cells moved per heading step at r_ext)
+        motion = max(r_ext * step / res, 1e-9)
+        g = [0] * (K + 1)
+        for k in range(1, K + 1):
+            gk = int(math.floor(math.log2(max((1 << (k - 1)) / motion, 1.0))))
+            g[k] = int(min(max(gk, g[k - 1]), g[k - 1] + 1, max(0, math.ceil(math.log2(nh)))))
+        G = [1 << gk for gk in g]
+        ngroups = [-(-nh // Gk) for Gk in G]
+
+        # per level: window sizes and per-(group, point) flat offsets into the padded window grid
+        deltas = [r_ext * (Gk - 1) / 2.0 * step / res + (1e-9 if Gk > 1 else 0.0) for Gk in G]
+        widths = [int(math.ceil(2.0 * dl)) + 1 if Gk > 1 else 1 for dl, Gk in zip(deltas, G)]
+        sizes = [(1 << k) + widths[k] - 1 for k in range(K + 1)]
+        need = self._needed_margin(r_ext, max(sizes))
+        if need > self._margin:
+            self._build(need)
+        m = self._margin
+        Wp = W + 2 * m
+        grids = [self._window(sizes[k]).ravel() for k in range(K + 1)]
+        offsets = []
+        for k in range(K + 1):
+            th = (np.arange(ngroups[k]) * G[k] + (G[k] - 1) / 2.0) * step
+            c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+            qx = (c * pts[:, 0] - s * pts[:, 1]) / res
+            qy = (s * pts[:, 0] + c * pts[:, 1]) / res
+            lo_c = np.floor(qx - deltas[k] + 0.5).astype(np.intp)
+            lo_r = np.floor(qy - deltas[k] + 0.5).astype(np.intp)
+            offsets.append(lo_r * Wp + lo_c)
+
+        # allowed robot cells and headings
+        if region is None:
+            fpyr = self._free_pyr
+            head_ok = np.ones(nh, dtype=bool)
+        else:
+            rx, ry, ryaw, dxy, dyaw = (float(v) for v in region)
+            cx, cy = info.cell_to_world(np.arange(W), np.arange(H))
+            box = (np.abs(cy - ry) <= dxy + 1e-9)[:, None] & (np.abs(cx - rx) <= dxy + 1e-9)[None, :]
+            fpyr = self._or_pyramid(self.free & box)
+            head_ok = np.abs(wrap_angle(np.arange(nh) * step - ryaw)) <= dyaw + 1e-9
+        if not fpyr[0].any() or not head_ok.any():
+            self.last_stats = dict(nodes=0, lookups=0, rounds=0, threshold=1.0, complete=True,
+                                   headings=nh, points=N)
+            return []
+        group_ok = []
+        for k in range(K + 1):
+            padded = np.zeros(ngroups[k] * G[k], dtype=bool)
+            padded[:nh] = head_ok
+            group_ok.append(padded.reshape(ngroups[k], G[k]).any(axis=1))
+
+        stats = dict(nodes=0, lookups=0)
+        inv_n = 1.0 / N
+
+        def evaluate(k, a, r, c):
+            out = np.empty(a.size, dtype=np.float64)
+            if a.size == 0:
+                return out
+            base = (r + m) * Wp + (c + m)
+            grid, off = grids[k], offsets[k]
+            step_n = max(1, _CHUNK // N)
+            for i in range(0, a.size, step_n):
+                idx = np.take(off, a[i:i + step_n], axis=0)
+                idx += base[i:i + step_n, None]
+                out[i:i + step_n] = np.take(grid, idx).sum(axis=1)     # float32 pairwise sum
+            stats["nodes"] += a.size
+            stats["lookups"] += a.size * N
+            return out * inv_n
+
+        accepted: List[Tuple[int, int, int, float]] = []      # (h, row, col, score)
+        # "within": distance <= min_separation and heading difference <= min_angle_separation
+        # (a hair of slack so that poses exactly min_separation apart count as within)
+        sep2 = (min_separation / res) ** 2 * (1 + 1e-9)        # in cells^2
+        ang_steps = min_angle_separation / step * (1 + 1e-9)   # in heading steps
+        ang_rad = min_angle_separation * (1 + 1e-9)
+        half_turn = nh // 2
+
+        def excluded(k, a, r, c):
+            """True where every leaf of the node lies in an accepted candidate's zone."""
+            out = np.zeros(a.size, dtype=bool)
+            if not accepted or a.size == 0:
+                return out
+            size = (1 << k) - 1
+            first = a * G[k]
+            last = np.minimum(first + G[k], nh) - 1
+            for h0, r0, c0, _ in accepted:
+                dr = np.maximum(np.abs(r - r0), np.abs(r + size - r0))
+                dc = np.maximum(np.abs(c - c0), np.abs(c + size - c0))
+                d0 = (first - h0 + half_turn) % nh - half_turn        # heading steps, wrapped
+                d1 = d0 + (last - first)
+                out |= ((dr * dr + dc * dc) <= sep2) & (d0 >= -ang_steps) & (d1 <= ang_steps)
+            return out
+
+        def children(k, a, r, c):
+            half = 1 << (k - 1)
+            if G[k - 1] < G[k]:
+                a = np.concatenate([2 * a, 2 * a + 1])
+                r = np.concatenate([r, r])
+                c = np.concatenate([c, c])
+            a = np.concatenate([a, a, a, a])
+            r = np.concatenate([r, r, r + half, r + half])
+            c = np.concatenate([c, c + half, c, c + half])
+            ok = (r < H) & (c < W) & (a < ngroups[k - 1])
+            a, r, c = a[ok], r[ok], c[ok]
+            ok = fpyr[k - 1][r, c] & group_ok[k - 1][a]
+            a, r, c = a[ok], r[ok], c[ok]
+            ok = ~excluded(k - 1, a, r, c)
+            return a[ok], r[ok], c[ok]
+
+        # roots
+        B = 1 << K
+        rr, cc = np.meshgrid(np.arange(0, H, B), np.arange(0, W, B), indexing="ij")
+        a0 = np.repeat(np.arange(ngroups[K]), rr.size)
+        r0 = np.tile(rr.ravel(), ngroups[K])
+        c0 = np.tile(cc.ravel(), ngroups[K])
+        ok = fpyr[K][r0, c0] & group_ok[K][a0]
+        a0, r0, c0 = a0[ok], r0[ok], c0[ok]
+        pool: List[List[Tuple[np.ndarray, ...]]] = [[] for _ in range(K + 1)]
+        pool[K].append((a0, r0, c0, evaluate(K, a0, r0, c0)))
+
+        def pool_max():
+            best = -np.inf
+            for lst in pool:
+                for t4 in lst:
+                    if t4[3].size:
+                        best = max(best, float(t4[3].max()))
+            return best
+
+        best_score = None
+        t = pool_max()
+        rounds = 0
+        complete = True
+        while True:
+            rounds += 1
+            if best_score is not None:
+                t = max(t, keep_ratio * best_score)
+            # pull pooled nodes with bound >= t
+            frontier = []
+            for k in range(K + 1):
+                if pool[k]:
+                    a, r, c, b = (np.concatenate(x) for x in zip(*pool[k]))
+                    take = b >= t - _TOL
+                    pool[k] = [(a[~take], r[~take], c[~take], b[~take])]
+                    a, r, c, b = a[take], r[take], c[take], b[take]
+                    if accepted:
+                        keep = ~excluded(k, a, r, c)
+                        a, r, c, b = a[keep], r[keep], c[keep], b[keep]
+                    frontier.append([a, r, c, b])
+                else:
+                    frontier.append([np.zeros(0, np.intp)] * 3 + [np.zeros(0)])
+            for k in range(K, 0, -1):
+                a, r, c, _ = frontier[k]
+                if a.size == 0:
+                    continue
+                ca, cr, cc_ = children(k, a, r, c)
+                b = evaluate(k - 1, ca, cr, cc_)
+                take = b >= t - _TOL
+                pool[k - 1].append((ca[~take], cr[~take], cc_[~take], b[~take]))
+                fa, fr, fc, fb = frontier[k - 1]
+                frontier[k - 1] = [np.concatenate([fa, ca[take]]), np.concatenate([fr, cr[take]]),
+                                   np.concatenate([fc, cc_[take]]), np.concatenate([fb, b[take]])]
+            # leaves with score >= t, greedy NMS in decreasing score order
+            la, lr, lc, lb = frontier[0]
+            order = np.argsort(-lb, kind="stable")
+            la, lr, lc, lb = la[order], lr[order], lc[order], lb[order]
+            alive = np.ones(la.size, dtype=bool)
+            for h, r_, c_, _ in accepted:
+                alive &= ~self._in_zone(la, lr, lc, h, r_, c_, step, sep2, ang_rad)
+            while len(accepted) < max_candidates:
+                idx = np.flatnonzero(alive)
+                if idx.size == 0:
+                    break
+                i = idx[0]
+                if best_score is None:
+                    best_score = float(lb[i])
+                if lb[i] < keep_ratio * best_score - _TOL:
+                    break
+                accepted.append((int(la[i]), int(lr[i]), int(lc[i]), float(lb[i])))
+                alive &= ~self._in_zone(la, lr, lc, int(la[i]), int(lr[i]), int(lc[i]), step, sep2, ang_rad)
+            if len(accepted) >= max_candidates:
+                break
+            if best_score is not None and t <= keep_ratio * best_score + _TOL:
+                break
+            rest = pool_max()
+            if rest == -np.inf:
+                break
+            if stats["lookups"] > self.max_lookups:
+                complete = False
+                break
+            t = min(t - _ROUND_STEP, rest)
+
+        self.last_stats = dict(nodes=stats["nodes"], lookups=stats["lookups"], rounds=rounds,
+                               threshold=float(t), complete=complete, headings=nh, points=N,
+                               angular_step=step)
+        out = []
+        d = np.arange(-_COV_HALF, _COV_HALF + 1)
+        dr, dc, dh = (x.ravel() for x in np.meshgrid(d, d, d, indexing="ij"))
+        for h, row, col, _ in accepted:
+            # the score surface around the leaf: the leaves within +/- _COV_HALF cells and steps
+            s = evaluate(0, (h + dh) % nh, row + dr, col + dc)
+            x, y = info.cell_to_world(col, row)
+            yaw = float(wrap_angle(h * step))
+            exact = float(self.score(pts, [(float(x), float(y), yaw)])[0])
+            offsets_m = np.stack([dc * res, dr * res, dh * step], axis=-1)
+            cov = self._covariance(s, offsets_m, (res * res, res * res, step * step))
+            out.append(Candidate(float(x), float(y), yaw, exact, cov))
+        return out
+
+    @staticmethod
+    def _in_zone(a, r, c, h0, r0, c0, step, sep2, ang):
+        """Leaves (heading a, row r, col c) within the separation of the leaf (h0, r0, c0)."""
+        dr, dc = r - r0, c - c0
+        return ((dr * dr + dc * dc) <= sep2) & (np.abs(wrap_angle((a - h0) * step)) <= ang)
+
+    @staticmethod
+    def _covariance(s: np.ndarray, offsets: np.ndarray, floor) -> np.ndarray:
+        """Score-weighted second moments (weights: score above the window's lowest) of the pose
+        offsets (M, 3) around the peak, floored in the matrix sense at diag(floor)."""
+        w = s - s.min()
+        if w.sum() > 0:
+            mean = (w[:, None] * offsets).sum(axis=0) / w.sum()
+            diff = offsets - mean
+            cov = (w[:, None] * diff).T @ diff / w.sum()
+        else:
+            cov = np.zeros((3, 3))
+        floor = np.asarray(floor, dtype=float)
+        cov = 0.5 * (cov + cov.T)
+        scale = 1.0 / np.sqrt(floor)
+        ev, vec = np.linalg.eigh(cov * scale[:, None] * scale[None, :])
+        cov = (vec * np.maximum(ev, 1.0)) @ vec.T / (scale[:, None] * scale[None, :])
+        cov = 0.5 * (cov + cov.T)
+        cov.setflags(write=False)
+        return cov
