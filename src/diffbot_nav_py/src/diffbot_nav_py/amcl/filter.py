@@ -114,7 +114,10 @@ class ParticleFilter:
         """Normalised weights (sum 1)."""
         return np.exp(self.log_weights)
 
-    def _set(self, particles: np.ndarray, wrapped: bool = False) -> None:
+    def _set(self, particles: np.ndarray, wrapped: bool = False, init: bool = False) -> None:
+        """Install a new equally weighted set. ``init`` (a (re)initialisation): not converged,
+        as upstream's pf_init / pf_init_model (pf_init_converged) — however tight the cloud, the
+        filter counts as converged only from its first resampling on (pf_update_converged)."""
         if not wrapped:
             particles[:, 2] = wrap_angle(particles[:, 2])
         self.particles = particles
@@ -122,7 +125,10 @@ class ParticleFilter:
         self.log_weights = np.full(particles.shape[0], -math.log(particles.shape[0]))
         self.log_w_slow = self.log_w_fast = None
         self.n_effective = float(particles.shape[0])
-        self.update_converged()
+        if init:
+            self.converged = False
+        else:
+            self.update_converged()
 
     def init_gaussian(self, mean: Sequence[float], cov: np.ndarray) -> None:
         """max_particles poses drawn from N(mean, cov) (cov 3x3, x/y/yaw; not necessarily diagonal)."""
@@ -131,7 +137,7 @@ class ParticleFilter:
         vals, vecs = np.linalg.eigh(cov)
         std = np.sqrt(np.clip(vals, 0.0, None))
         z = self.rng.standard_normal((self.max_particles, 3))
-        self._set(np.asarray(mean, dtype=float)[None, :] + (z * std) @ vecs.T)
+        self._set(np.asarray(mean, dtype=float)[None, :] + (z * std) @ vecs.T, init=True)
 
     def uniform_poses(self, n: int) -> np.ndarray:
         """n poses uniform over the free cells (uniform inside each cell) with uniform yaw."""
@@ -150,7 +156,7 @@ class ParticleFilter:
 
     def init_uniform(self) -> None:
         """Global localisation: max_particles poses uniform over free space."""
-        self._set(self.uniform_poses(self.max_particles))
+        self._set(self.uniform_poses(self.max_particles), init=True)
 
     # ------------------------------------------------------------------ updates
     def motion_update(self, delta: Sequence[float], old_odom_yaw: float, noise_scale: float = 1.0) -> None:
@@ -232,7 +238,10 @@ class ParticleFilter:
         return True
 
     def update_converged(self) -> bool:
-        """Converged when every particle lies within 0.5 m of the mean in x and in y."""
+        """Converged when every particle lies within 0.5 m of the mean in x and in y.
+
+        Computed after every resampling (upstream: at the end of pf_update_resample); it only
+        matters to likelihood_field_prob's beam skipping."""
         if self.count == 0:
             self.converged = False
             return False

@@ -193,8 +193,6 @@ class Localizer:
                 self.filter.resample()
                 out.resampled = True
         if out.resampled or force_publication:
-            if not out.resampled:
-                self.filter.update_converged()
             est = self.filter.estimate()
             if est.weight > 0.0:
                 self.last_estimate = est

@@ -22,8 +22,9 @@ all N particles at once (the filter adds it to its log weights):
 
 Because pz depends on the end point's cell only, the likelihood-field models precompute pz³ (or
 log pz) for every map cell once per (map, range_max); a beam then costs one table look-up. The
-end points come from rotating the scan's end points (laser frame) by each particle's heading, so
-trigonometry is per particle, not per beam. The (N, B) work runs in float32.
+end points come from rotating the scan's end points (base frame, relative to the laser's position)
+by each particle's heading, so trigonometry is per particle, not per beam. The (N, B) work runs
+in float32.
 """
 from __future__ import annotations
 
@@ -46,7 +47,9 @@ class LaserData:
         (amcl has no notion of a minimum range); NaN marks an erroneous reading.
     bearings: (R,) beam directions in the base frame [rad].
     range_max: [m] the maximum range in use (the scan's, or laser_max_range if smaller).
-    laser_pose: (x, y, yaw) of the laser in the base frame [m, m, rad].
+    laser_pose: (x, y, yaw) of the laser in the base frame [m, m, rad]. Only x and y are used:
+        the laser's yaw is already in the base-frame bearings (upstream likewise sets its laser
+        pose's yaw to 0, "laser mounting angle gets computed later").
     range_min: [m] the minimum range in use.
     saw_free: (R,) bool, True where the reading itself was at or beyond range_max (+Inf: nothing
         within range), not a reading below range_min replaced by it (laser_free_space_weight).
@@ -105,9 +108,16 @@ def beam_bearings(angle_min: float, angle_increment: float, count: int,
     return np.arctan2(base[1], base[0])
 
 
-def subsample_indices(count: int, max_beams: int) -> np.ndarray:
-    """Indices of the beams used: every ``(count - 1) // (max_beams - 1)``-th (at least 1)."""
-    step = max(1, (count - 1) // max(1, max_beams - 1))
+def subsample_indices(count: int, max_beams: int, prob_stride: bool = False) -> np.ndarray:
+    """Indices of the beams used: every step-th from the first, step at least 1.
+
+    As upstream's models: beam and likelihood_field step = (count - 1) // (max_beams - 1);
+    likelihood_field_prob (``prob_stride``) step = ceil(count / max_beams).
+    """
+    if prob_stride:
+        step = max(1, -(-count // max(1, max_beams)))
+    else:
+        step = max(1, (count - 1) // max(1, max_beams - 1))
     return np.arange(0, count, step)
 
 
@@ -217,7 +227,8 @@ class MapModel:
 
 
 def _used_beams(scan: LaserData, params: LaserModelParams, skip_max: bool):
-    idx = subsample_indices(scan.ranges.size, params.max_beams)
+    idx = subsample_indices(scan.ranges.size, params.max_beams,
+                            params.model == "likelihood_field_prob")
     r = scan.ranges[idx]
     b = scan.bearings[idx]
     with np.errstate(invalid="ignore"):
@@ -226,10 +237,13 @@ def _used_beams(scan: LaserData, params: LaserModelParams, skip_max: bool):
 
 
 def _laser_poses(particles: np.ndarray, laser_pose) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    lx, ly, lyaw = laser_pose
+    """Laser positions of all particles, with the *base* heading: the bearings are base-frame
+    already (the laser's yaw is in them), so the yaw of ``laser_pose`` is not added again —
+    upstream sets its laser pose's yaw to 0 for the same reason."""
+    lx, ly = laser_pose[0], laser_pose[1]
     c, s = np.cos(particles[:, 2]), np.sin(particles[:, 2])
     return (particles[:, 0] + c * lx - s * ly, particles[:, 1] + s * lx + c * ly,
-            particles[:, 2] + lyaw)
+            particles[:, 2])
 
 
 class _Workspace:
@@ -257,8 +271,9 @@ def endpoint_cells(particles: np.ndarray, scan_r: np.ndarray, scan_b: np.ndarray
 
     The layout is beams x particles so that every numpy loop runs along the N particles. In
     cell units, beam k of particle i ends at column cx_i + ex_k·c_i − ey_k·s_i and row
-    cy_i + ey_k·c_i + ex_k·s_i (c, s: cosine and sine of the laser heading; ex, ey: the end
-    point in the laser frame): both for all beams are one float32 (2B, 4) @ (4, N) product.
+    cy_i + ey_k·c_i + ex_k·s_i (c, s: cosine and sine of the particle's heading; ex, ey: the
+    end point relative to the laser in base-frame axes — the bearings are base-frame): both
+    for all beams are one float32 (2B, 4) @ (4, N) product.
     Cell coordinates are offset by +1 for the padding, so truncation to int is the floor for
     every cell that matters; anything left of or below the map (negative, read as a huge
     unsigned number) and anything right of or above it is clamped onto the off-map border by
@@ -266,7 +281,7 @@ def endpoint_cells(particles: np.ndarray, scan_r: np.ndarray, scan_b: np.ndarray
     """
     h, w = info.shape
     n, b = particles.shape[0], scan_r.size
-    lx, ly, lyaw = laser_pose
+    lx, ly = laser_pose[0], laser_pose[1]   # its yaw is in the base-frame bearings already
     inv = 1.0 / info.resolution
     ws = _WORKSPACE
     basis = ws.get("basis", (4, n), np.float32)    # rows: c, s, cx, cy per particle
@@ -275,20 +290,13 @@ def endpoint_cells(particles: np.ndarray, scan_r: np.ndarray, scan_b: np.ndarray
     # output are rows of one array (its overlap check then takes the slow path)
     yaw32 = ws.get("yaw", (n,), np.float32)
     np.copyto(yaw32, particles[:, 2], casting="same_kind")
-    if lyaw != 0.0:
-        yaw32 += np.float32(lyaw)
     np.cos(yaw32, out=c)
     np.sin(yaw32, out=s)
     cx = (particles[:, 0] - info.origin_x) * inv + 1.0
     cy = (particles[:, 1] - info.origin_y) * inv + 1.0
     if lx != 0.0 or ly != 0.0:                    # the laser's position: base pose ⊕ offset
-        if lyaw != 0.0:
-            yaw32 = particles[:, 2].astype(np.float32)
-            cb, sb = np.cos(yaw32), np.sin(yaw32)
-        else:
-            cb, sb = c, s
-        cx += cb * np.float32(lx * inv) - sb * np.float32(ly * inv)
-        cy += sb * np.float32(lx * inv) + cb * np.float32(ly * inv)
+        cx += c * np.float32(lx * inv) - s * np.float32(ly * inv)
+        cy += s * np.float32(lx * inv) + c * np.float32(ly * inv)
     basis[2] = cx
     basis[3] = cy
     ex = scan_r * np.cos(scan_b) * inv
