@@ -130,3 +130,31 @@ def test_first_scan_after_initial_pose_updates_without_recomputing_convergence()
     assert not loc.filter.converged
     out = loc.process_scan((0.3, 0.0, 0.0), scan)
     assert out.resampled and loc.filter.converged
+
+
+def test_multinomial_resampling_draws_independently_like_upstream():
+    # pf_update_resample draws every sample independently (r = drand48()): the copies of a
+    # particle of weight w among m draws are Binomial(m, w); the default systematic resampler
+    # gives floor or ceil of m·w (variance < 1)
+    from diffbot_nav_py.amcl.filter import low_variance_indices, multinomial_indices
+    w = np.array([0.5, 0.3, 0.15, 0.05])
+    m, trials = 200, 400
+    rng = np.random.default_rng(3)
+    multi = np.array([np.bincount(multinomial_indices(w, m, rng), minlength=4) for _ in range(trials)])
+    system = np.array([np.bincount(low_variance_indices(w, m, rng), minlength=4) for _ in range(trials)])
+    assert_allclose(multi.mean(axis=0), m * w, rtol=0.05)
+    assert_allclose(multi.var(axis=0), m * w * (1 - w), rtol=0.25)
+    assert system.var(axis=0).max() < 1.0
+    # the filter uses it when asked (and only then): the set after one resampling of 300
+    # particles of which one carries all the weight but a little
+    pf = ParticleFilter(MapModel.from_map(room_map(), 2.0), LaserModelParams(), np.random.default_rng(4),
+                        min_particles=300, max_particles=300, alpha_slow=0.0, alpha_fast=0.0)
+    pf.multinomial_resampling = True
+    pf.init_uniform()
+    logw = np.full(300, math.log(0.5 / 299))
+    logw[7] = math.log(0.5)
+    pf.log_weights = logw
+    heavy = pf.particles[7].copy()
+    assert pf.resample()
+    copies = int(np.sum(np.all(pf.particles == heavy, axis=1)))
+    assert 120 <= copies <= 180 and copies != 150     # Binomial(300, 0.5): not exactly m·w

@@ -4,10 +4,12 @@ State: ``particles`` (N, 3) float64 [x, y, yaw] in the map frame and ``log_weigh
 normalised (logsumexp = 0). Randomness comes from the injected ``numpy.random.Generator``.
 
 - Sensor update: log weights += the model's log factors, renormalised with log-sum-exp. The
-  average weight w_avg = Σ w_i·p_i / N (prior weights normalised, as upstream) feeds the
-  long/short-term averages w_slow, w_fast (kept as logarithms so tiny products cannot underflow).
+  average weight w_avg = Σ w_i·p_i (prior weights normalised: the mean likelihood; upstream
+  divides it by N once more, ``upstream_w_avg``) feeds the long/short-term averages w_slow,
+  w_fast (kept as logarithms so tiny products cannot underflow).
 - Resampling (every resample_interval updates, decided by the caller): low-variance
-  (systematic) resampling of max_particles candidates, taken in random order; each candidate is
+  (systematic) resampling of max_particles candidates, taken in random order (upstream draws
+  them independently: ``multinomial_resampling``); each candidate is
   replaced by a uniform free-space pose with probability max(0, 1 − w_fast/w_slow) (augmented
   MCL); the set is cut at the first n for which n > KLD bound(k(n)), k(n) being the number of
   histogram bins occupied by the first n candidates — upstream's sequential KLD stopping rule.
@@ -66,6 +68,15 @@ def low_variance_indices(weights: np.ndarray, count: int, rng: np.random.Generat
     return np.repeat(np.arange(weights.size), counts)
 
 
+def multinomial_indices(weights: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` independent draws (upstream pf_update_resample's "naive discrete event
+    sampler": r = drand48(), the i with c_i <= r < c_(i+1))."""
+    cum = np.cumsum(weights)
+    cum /= cum[-1]
+    idx = np.searchsorted(cum, rng.random(count), side="right")
+    return np.minimum(idx, weights.size - 1, out=idx)
+
+
 class ParticleFilter:
     """Particles, log weights and the recovery averages; one map and one set of parameters."""
 
@@ -93,6 +104,9 @@ class ParticleFilter:
         # w_avg as upstream (sum of w_i p_i over N: shrinks with N) or as Prob. Rob. (the mean
         # likelihood, independent of N)
         self.upstream_w_avg = False
+        # resampling draws: systematic (low variance, the default) or, as upstream,
+        # independent (multinomial) draws
+        self.multinomial_resampling = False
         # the histogram bins of the particles as resample() left them, reused by estimate();
         # dropped by _set and motion_update (whoever edits particles in place must drop it too)
         self._bins: Optional[Tuple[np.ndarray, Bins]] = None
@@ -215,8 +229,11 @@ class ParticleFilter:
             return False
         m = self.max_particles
         w_diff = self.recovery_probability
-        idx = low_variance_indices(self.weights, m, self.rng)
-        candidates = np.take(self.particles, idx[self.rng.permutation(m)], axis=0)
+        if self.multinomial_resampling:     # independent draws: already in random order
+            candidates = np.take(self.particles, multinomial_indices(self.weights, m, self.rng), axis=0)
+        else:
+            idx = low_variance_indices(self.weights, m, self.rng)
+            candidates = np.take(self.particles, idx[self.rng.permutation(m)], axis=0)
         if w_diff > 0.0:
             inject = self.rng.random(m) < w_diff
             if inject.any():

@@ -1,7 +1,8 @@
 """The amcl node's logic without ROS: update gating, resampling cadence, map->odom.
 
 ``Localizer`` owns the map model and the particle filter and reproduces amcl_node's
-laserReceived: the first scan after (re)initialisation only sets the odometry reference and
+laserReceived: the first scan after (re)initialisation sets the odometry reference, updates
+the filter with the scan (sensor only, no motion; it counts towards resample_interval) and
 forces a pose publication; later scans update the filter (motion, then sensor) only when the
 odometry moved more than update_min_d in x or in y (per axis) or update_min_a in yaw since the
 last update, or when an update was requested; every resample_interval-th sensor update
@@ -24,8 +25,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.kinematics import wrap_angle
 
+from ..evaluation import compose as _compose, invert as _invert
 from ..mapio import OccupancyMap
 from .cluster import Estimate
 from .config import AmclConfig
@@ -37,15 +38,16 @@ Pose2D = Tuple[float, float, float]
 
 
 def compose(a: Sequence[float], b: Sequence[float]) -> Pose2D:
-    """a ⊕ b: pose b given in frame a, expressed in a's parent frame."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], float(wrap_angle(a[2] + b[2])))
+    """a ⊕ b: pose b given in frame a, expressed in a's parent frame (evaluation.compose, as a
+    tuple of floats)."""
+    x, y, yaw = _compose(a, b)
+    return (float(x), float(y), float(yaw))
 
 
 def inverse(a: Sequence[float]) -> Pose2D:
-    """⊖a: the inverse transform of pose a."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (-c * a[0] - s * a[1], s * a[0] - c * a[1], float(wrap_angle(-a[2])))
+    """⊖a: the inverse transform of pose a (evaluation.invert, as a tuple of floats)."""
+    x, y, yaw = _invert(a)
+    return (float(x), float(y), float(yaw))
 
 
 @dataclass
