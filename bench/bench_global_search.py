@@ -1,8 +1,11 @@
 """Global pose search (localization/global_search.py): one search over a whole 20 x 20 m map.
 
-The map is a synthetic office at 0.05 m (400 x 400 cells, made below): outer walls, a corridor
-with pillars, nine rooms of different sizes with doors at different places, desks and cabinets
-placed by a seeded generator, one room never mapped (unknown inside). The points are a simulated
+Two synthetic maps at 0.05 m (400 x 400 cells, made below). The office: outer walls, a corridor
+with pillars, nine rooms of a few sizes with doors at different places, desks and cabinets
+placed by a seeded generator, one room never mapped (unknown inside); its look-alike rooms stop
+the search early (8 candidates above 0.8 x best). The random hall: boxes, wall pieces and
+pillars at random, nothing repeats, so the search goes all the way down to keep_ratio x best
+(the expensive case). The points are a simulated
 360 degree Kinect turn on the spot (57 degree, 160-beam scans every 0.06 rad of a 0.6 rad/s turn,
 0.45-4 m, 1 cm range noise, NaN beyond range, a little odometry drift in the turn), stitched and
 thinned to 5 cm voxels by stitch_scans, searched with the defaults (8 candidates, keep_ratio 0.5,
@@ -104,30 +107,62 @@ def kinect_turn(occupancy: OccupancyMap, pose, seed: int = 0):
     return scans, tuple(truth)
 
 
-CASES = [("office room", (6.0, 4.0, 0.7)), ("corridor", (12.0, 10.0, 2.0)),
-         ("corner of a small room", (18.9, 2.0, -2.5))]
+def hall_map(resolution: float = RES, seed: int = 1) -> OccupancyMap:
+    """20 x 20 m hall with 40 boxes / wall pieces and 25 pillars placed at random: nothing
+    repeats, so few poses score near the best and the search has to go down to keep_ratio x best
+    (the expensive case; the office stops early at its 8th look-alike)."""
+    n = int(round(20.0 / resolution))
+    info = GridInfo(resolution, n, n, 0.0, 0.0)
+    c = (np.arange(n) + 0.5) * resolution
+    x, y = np.meshgrid(c, c)
+    rng = np.random.default_rng(seed)
+    data = np.zeros((n, n), dtype=np.int8)
+    data[(x < 0.2) | (x > 19.8) | (y < 0.2) | (y > 19.8)] = 100
+    for _ in range(40):
+        w, h = rng.uniform(0.2, 3.0), rng.uniform(0.1, 0.6)
+        if rng.random() < 0.5:
+            w, h = h, w
+        x0, y0 = rng.uniform(0, 20 - w), rng.uniform(0, 20 - h)
+        data[(x >= x0) & (x <= x0 + w) & (y >= y0) & (y <= y0 + h)] = 100
+    for _ in range(25):
+        cx, cy, r = rng.uniform(1, 19), rng.uniform(1, 19), rng.uniform(0.1, 0.35)
+        data[(x - cx) ** 2 + (y - cy) ** 2 <= r * r] = 100
+    return OccupancyMap(data, info)
 
 
-def case_points(occupancy: OccupancyMap, pose, seed: int = 0):
+# (map, place, start pose of the turn, voxel of stitch_scans)
+CASES = [("office", "room", (6.0, 4.0, 0.7), 0.05),
+         ("office", "corridor", (12.0, 10.0, 2.0), 0.05),
+         ("office", "corner of a small room", (18.9, 2.0, -2.5), 0.05),
+         ("random hall", "A", (5.02, 5.03, 0.3), 0.05),
+         ("random hall", "B", (12.3, 14.1, 2.0), 0.05),
+         ("random hall", "B, 2.5 cm voxels", (12.3, 14.1, 2.0), 0.025)]
+
+
+def case_points(occupancy: OccupancyMap, pose, seed: int = 0, voxel: float = 0.05):
     """(stitched points in the frame of the last scan's odom pose, true pose there)."""
     scans, truth = kinect_turn(occupancy, pose, seed)
-    return stitch_scans(scans, scans[-1][0], voxel=0.05), truth
+    return stitch_scans(scans, scans[-1][0], voxel=voxel), truth
 
 
 def rows():
-    occupancy = office_map()
-    search = GlobalSearch(occupancy.occupied, occupancy.free, occupancy.info)
+    maps = {"office": office_map(), "random hall": hall_map()}
+    searches = {name: GlobalSearch(m.occupied, m.free, m.info) for name, m in maps.items()}
     out = []
-    for name, pose in CASES:
-        points, _ = case_points(occupancy, pose)
+    for map_name, place, pose, voxel in CASES:
+        search = searches[map_name]
+        points, truth = case_points(maps[map_name], pose, voxel=voxel)
         result = {}
 
         def once():
             result["c"] = search.search(points)
-        cpu = best_cpu_time(once, 3)
+        cpu = best_cpu_time(once, 2)
         stats = search.last_stats
-        out.append((f"global search 20x20 m office @0.05 ({name}, {len(points)} points, "
-                    f"{len(result['c'])} candidates, {stats['nodes'] / 1e3:.0f}k nodes)",
+        best = result["c"][0]
+        error = math.hypot(best.x - truth[0], best.y - truth[1])
+        found = "truth" if error < 0.1 else f"a look-alike {error:.0f} m off"
+        out.append((f"global search 20x20 m @0.05 {map_name} ({place}): {len(points)} points, "
+                    f"{stats['nodes'] / 1e3:.0f}k nodes, down to {stats['threshold']:.2f}, best = {found}",
                     cpu * 1e3, "ms", TARGET / cpu, "1000 ms target / measured"))
     return out
 

@@ -112,46 +112,66 @@ def brute_force(search: GlobalSearch, occupancy: OccupancyMap, points, nh):
 
 
 def greedy_nms(poses, scores, max_candidates, sep, ang, keep_ratio):
-    order = np.argsort(-scores, kind="stable")
+    """Greedy non-maximum suppression over all poses in decreasing score order."""
+    alive = scores >= keep_ratio * scores.max() - 1e-9
     out = []
-    for i in order:
-        if scores[i] < keep_ratio * scores[order[0]] - 1e-9 or len(out) == max_candidates:
-            break
+    while alive.any() and len(out) < max_candidates:
+        i = np.flatnonzero(alive)[np.argmax(scores[alive])]
         p = poses[i]
-        if any(math.hypot(p[0] - q[0], p[1] - q[1]) <= sep + 1e-9 and heading_error(p[2], q[2]) <= ang + 1e-9
-               for q in out):
-            continue
         out.append(p)
+        near = np.hypot(poses[:, 0] - p[0], poses[:, 1] - p[1]) <= sep + 1e-9
+        aligned = np.abs(wrap_angle(poses[:, 2] - p[2])) <= ang + 1e-9
+        alive &= ~(near & aligned)
     return np.array(out)
 
 
-@pytest.mark.parametrize("seed,levels,random_points", [(0, 3, False), (1, 4, False), (2, 4, True),
-                                                       (3, 5, True)])
-def test_branch_and_bound_equals_brute_force(seed, levels, random_points):
+@pytest.mark.parametrize("seed,levels,random_points,step_deg", [
+    (0, 3, False, 7.5), (1, 4, False, 7.5), (2, 5, True, None), (3, 6, True, None), (4, 5, False, None)])
+@pytest.mark.parametrize("many", [False, True])
+def test_branch_and_bound_equals_brute_force(seed, levels, random_points, step_deg, many):
     occupancy = tiny_map()
     rng = np.random.default_rng(seed)
     if random_points:
-        # not from the map at all: points anywhere up to 3 m, bounds must hold for any set
-        points = rng.uniform(-3.0, 3.0, (60, 2))
+        # not from the map at all: points anywhere within 3 m, the bounds must hold for any set
+        points = rng.uniform(-2.1, 2.1, (40, 2))
     else:
         pose = (rng.uniform(0.5, 1.8), rng.uniform(0.4, 0.9), rng.uniform(-math.pi, math.pi))
-        points = scan_points(occupancy, pose, beams=180, rng=rng, noise=0.02, outliers=5)
+        points = scan_points(occupancy, pose, beams=120, rng=rng, noise=0.02, outliers=5)
     search = searcher(occupancy, levels=levels)
-    step = math.radians(7.5)
-    nh = 48
-    sep, ang, keep = 0.5, math.radians(40), 0.6
-    cands = search.search(points, max_candidates=6, min_separation=sep, min_angle_separation=ang,
+    # the default step (resolution / farthest point, ~2 deg here) makes heading groups of up to 8
+    step = None if step_deg is None else math.radians(step_deg)
+    # many: a low threshold and small zones, so that thousands of leaves are decided
+    sep, ang, keep, most = (0.15, math.radians(10), 0.3, 300) if many else (0.3, math.radians(40), 0.5, 10)
+    cands = search.search(points, max_candidates=most, min_separation=sep, min_angle_separation=ang,
                           keep_ratio=keep, angular_step=step)
-    assert search.last_stats["headings"] == nh and search.last_stats["complete"]
+    nh = search.last_stats["headings"]
+    assert search.last_stats["complete"]
+    assert nh == (48 if step_deg else math.ceil(2 * math.pi / (0.1 / np.hypot(*points.T).max())))
     poses, scores = brute_force(search, occupancy, points, nh)
     # the best candidate is the exact optimum over the discretised space
     assert cands[0].score == pytest.approx(scores.max(), abs=1e-6)
-    # and the whole list is greedy NMS over all the poses (scores, position by position)
-    expected = greedy_nms(poses, scores, 6, sep, ang, keep)
-    assert len(cands) == len(expected)
-    assert_allclose([c.score for c in cands], search.score(points, expected), atol=1e-6)
-    # B&B did prune: it evaluated fewer nodes than the brute force has leaves
-    assert search.last_stats["nodes"] < scores.size
+    got = np.array([c.pose for c in cands])
+    assert_allclose([c.score for c in cands], search.score(points, got), atol=1e-12)
+    assert all(a.score >= b.score - 1e-6 for a, b in zip(cands, cands[1:]))
+    pairwise_distinct(cands, sep, ang)
+    # complete: every pose above the cut is within the zone of a candidate scoring at least as much
+    # (else greedy NMS would have taken it); the cut is keep_ratio x best, or the last candidate's
+    # score when the list is full
+    cut = keep * scores.max() if len(cands) < most else cands[-1].score
+    for i in np.flatnonzero(scores > cut + 1e-6):
+        p = poses[i]
+        near = np.hypot(got[:, 0] - p[0], got[:, 1] - p[1]) <= sep + 1e-9
+        aligned = np.abs(wrap_angle(got[:, 2] - p[2])) <= ang + 1e-9
+        higher = np.array([c.score for c in cands]) >= scores[i] - 1e-6
+        assert (near & aligned & higher).any(), (p, scores[i])
+    if not many:
+        # and with few candidates the whole list is greedy NMS over all the poses (tie-free here)
+        expected = greedy_nms(poses, scores, most, sep, ang, keep)
+        assert len(cands) == len(expected)
+        assert_allclose([c.score for c in cands], search.score(points, expected), atol=1e-6)
+    # B&B did prune (at keep_ratio 0.5): it evaluated fewer nodes than the brute force has leaves
+    if not many:
+        assert search.last_stats["nodes"] < scores.size
 
 
 # --- ambiguity --------------------------------------------------------------------------------

@@ -16,35 +16,40 @@ closure in 2D LIDAR SLAM", section V)
     point p then lands in the robot's cell plus ``floor(R(θ) p / resolution + 0.5)`` per axis,
     which is exactly where :meth:`GlobalSearch.score` puts it for that pose.
 
-    *Bounds.* Once per map the max-pyramid ``P_k[r, c] = max L over rows [r, r + 2^k) x cols
-    [c, c + 2^k)`` (zero beyond the map) and the free-cell pyramid (any free cell in the block) are
-    built. A node is (level k, block of 2^k x 2^k robot cells, group of G_k consecutive headings).
-    Over the group, a point's cell offset moves by at most ``δ = r_max·(G_k - 1)/2·step/res`` cells
-    from where the group's middle heading puts it, so every leaf of the node reads L inside a
-    window of ``S_k = 2^k + ceil(2δ) + 1 - 1`` cells per axis at a per-point offset: summing the
-    window maxima over the points (the window maxima come from P by the sparse-table trick, two
-    overlapping power-of-two windows per axis) bounds every leaf score in the node. The heading
-    groups are about half the block size in cells of motion at the farthest point
-    (``G_k ≈ 2^(k-1) / (r_max·step/res)``), which for a fixed window size needs the fewest nodes;
-    G_0 = 1, so the leaves (k = 0) are single poses and their bound is their exact score. With G = 1
-    at every level this is Cartographer's per-heading matcher. Children: the 4 sub-blocks x the
-    2 half-groups (or the same group where G does not halve).
+    *Bounds.* Once per map the max-pyramid ``P_j[r, c] = max L over rows [r, r + 2^j) x cols
+    [c, c + 2^j)`` of the zero-padded field (zero beyond the map) and the free-cell pyramid (any
+    free cell in the block) are built. A node is (level k, block of 2^k x 2^k robot cells at a
+    multiple of 2^k, group of G_k consecutive headings). Over the group's headings a point's
+    leaf offsets span [lo, hi] per axis (exact, the min/max of the two half-groups' ranges), so
+    every leaf of the node reads L inside the window of 2^k + (hi - lo) cells per axis starting
+    at node origin + lo: the sum over the points of the window maxima bounds every leaf score in
+    the node. Window maxima of any size come from P by the sparse-table trick (two overlapping
+    power-of-two windows per axis); per level the points fall into up to three window sizes
+    (the smallest of top/4, top/2, top >= the point's spread). The bound grids are stored as
+    uint8 rounded up to 1/255 (still bounds, a quarter of the memory for the random gathers);
+    the leaves read the exact float32 field. Heading groups are about half the block size in
+    cells of motion of the farthest point (``G_k ≈ 2^(k-1) / (r_max·step/res)``, G_0 = 1): for
+    a given window size that needs the fewest nodes (G = 2^(k-2) and 2^k both cost 15-20 % more
+    in the 11 x 9 m test room); with G = 1 at every level this is Cartographer's per-heading matcher. Children: the
+    4 sub-blocks x the 2 half-groups (or the same group where G does not halve).
 
     *Branch and bound, best-first in batches.* All nodes are evaluated as numpy arrays, one level
     at a time: a batch gathers ``P[node origin + point offset]`` for (nodes x points) at once. A
     pool holds every evaluated, not yet expanded node with its bound. Rounds lower a threshold t
     from the largest bound in steps of 0.05: each round expands, level by level down to the
-    leaves, every pooled node with bound >= t, and children below t go back to the pool. After a
+    leaves, every pooled node with bound >= t; children below t go back to the pool. After a
     round every leaf with score >= t is known, and none below t has been looked at, so leaves
     arrive in decreasing score order: the first leaf is the exact optimum over the discretised
-    space, and greedy non-maximum suppression over the leaves in that order is exact too — a leaf
-    is accepted unless it lies within ``min_separation`` metres AND ``min_angle_separation`` of an
-    accepted one. A pooled node whose every leaf lies inside an accepted candidate's suppression
-    zone is dropped without expansion (otherwise the thousands of good poses around the best one
-    would be expanded for nothing). The search stops when ``max_candidates`` are accepted or t
-    has reached ``keep_ratio`` x best (every leaf above that has been decided), or when the work
-    budget (``max_lookups`` point lookups) is spent: then the candidates are exact down to the
-    threshold reached (``last_stats["threshold"]``, ``last_stats["complete"] = False``).
+    space, and greedy non-maximum suppression over the leaves in that order (ties by heading,
+    row, column) is exact too: a leaf is accepted unless it lies within ``min_separation``
+    metres AND ``min_angle_separation`` of an accepted one (both inclusive). A node whose every
+    leaf lies in an accepted candidate's suppression zone is dropped without expansion
+    (otherwise the thousands of good poses around the best one would be expanded for nothing).
+    The search stops when ``max_candidates`` are accepted or t has reached ``keep_ratio`` x best
+    (every leaf above that has been decided), or, once the best is known, when the work budget
+    (``max_lookups`` point lookups, checked between rounds) is spent: then the candidates are
+    exact down to the threshold reached (``last_stats["threshold"]``,
+    ``last_stats["complete"] = False``). ``last_stats`` also counts nodes and lookups per level.
 
     *Covariance.* Score-weighted second moments of the leaf poses within ±4 cells and ±4 heading
     steps of the candidate (weights: score minus the window's lowest score), floored in the matrix
@@ -93,6 +98,8 @@ _TOL = 1e-5                  # float32 sums: a bound may come out this much belo
 _CHUNK = 1 << 20             # (nodes x points) lookups per numpy batch
 _ROUND_STEP = 0.05           # threshold decrement per round (score units)
 _COV_HALF = 4                # covariance window: +/- cells and +/- heading steps
+_Q = 255.0                   # bound grids: uint8 in steps of 1/255
+_ZONE_CELLS = 1 << 25        # largest suppression-zone raster per level (bools)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -152,7 +159,7 @@ class Candidate:
     y: float
     yaw: float
     score: float               # mean per-point likelihood-field value in [0, 1]
-    covariance: np.ndarray = field(repr=False)   # 3x3 (x, y, yaw)
+    covariance: np.ndarray = field(repr=False, compare=False)   # 3x3 (x, y, yaw)
 
     @property
     def pose(self) -> Tuple[float, float, float]:
@@ -201,7 +208,7 @@ class GlobalSearch:
 
     def __init__(self, occupied: np.ndarray, free: np.ndarray, info: GridInfo, sigma: float = 0.1,
                  max_dist: float = 0.5, levels: Optional[int] = None, max_point_range: float = 5.0,
-                 max_lookups: float = 1.5e9) -> None:
+                 max_lookups: float = 3e8) -> None:
         occupied = np.asarray(occupied, dtype=bool)
         free = np.asarray(free, dtype=bool)
         if occupied.shape != info.shape or free.shape != info.shape:
@@ -228,11 +235,13 @@ class GlobalSearch:
         self._pyr: Optional[_Pyramid] = None
         self._windows: Dict[int, np.ndarray] = {}
         self._free_pyr = self._or_pyramid(self.free)
-        self._build(self._needed_margin(max_point_range, 1 << self.levels))
+        self._build(self._needed_margin(max_point_range))
 
     # -- precomputation --------------------------------------------------------------------------
-    def _needed_margin(self, r_max: float, s_max: int) -> int:
-        return int(math.ceil(r_max / self.info.resolution)) + int(s_max) + 4
+    def _needed_margin(self, r_max: float) -> int:
+        """Pad of the pyramid: a point's cell offset reaches r_max / res + 1/2 cells (the windows
+        only extend to the high side, where the array's end is zero pad as well)."""
+        return -(-(int(math.ceil(r_max / self.info.resolution)) + 2 + _COV_HALF) // 16) * 16
 
     def _build(self, margin: int) -> None:
         """The padded likelihood field and its max-pyramid (done once per map, again only if a
@@ -247,13 +256,20 @@ class GlobalSearch:
             self._pyr.get(j)
         self._windows = {}
 
-    def _window(self, size: int) -> np.ndarray:
-        w = self._windows.get(size)
+    def _window(self, size: int, quantized: bool, margin: int) -> np.ndarray:
+        """The field's max over [i, i + size) per axis with ``margin`` cells of pad (cached):
+        float32, or for bounds uint8 rounded UP to 1/255 (still a bound; a quarter of the
+        memory, so that the random gathers stay in cache)."""
+        key = (size, quantized, margin)
+        w = self._windows.get(key)
         if w is None:
-            w = self._pyr.window(size)
+            H, W = self.info.shape
+            M = self._margin
+            w = self._pyr.window(size)[M - margin:M + H + margin, M - margin:M + W + margin]
+            w = np.ceil(w.astype(np.float64) * _Q).astype(np.uint8) if quantized else w.copy()
             if len(self._windows) > 32:
                 self._windows.clear()
-            self._windows[size] = w
+            self._windows[key] = w
         return w
 
     def _or_pyramid(self, mask: np.ndarray) -> List[np.ndarray]:
@@ -342,25 +358,47 @@ class GlobalSearch:
         G = [1 << gk for gk in g]
         ngroups = [-(-nh // Gk) for Gk in G]
 
-        # per level: window sizes and per-(group, point) flat offsets into the padded window grid
-        deltas = [r_ext * (Gk - 1) / 2.0 * step / res + (1e-9 if Gk > 1 else 0.0) for Gk in G]
-        widths = [int(math.ceil(2.0 * dl)) + 1 if Gk > 1 else 1 for dl, Gk in zip(deltas, G)]
-        sizes = [(1 << k) + widths[k] - 1 for k in range(K + 1)]
-        need = self._needed_margin(r_ext, max(sizes))
+        # the leaves' cell offsets of every point at every heading, and per level the exact
+        # range of them over each heading group (min/max of the two half-groups below)
+        th = np.arange(nh) * step
+        c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+        off_c = np.floor((c * pts[:, 0] - s * pts[:, 1]) / res + 0.5).astype(np.intp)
+        off_r = np.floor((s * pts[:, 0] + c * pts[:, 1]) / res + 0.5).astype(np.intp)
+        ranges = [(off_r, off_r, off_c, off_c)]
+        for k in range(1, K + 1):
+            prev = ranges[-1]
+            if G[k] == G[k - 1]:
+                ranges.append(prev)
+                continue
+            rows = 2 * ngroups[k]
+            halves = []
+            for i, arr in enumerate(prev):
+                if arr.shape[0] < rows:                     # odd count: repeat the last group
+                    arr = np.concatenate([arr, arr[-1:].repeat(rows - arr.shape[0], axis=0)])
+                arr = arr.reshape(ngroups[k], 2, N)
+                halves.append(arr.min(axis=1) if i % 2 == 0 else arr.max(axis=1))
+            ranges.append(tuple(halves))
+        # per level a pad of m_k cells holds every window a node can start at (|offset| <=
+        # r_ext / res + 1/2; + the covariance window's reach beyond the map at level 0)
+        margin = -(-(int(math.ceil(r_ext / res)) + 2 + _COV_HALF) // 16) * 16    # (cache key)
+        need = self._needed_margin(r_ext)
         if need > self._margin:
             self._build(need)
-        m = self._margin
-        Wp = W + 2 * m
-        grids = [self._window(sizes[k]).ravel() for k in range(K + 1)]
-        offsets = []
+        # per level: a point whose offsets over a group span w cells per axis reads the max over
+        # a window of 2^k + w - 1 cells; a few window classes per level (smallest one >= w)
+        grids, offsets = [], []
+        Wp = W + 2 * margin
+        plane = (H + 2 * margin) * Wp
         for k in range(K + 1):
-            th = (np.arange(ngroups[k]) * G[k] + (G[k] - 1) / 2.0) * step
-            c, s = np.cos(th)[:, None], np.sin(th)[:, None]
-            qx = (c * pts[:, 0] - s * pts[:, 1]) / res
-            qy = (s * pts[:, 0] + c * pts[:, 1]) / res
-            lo_c = np.floor(qx - deltas[k] + 0.5).astype(np.intp)
-            lo_r = np.floor(qy - deltas[k] + 0.5).astype(np.intp)
-            offsets.append(lo_r * Wp + lo_c)
+            lo_r, hi_r, lo_c, hi_c = ranges[k]
+            spread = np.maximum(hi_r - lo_r, hi_c - lo_c) + 1
+            top = int(spread.max())
+            classes = np.unique([max(1, -(-top // 4)), max(1, -(-top // 2)), top])
+            cls = np.searchsorted(classes, spread)
+            stack = [self._window((1 << k) + int(w) - 1, k > 0, margin) for w in classes]
+            grids.append(np.stack(stack).ravel() if len(stack) > 1 else stack[0].ravel())
+            offsets.append(cls * plane + lo_r * Wp + lo_c)
+        m = margin
 
         # allowed robot cells and headings
         if region is None:
@@ -383,7 +421,9 @@ class GlobalSearch:
             group_ok.append(padded.reshape(ngroups[k], G[k]).any(axis=1))
 
         stats = dict(nodes=0, lookups=0)
+        per_level = [0] * (K + 1)
         inv_n = 1.0 / N
+        inv_q = 1.0 / _Q
 
         def evaluate(k, a, r, c):
             out = np.empty(a.size, dtype=np.float64)
@@ -395,8 +435,12 @@ class GlobalSearch:
             for i in range(0, a.size, step_n):
                 idx = np.take(off, a[i:i + step_n], axis=0)
                 idx += base[i:i + step_n, None]
-                out[i:i + step_n] = np.take(grid, idx).sum(axis=1)     # float32 pairwise sum
+                if k:
+                    out[i:i + step_n] = np.take(grid, idx).sum(axis=1, dtype=np.uint32) * inv_q
+                else:
+                    out[i:i + step_n] = np.take(grid, idx).sum(axis=1)     # float32 pairwise sum
             stats["nodes"] += a.size
+            per_level[k] += a.size
             stats["lookups"] += a.size * N
             return out * inv_n
 
@@ -408,20 +452,55 @@ class GlobalSearch:
         ang_rad = min_angle_separation * (1 + 1e-9)
         half_turn = nh // 2
 
-        def excluded(k, a, r, c):
-            """True where every leaf of the node lies in an accepted candidate's zone."""
-            out = np.zeros(a.size, dtype=bool)
-            if not accepted or a.size == 0:
-                return out
+        # nodes entirely inside accepted candidates' zones: per level k >= 1 a raster over
+        # (heading group, block row, block col), marked when a candidate is accepted; leaves are
+        # left to the NMS
+        zones: List[Optional[np.ndarray]] = [None] * (K + 1)
+        sep_cells = math.sqrt(sep2)
+
+        def node_inside(k, a, r, c, h0, r0, c0):
             size = (1 << k) - 1
             first = a * G[k]
             last = np.minimum(first + G[k], nh) - 1
+            dr = np.maximum(np.abs(r - r0), np.abs(r + size - r0))
+            dc = np.maximum(np.abs(c - c0), np.abs(c + size - c0))
+            d0 = (first - h0 + half_turn) % nh - half_turn        # heading steps, wrapped
+            d1 = d0 + (last - first)
+            return ((dr * dr + dc * dc) <= sep2) & (d0 >= -ang_steps) & (d1 <= ang_steps)
+
+        def mark(h0, r0, c0):
+            for k in range(1, K + 1):
+                B = 1 << k
+                shape = (ngroups[k], -(-H // B), -(-W // B))
+                if shape[0] * shape[1] * shape[2] > _ZONE_CELLS:
+                    continue                                       # excluded() loops instead
+                if zones[k] is None:
+                    zones[k] = np.zeros(shape, dtype=bool)
+                rows = np.arange(max(0, int(r0 - sep_cells) // B), min(shape[1], int(r0 + sep_cells) // B + 1))
+                cols = np.arange(max(0, int(c0 - sep_cells) // B), min(shape[2], int(c0 + sep_cells) // B + 1))
+                span = int(ang_steps // G[k]) + 2
+                groups = np.unique((h0 // G[k] + np.arange(-span, span + 1)) % ngroups[k])
+                R, C = np.meshgrid(rows * B, cols * B, indexing="ij")
+                size = B - 1
+                dr = np.maximum(np.abs(R - r0), np.abs(R + size - r0))
+                dc = np.maximum(np.abs(C - c0), np.abs(C + size - c0))
+                pos = (dr * dr + dc * dc) <= sep2
+                first = groups * G[k]
+                last = np.minimum(first + G[k], nh) - 1
+                d0 = (first - h0 + half_turn) % nh - half_turn
+                head = (d0 >= -ang_steps) & (d0 + (last - first) <= ang_steps)
+                if head.any() and pos.any():
+                    zones[k][np.ix_(groups[head], rows, cols)] |= pos[None, :, :]
+
+        def excluded(k, a, r, c):
+            """True where every leaf of the node lies in an accepted candidate's zone."""
+            out = np.zeros(a.size, dtype=bool)
+            if not accepted or a.size == 0 or k == 0:
+                return out
+            if zones[k] is not None:
+                return zones[k][a, r >> k, c >> k]
             for h0, r0, c0, _ in accepted:
-                dr = np.maximum(np.abs(r - r0), np.abs(r + size - r0))
-                dc = np.maximum(np.abs(c - c0), np.abs(c + size - c0))
-                d0 = (first - h0 + half_turn) % nh - half_turn        # heading steps, wrapped
-                d1 = d0 + (last - first)
-                out |= ((dr * dr + dc * dc) <= sep2) & (d0 >= -ang_steps) & (d1 <= ang_steps)
+                out |= node_inside(k, a, r, c, h0, r0, c0)
             return out
 
         def children(k, a, r, c):
@@ -494,7 +573,7 @@ class GlobalSearch:
                                    np.concatenate([fc, cc_[take]]), np.concatenate([fb, b[take]])]
             # leaves with score >= t, greedy NMS in decreasing score order
             la, lr, lc, lb = frontier[0]
-            order = np.argsort(-lb, kind="stable")
+            order = np.lexsort((lc, lr, la, -lb))     # by score, ties by heading, row, col
             la, lr, lc, lb = la[order], lr[order], lc[order], lb[order]
             alive = np.ones(la.size, dtype=bool)
             for h, r_, c_, _ in accepted:
@@ -509,6 +588,7 @@ class GlobalSearch:
                 if lb[i] < keep_ratio * best_score - _TOL:
                     break
                 accepted.append((int(la[i]), int(lr[i]), int(lc[i]), float(lb[i])))
+                mark(int(la[i]), int(lr[i]), int(lc[i]))
                 alive &= ~self._in_zone(la, lr, lc, int(la[i]), int(lr[i]), int(lc[i]), step, sep2, ang_rad)
             if len(accepted) >= max_candidates:
                 break
@@ -517,14 +597,14 @@ class GlobalSearch:
             rest = pool_max()
             if rest == -np.inf:
                 break
-            if stats["lookups"] > self.max_lookups:
+            if best_score is not None and stats["lookups"] > self.max_lookups:
                 complete = False
                 break
             t = min(t - _ROUND_STEP, rest)
 
         self.last_stats = dict(nodes=stats["nodes"], lookups=stats["lookups"], rounds=rounds,
                                threshold=float(t), complete=complete, headings=nh, points=N,
-                               angular_step=step)
+                               angular_step=step, per_level=per_level, heading_groups=G)
         out = []
         d = np.arange(-_COV_HALF, _COV_HALF + 1)
         dr, dc, dh = (x.ravel() for x in np.meshgrid(d, d, d, indexing="ij"))
