@@ -158,12 +158,13 @@ def test_branch_and_bound_equals_brute_force(seed, levels, random_points, step_d
     # (else greedy NMS would have taken it); the cut is keep_ratio x best, or the last candidate's
     # score when the list is full
     cut = keep * scores.max() if len(cands) < most else cands[-1].score
-    for i in np.flatnonzero(scores > cut + 1e-6):
-        p = poses[i]
-        near = np.hypot(got[:, 0] - p[0], got[:, 1] - p[1]) <= sep + 1e-9
-        aligned = np.abs(wrap_angle(got[:, 2] - p[2])) <= ang + 1e-9
-        higher = np.array([c.score for c in cands]) >= scores[i] - 1e-6
-        assert (near & aligned & higher).any(), (p, scores[i])
+    above = np.flatnonzero(scores > cut + 1e-6)
+    p, sp = poses[above][:, None, :], scores[above][:, None]
+    near = np.hypot(got[None, :, 0] - p[..., 0], got[None, :, 1] - p[..., 1]) <= sep + 1e-9
+    aligned = np.abs(wrap_angle(got[None, :, 2] - p[..., 2])) <= ang + 1e-9
+    higher = np.array([c.score for c in cands])[None, :] >= sp - 1e-6
+    covered = (near & aligned & higher).any(axis=1)
+    assert covered.all(), (poses[above][~covered], scores[above][~covered])
     if not many:
         # and with few candidates the whole list is greedy NMS over all the poses (tie-free here)
         expected = greedy_nms(poses, scores, most, sep, ang, keep)
@@ -255,6 +256,23 @@ def test_poses_in_walls_or_unknown_space_are_never_returned():
     # nowhere free at all: nothing
     nothing = GlobalSearch(occupancy.occupied, np.zeros_like(occupancy.free), info)
     assert nothing.search(points) == []
+
+
+def test_a_featureless_corridor_is_uncertain_along_not_across():
+    cells = np.full((32, 240), ".")                  # 12 x 1.6 m, nothing in it
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = "#"
+    occupancy = grid_of(cells, 0.05)
+    points = scan_points(occupancy, (6.01, 0.81, 0.2), beams=360, rng=np.random.default_rng(1))
+    search = searcher(occupancy)
+    cands = search.search(points, max_candidates=6)
+    # the 4 m of wall in view fit anywhere along it (but for points off the map near its ends):
+    # nearly equal scores 1 m apart, all heading 0.2 or (the corridor is symmetric) 0.2 - pi
+    assert len(cands) == 6
+    assert max(c.score for c in cands) - min(c.score for c in cands) < 0.05
+    assert all(abs(c.y - 0.81) < 0.1 and heading_error(2 * c.yaw, 0.4) < 0.06 for c in cands)
+    pairwise_distinct(cands, 1.0, math.radians(45))
+    sx, sy, syaw = np.sqrt(np.diag(cands[0].covariance))
+    assert sx > 0.15 and sy < 0.07 and syaw < 0.05
 
 
 # --- scoring -------------------------------------------------------------------------------------

@@ -51,11 +51,13 @@ closure in 2D LIDAR SLAM", section V)
     exact down to the threshold reached (``last_stats["threshold"]``,
     ``last_stats["complete"] = False``). ``last_stats`` also counts nodes and lookups per level.
 
-    *Covariance.* Score-weighted second moments of the leaf poses within ±4 cells and ±4 heading
-    steps of the candidate (weights: score minus the window's lowest score), floored in the matrix
-    sense at diag(resolution², resolution², angular_step²), so it is positive definite. It
-    describes the width of the score peak inside that window (a flat corridor saturates at the
-    window size, 0.2 m at 0.05 m cells), not a calibrated probability.
+    *Covariance.* Score-weighted second moments of the leaf poses within ±8 cells and ±8 heading
+    steps of the candidate, every second one (9 x 9 x 9 poses), with weights = score minus 90 %
+    of the window's best (the top of the peak), floored in the matrix sense at
+    diag(resolution², resolution², angular_step²), so it is positive definite. It describes the
+    width of the top of the score peak: at the floor (0.05 m, ~1°) in a room seen all round at
+    0.05 m cells; along a featureless corridor it reaches the window (std ~0.25 m along, the
+    floor across). It is not a calibrated probability.
 
 Parameters
     ``sigma`` (0.1 m), ``max_dist`` (0.5 m) shape the likelihood field (amcl's
@@ -97,7 +99,9 @@ __all__ = ["Candidate", "GlobalSearch", "stitch_scans"]
 _TOL = 1e-5                  # float32 sums: a bound may come out this much below a leaf it covers
 _CHUNK = 1 << 20             # (nodes x points) lookups per numpy batch
 _ROUND_STEP = 0.05           # threshold decrement per round (score units)
-_COV_HALF = 4                # covariance window: +/- cells and +/- heading steps
+_COV_HALF = 8                # covariance window: +/- cells and +/- heading steps ...
+_COV_STRIDE = 2              # ... every second one (9 x 9 x 9 leaves)
+_COV_DROP = 0.1              # weights: score minus 90 % of the window's best (the peak's top)
 _Q = 255.0                   # bound grids: uint8 in steps of 1/255
 _ZONE_CELLS = 1 << 25        # largest suppression-zone raster per level (bools)
 
@@ -606,10 +610,10 @@ class GlobalSearch:
                                threshold=float(t), complete=complete, headings=nh, points=N,
                                angular_step=step, per_level=per_level, heading_groups=G)
         out = []
-        d = np.arange(-_COV_HALF, _COV_HALF + 1)
+        d = np.arange(-_COV_HALF, _COV_HALF + 1, _COV_STRIDE)
         dr, dc, dh = (x.ravel() for x in np.meshgrid(d, d, d, indexing="ij"))
         for h, row, col, _ in accepted:
-            # the score surface around the leaf: the leaves within +/- _COV_HALF cells and steps
+            # the score surface around the leaf: leaves within +/- _COV_HALF cells and steps
             s = evaluate(0, (h + dh) % nh, row + dr, col + dc)
             x, y = info.cell_to_world(col, row)
             yaw = float(wrap_angle(h * step))
@@ -627,9 +631,10 @@ class GlobalSearch:
 
     @staticmethod
     def _covariance(s: np.ndarray, offsets: np.ndarray, floor) -> np.ndarray:
-        """Score-weighted second moments (weights: score above the window's lowest) of the pose
-        offsets (M, 3) around the peak, floored in the matrix sense at diag(floor)."""
-        w = s - s.min()
+        """Score-weighted second moments of the pose offsets (M, 3) around the peak (weights:
+        score above _COV_DROP below the window's highest), floored in the matrix sense at
+        diag(floor)."""
+        w = np.maximum(s - (1.0 - _COV_DROP) * s.max(), 0.0)
         if w.sum() > 0:
             mean = (w[:, None] * offsets).sum(axis=0) / w.sum()
             diff = offsets - mean
