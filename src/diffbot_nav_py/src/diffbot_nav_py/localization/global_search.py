@@ -46,7 +46,8 @@ closure in 2D LIDAR SLAM", section V)
     leaf lies in an accepted candidate's suppression zone is dropped without expansion
     (otherwise the thousands of good poses around the best one would be expanded for nothing).
     The search stops when ``max_candidates`` are accepted or t has reached ``keep_ratio`` x best
-    (every leaf above that has been decided), or, once the best is known, when the work budget
+    (every leaf above that has been decided; never below a mean L of 0.001: a map or point set
+    where no pose explains anything gives no candidates), or, once the best is known, when the work budget
     (``max_lookups`` point lookups, checked between rounds) is spent: then the candidates are
     exact down to the threshold reached (``last_stats["threshold"]``,
     ``last_stats["complete"] = False``). ``last_stats`` also counts nodes and lookups per level.
@@ -99,6 +100,7 @@ __all__ = ["Candidate", "GlobalSearch", "stitch_scans"]
 _TOL = 1e-5                  # float32 sums: a bound may come out this much below a leaf it covers
 _CHUNK = 1 << 20             # (nodes x points) lookups per numpy batch
 _ROUND_STEP = 0.05           # threshold decrement per round (score units)
+_MIN_SCORE = 1e-3            # poses explaining less than this (mean L) are never candidates
 _COV_HALF = 8                # covariance window: +/- cells and +/- heading steps ...
 _COV_STRIDE = 2              # ... every second one (9 x 9 x 9 leaves)
 _COV_DROP = 0.1              # weights: score minus 90 % of the window's best (the peak's top)
@@ -543,13 +545,13 @@ class GlobalSearch:
             return best
 
         best_score = None
-        t = pool_max()
+        t = max(pool_max(), _MIN_SCORE)
         rounds = 0
         complete = True
         while True:
             rounds += 1
             if best_score is not None:
-                t = max(t, keep_ratio * best_score)
+                t = max(t, keep_ratio * best_score, _MIN_SCORE)
             # pull pooled nodes with bound >= t
             frontier = []
             for k in range(K + 1):
@@ -589,22 +591,22 @@ class GlobalSearch:
                 i = idx[0]
                 if best_score is None:
                     best_score = float(lb[i])
-                if lb[i] < keep_ratio * best_score - _TOL:
+                if lb[i] < max(keep_ratio * best_score, _MIN_SCORE) - _TOL:
                     break
                 accepted.append((int(la[i]), int(lr[i]), int(lc[i]), float(lb[i])))
                 mark(int(la[i]), int(lr[i]), int(lc[i]))
                 alive &= ~self._in_zone(la, lr, lc, int(la[i]), int(lr[i]), int(lc[i]), step, sep2, ang_rad)
             if len(accepted) >= max_candidates:
                 break
-            if best_score is not None and t <= keep_ratio * best_score + _TOL:
-                break
+            if t <= max(keep_ratio * best_score if best_score is not None else 0.0, _MIN_SCORE) + _TOL:
+                break                   # every leaf down to the stop threshold has been decided
             rest = pool_max()
             if rest == -np.inf:
                 break
             if best_score is not None and stats["lookups"] > self.max_lookups:
                 complete = False
                 break
-            t = min(t - _ROUND_STEP, rest)
+            t = max(min(t - _ROUND_STEP, rest), _MIN_SCORE)
 
         self.last_stats = dict(nodes=stats["nodes"], lookups=stats["lookups"], rounds=rounds,
                                threshold=float(t), complete=complete, headings=nh, points=N,
