@@ -129,7 +129,8 @@ class _Driver:
 
 def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: Callable,
               seed: int, timeout: float = 90.0, urdf: str = URDF, scan_rate: float = SCAN_RATE,
-              lead_in: float = 0.5, occupancy_map: Optional[OccupancyMap] = None) -> StartResult:
+              lead_in: float = 0.5, occupancy_map: Optional[OccupancyMap] = None,
+              inspect: Optional[Callable] = None) -> StartResult:
     """Run one start in closed loop: the controller drives from ``start_pose`` (world frame,
     unknown to it) for at most ``timeout`` simulated seconds; see the module docstring for the
     interface and the outcome rules.
@@ -138,7 +139,10 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
     with scan_height 10, range_max 4 m, use_inf) but at ``scan_rate`` 5 Hz instead of sim.launch's
     30 Hz: 90 simulated seconds cost ~2 s of rendering instead of ~11 s, and the auto-localiser
     keeps a scan every 0.25 s anyway. ``seed`` seeds the sensor noise (and the wheel slip if
-    enabled). ``occupancy_map``: the world already loaded (else loaded from ``world_yaml``)."""
+    enabled). ``occupancy_map``: the world already loaded (else loaded from ``world_yaml``).
+    ``inspect``: called at the end as ``inspect(controller, truth, odom)`` with the ground truth rows
+    (t, x, y, yaw) and odometry rows (t, x, y, yaw) as arrays, e.g. to score every search the
+    controller made (bench/global_localization_calibrate.py)."""
     wall0 = _time.perf_counter()
     world_yaml = os.path.abspath(world_yaml)
     omap = occupancy_map if occupancy_map is not None else load_map(world_yaml)
@@ -151,6 +155,7 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
     joints = fixed_joints(urdf)
     frame_yaw: Dict[str, float] = {}
     truth: List[Tuple[float, float, float, float]] = []
+    odom_rows: List[Tuple[float, float, float, float]] = []
     odom = dict(time=0.0, pose=(0.0, 0.0, 0.0))
     accepted = dict(odom_time=None)
 
@@ -185,6 +190,7 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
             if event.topic == "odom":
                 d = event.data
                 odom["time"], odom["pose"] = t, (d["x"], d["y"], d["yaw"])
+                odom_rows.append((t, d["x"], d["y"], d["yaw"]))
                 ctrl.add_odom(t, odom["pose"])
             elif event.topic == "scan":
                 d = event.data
@@ -223,6 +229,8 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
             result.wrong = (result.position_error > WRONG_POSITION
                             or result.heading_error > WRONG_HEADING)
     result.wall_time = _time.perf_counter() - wall0
+    if inspect is not None and ctrl is not None:
+        inspect(ctrl, np.asarray(truth).reshape(-1, 4), np.asarray(odom_rows).reshape(-1, 4))
     return result
 
 

@@ -1,0 +1,1 @@
+"""Localisation without a pose: the global pose search, the turn/search/leg state machine, the lost check."""

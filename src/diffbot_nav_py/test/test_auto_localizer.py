@@ -1,0 +1,158 @@
+"""AutoLocalizer: the decision rule, the free-leg check and the closed loop on a kinematic robot.
+
+The closed loop here is the library alone: a robot that moves exactly as commanded, a 57 deg
+depth camera ray-cast on the map (0.45-4 m, NaN too near, +Inf beyond), and odometry that is the
+truth seen from an unknown odom frame. The simulator battery (localization/battery.py) does the
+same with the simulated Kinect, firmware and wheel odometry.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from diffbot_nav_py.evaluation import compose, invert
+from diffbot_nav_py.grid import GridInfo, distance_field, raycast
+from diffbot_nav_py.localization.auto_localizer import (FAILED, LOCALIZED, RUNNING, AutoLocalizer,
+                                                        AutoLocalizerConfig, decide, free_leg_lengths)
+from diffbot_nav_py.localization.global_search import Candidate
+from diffbot_nav_py.mapio import OccupancyMap
+
+RES = 0.05
+FOV = np.linspace(-math.radians(28.5), math.radians(28.5), 60)
+
+
+def canvas(w, h):
+    info = GridInfo(RES, int(round(w / RES)), int(round(h / RES)), 0.0, 0.0)
+    data = np.full(info.shape, 100, dtype=np.int8)
+    xs, ys = info.cell_to_world(np.arange(info.width), np.arange(info.height))
+    x, y = np.meshgrid(xs, ys)
+    return info, data, x, y
+
+
+def rect(data, x, y, x0, y0, x1, y1, value):
+    data[(x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)] = value
+
+
+def asymmetric_room():
+    """6 x 4 m room with a pillar off centre and a box in one corner."""
+    info, data, x, y = canvas(7.0, 5.0)
+    rect(data, x, y, 0.5, 0.5, 6.5, 4.5, 0)
+    rect(data, x, y, 2.0, 3.0, 2.5, 3.5, 100)
+    rect(data, x, y, 5.6, 0.5, 6.5, 1.2, 100)
+    return OccupancyMap(data, info)
+
+
+def symmetric_room():
+    """A 6 x 4 m room with two pillars placed 180 deg symmetrically: every pose has a twin."""
+    info, data, x, y = canvas(7.0, 5.0)
+    rect(data, x, y, 0.5, 0.5, 6.5, 4.5, 0)
+    rect(data, x, y, 2.0, 3.0, 2.5, 3.5, 100)
+    rect(data, x, y, 4.5, 1.5, 5.0, 2.0, 100)
+    return OccupancyMap(data, info)
+
+
+def scan(omap, pose, rng):
+    r = raycast(omap.occupied, omap.info, pose[0], pose[1], pose[2] + FOV, 4.0)
+    r = r + rng.normal(0.0, 0.01, r.shape)
+    r[r >= 3.99] = np.inf
+    r[r < 0.45] = np.nan
+    return r
+
+
+def run(omap, start, config=AutoLocalizerConfig(), seconds=120.0, seed=0):
+    """Closed loop: returns (localizer, truth at the end, odom at the end, the true path (N, 3))."""
+    rng = np.random.default_rng(seed)
+    odom_in_map = (1.3, -0.7, 0.9)                 # unknown to the localiser
+    loc = AutoLocalizer(omap, config)
+    truth = np.array(start, dtype=float)
+    dt, t = 0.1, 0.0
+    path = [truth]
+    loc.start(t)
+    while t < seconds and loc.status == RUNNING:
+        odom = tuple(compose(invert(odom_in_map), truth))
+        loc.add_odom(t, odom)
+        loc.add_scan(t, odom, FOV, scan(omap, truth, rng))
+        v, w = loc.command(t)
+        truth = np.array(compose(truth, (v * dt, 0.0, w * dt)))
+        path.append(truth)
+        t += dt
+    return loc, truth, tuple(compose(invert(odom_in_map), truth)), np.array(path)
+
+
+def test_decide_accepts_only_a_clear_winner():
+    c = lambda s, x=0.0: Candidate(x, 0.0, 0.0, s, np.eye(3) * 1e-3)   # noqa: E731
+    rule = dict(accept_ratio=0.95, min_margin=20.0, min_score=0.5)
+    assert decide([c(0.8), c(0.4, 3.0)], 300, **rule).accept
+    assert decide([c(0.8)], 300, **rule).accept
+    look_alike = decide([c(0.8), c(0.78, 3.0)], 300, **rule)          # ratio 0.975
+    assert not look_alike.accept and "look-alike" in look_alike.reason and look_alike.ratio == pytest.approx(0.975)
+    # the same ratio 0.9 is enough over 400 readings (32 more explained), not over 100 (8)
+    assert decide([c(0.8), c(0.72, 3.0)], 400, **rule).accept
+    few = decide([c(0.8), c(0.72, 3.0)], 100, **rule)
+    assert not few.accept and few.margin == pytest.approx(8.0)
+    assert not decide([c(0.4)], 300, **rule).accept           # fits too poorly, even alone
+    assert not decide([], 300, **rule).accept
+
+
+def test_free_leg_lengths_keep_the_robot_width_clear_and_never_drive_blind():
+    # a wall 2 m ahead (x = 2), a post 1 m ahead 0.3 m to the left (just outside the corridor),
+    # another 1 m to the left
+    wall = np.column_stack([np.full(41, 2.0), np.linspace(-1.0, 1.0, 41)])
+    posts = np.array([[1.0, 0.3], [0.1, 1.0]])
+    pts = np.vstack([wall, posts])
+    headings = np.array([0.0, math.pi / 2, math.pi])
+    free = free_leg_lengths(pts, headings, np.array([True, True, False]), half_width=0.225, max_length=3.0)
+    assert free[0] == pytest.approx(2.0)             # the post at 0.3 m aside does not block
+    assert free[1] == pytest.approx(1.0)             # to the left the second post is in the way
+    assert free[2] == 0.0                            # behind: never seen, never driven
+    wide = free_leg_lengths(pts, headings[:1], np.array([True]), half_width=0.35, max_length=3.0)
+    assert wide[0] == pytest.approx(1.0)             # a wider robot meets the post
+
+
+@pytest.mark.parametrize("start", [(1.5, 1.5, 0.3), (4.5, 3.5, -2.0), (3.5, 1.2, 2.5)])
+def test_localises_in_an_asymmetric_room(start):
+    omap = asymmetric_room()
+    loc, truth, odom, _ = run(omap, start)
+    assert loc.status == LOCALIZED, loc.message
+    x, y, yaw = loc.pose_in_map(odom)
+    assert math.hypot(x - truth[0], y - truth[1]) < 0.15
+    assert abs(math.remainder(yaw - truth[2], 2 * math.pi)) < math.radians(5)
+    assert loc.covariance.shape == (3, 3) and np.all(np.linalg.eigvalsh(loc.covariance) > 0)
+
+
+def test_never_accepts_a_look_alike_place_and_gives_up_clearly():
+    """In a room whose every pose has a 180 deg twin no drive can tell them apart: the localiser
+    must drive legs, then refuse with a message naming both places - never accept one."""
+    omap = symmetric_room()
+    cfg = AutoLocalizerConfig(timeout=80.0)
+    loc, truth, odom, _ = run(omap, (1.6, 1.4, 0.5), cfg, seconds=100.0)
+    assert loc.status == FAILED
+    assert "gave up" in loc.message and "look-alike" in loc.message
+    assert loc.legs >= 1                             # it tried to tell them apart first
+    assert loc.map_odom is None
+    # and the two best places it kept are the twins: about 180 deg apart
+    a, b = loc.candidates[:2]
+    assert abs(abs(math.remainder(a.yaw - b.yaw, 2 * math.pi)) - math.pi) < math.radians(10)
+
+
+def test_legs_stay_clear_of_what_the_turn_saw():
+    omap = asymmetric_room()
+    # min_score 0.99: it never accepts, so it keeps driving legs; the robot's centre must have
+    # kept more than its half width (0.125 m) from every wall and the furniture all the way (the
+    # kinematic robot goes wherever it is told)
+    loc, truth, _, path = run(omap, (1.2, 1.2, 0.0), AutoLocalizerConfig(min_score=0.99, timeout=60.0),
+                              seconds=70.0)
+    assert loc.legs >= 2
+    assert np.ptp(path[:, 0]) + np.ptp(path[:, 1]) > 1.0          # it did drive
+    clearance = distance_field(omap.occupied, RES)
+    col, row = omap.info.world_to_cell(path[:, 0], path[:, 1])
+    assert clearance[row, col].min() > 0.125
+
+
+def test_config_rejects_bad_values():
+    with pytest.raises(ValueError, match="accept_ratio"):
+        AutoLocalizerConfig(accept_ratio=1.2)
+    with pytest.raises(ValueError, match="min_margin"):
+        AutoLocalizerConfig(min_margin=-1.0)
+    with pytest.raises(ValueError, match="turn_rate"):
+        AutoLocalizerConfig(turn_rate=0.0)
