@@ -175,6 +175,63 @@ def test_branch_and_bound_equals_brute_force(seed, levels, random_points, step_d
         assert search.last_stats["nodes"] < scores.size
 
 
+@pytest.mark.parametrize("seed,random_points", [(0, True), (1, True), (2, False)])
+def test_every_node_bound_covers_the_leaves_below_it(seed, random_points):
+    # the invariant the exactness rests on, checked node by node at every level (internal API)
+    occupancy = tiny_map()
+    rng = np.random.default_rng(seed)
+    if random_points:
+        # random "walls": 6 segments anywhere within 2.1 m, a point every 3 cm, plus strays
+        ends = rng.uniform(-2.1, 2.1, (6, 2, 2))
+        t = np.linspace(0, 1, 40)[:, None]
+        points = np.concatenate([e[0] + t * (e[1] - e[0]) for e in ends] + [rng.uniform(-2.1, 2.1, (20, 2))])
+    else:
+        pose = (rng.uniform(0.5, 1.8), rng.uniform(0.4, 0.9), rng.uniform(-math.pi, math.pi))
+        points = scan_points(occupancy, pose, beams=200, rng=rng, noise=0.02, outliers=5)
+    search = searcher(occupancy, levels=5)
+    prep = search._prepare(points, None)
+    H, W = occupancy.info.shape
+    nh = prep.nh
+    # level 0 is the exact score of the pose (cell centre, heading h * step)
+    h, r, c = rng.integers(0, nh, 300), rng.integers(0, H, 300), rng.integers(0, W, 300)
+    x, y = occupancy.info.cell_to_world(c, r)
+    assert_allclose(prep.evaluate(0, h, r, c), search.score(points, np.stack([x, y, h * prep.step], -1)),
+                    atol=1e-6)
+    assert prep.G[-1] >= 4 and any(w is not None for w in prep.weights)   # groups and merging in use
+    for k in range(1, len(prep.G)):
+        B, G = 1 << k, prep.G[k]
+        a, rr, cc = (v.ravel() for v in np.meshgrid(np.arange(prep.ngroups[k]), np.arange(0, H, B),
+                                                     np.arange(0, W, B), indexing="ij"))
+        bound = prep.evaluate(k, a, rr, cc)
+        dh, dr, dc = (v.ravel() for v in np.meshgrid(np.arange(G), np.arange(B), np.arange(B), indexing="ij"))
+        lh, lr, lc = a[:, None] * G + dh, rr[:, None] + dr, cc[:, None] + dc
+        ok = (lh < nh) & (lr < H) & (lc < W)
+        leaves = np.full(ok.shape, -np.inf)
+        leaves[ok] = prep.evaluate(0, lh[ok], lr[ok], lc[ok])
+        assert (bound >= leaves.max(axis=1) - 1e-6).all(), k
+
+
+def test_merged_ranges_cover_their_members():
+    from diffbot_nav_py.localization.global_search import _merge_ranges
+    rng = np.random.default_rng(5)
+    lo_r, lo_c = rng.integers(-30, 30, (7, 200)), rng.integers(-30, 30, (7, 200))
+    hi_r, hi_c = lo_r + rng.integers(0, 4, lo_r.shape), lo_c + rng.integers(0, 4, lo_c.shape)
+    for b in (2, 4):
+        mlr, mhr, mlc, mhc, w = _merge_ranges(lo_r, hi_r, lo_c, hi_c, b)
+        assert_allclose(w.sum(axis=1), 200)
+        assert w.shape[1] < 200
+        for g in range(7):
+            real = w[g] > 0
+            keys = {(a // b, c // b): i for i, (a, c) in enumerate(zip(mlr[g], mlc[g])) if real[i]}
+            assert len(keys) == real.sum()                         # one entry per block
+            for p in range(200):
+                i = keys[(lo_r[g, p] // b, lo_c[g, p] // b)]
+                assert mlr[g, i] <= lo_r[g, p] and mhr[g, i] >= hi_r[g, p]
+                assert mlc[g, i] <= lo_c[g, p] and mhc[g, i] >= hi_c[g, p]
+            members = [(lo_r[g, p] // b, lo_c[g, p] // b) for p in range(200)]
+            assert all(w[g, i] == members.count(key) for key, i in keys.items())
+
+
 # --- ambiguity --------------------------------------------------------------------------------
 def twin_rooms(unknown_in_b=False) -> OccupancyMap:
     """Two identical 3 x 2.5 m rooms (each with an L-shaped block, no symmetry of its own) side by
@@ -253,6 +310,9 @@ def test_poses_in_walls_or_unknown_space_are_never_returned():
     best = cands[0]
     assert math.hypot(best.x - 1.21, best.y - 1.04) <= 0.1
     assert search.score(points, [pose_b])[0] == pytest.approx(best.score, abs=0.05)
+    # no walls at all: no pose explains anything, nothing comes back (without enumerating)
+    empty = GlobalSearch(np.zeros_like(occupancy.free), occupancy.free | occupancy.occupied, info)
+    assert empty.search(points) == [] and empty.last_stats["nodes"] < 1000
     # nowhere free at all: nothing
     nothing = GlobalSearch(occupancy.occupied, np.zeros_like(occupancy.free), info)
     assert nothing.search(points) == []

@@ -100,6 +100,7 @@ __all__ = ["Candidate", "GlobalSearch", "stitch_scans"]
 _TOL = 1e-5                  # float32 sums: a bound may come out this much below a leaf it covers
 _CHUNK = 1 << 20             # (nodes x points) lookups per numpy batch
 _ROUND_STEP = 0.05           # threshold decrement per round (score units)
+_MERGE_MAX = 8               # largest block (cells) of points merged for a coarse bound
 _MIN_SCORE = 1e-3            # poses explaining less than this (mean L) are never candidates
 _COV_HALF = 8                # covariance window: +/- cells and +/- heading steps ...
 _COV_STRIDE = 2              # ... every second one (9 x 9 x 9 leaves)
@@ -175,6 +176,39 @@ class Candidate:
 # ------------------------------------------------------------------------------------------------
 # helpers
 # ------------------------------------------------------------------------------------------------
+def _merge_ranges(lo_r, hi_r, lo_c, hi_c, b: int):
+    """Per row (heading group), merge the points whose (lo_r, lo_c) fall in the same b x b block:
+    (lo_r, hi_r, lo_c, hi_c, weights) of shape (groups, U), the union of the members' ranges and
+    their count; rows with fewer than U entries are padded with their first entry at weight 0."""
+    ng, n = lo_r.shape
+    br, bc = lo_r // b, lo_c // b
+    br = br - br.min()
+    bc = bc - bc.min()
+    span_c = int(bc.max()) + 1
+    key = (np.arange(ng, dtype=np.int64)[:, None] * (int(br.max()) + 1) + br) * span_c + bc
+    flat = key.ravel()
+    order = np.argsort(flat, kind="stable")
+    sk = flat[order]
+    starts = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    row = order[starts] // n
+    parts = [np.minimum.reduceat(lo_r.ravel()[order], starts),
+             np.maximum.reduceat(hi_r.ravel()[order], starts),
+             np.minimum.reduceat(lo_c.ravel()[order], starts),
+             np.maximum.reduceat(hi_c.ravel()[order], starts)]
+    count = np.diff(np.r_[starts, flat.size]).astype(np.float32)
+    first = np.searchsorted(row, np.arange(ng))
+    pos = np.arange(starts.size) - first[row]
+    u = int(pos.max()) + 1
+    out = []
+    for part in parts:
+        arr = np.repeat(part[first][:, None], u, axis=1)
+        arr[row, pos] = part
+        out.append(arr)
+    w = np.zeros((ng, u), dtype=np.float32)
+    w[row, pos] = count
+    return (*out, w)
+
+
 class _Pyramid:
     """Power-of-two window maxima of a padded grid (level j: window 2^j), built on demand."""
 
@@ -209,6 +243,43 @@ class _Pyramid:
 # ------------------------------------------------------------------------------------------------
 # the search
 # ------------------------------------------------------------------------------------------------
+class _Prepared:
+    """A point set made ready for one search: headings, groups, bound grids, offsets, counters."""
+
+    def __init__(self, nh, step, G, ngroups, grids, offsets, weights, margin, Wp, N) -> None:
+        self.nh, self.step, self.G, self.ngroups = nh, step, G, ngroups
+        self.grids, self.offsets, self.weights = grids, offsets, weights
+        self.margin, self.Wp, self.N = margin, Wp, N
+        self.nodes = 0
+        self.lookups = 0
+        self.per_level = [0] * len(G)
+
+    def evaluate(self, k: int, a: np.ndarray, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """Bounds (k > 0) or exact scores (k = 0) of the nodes (heading group a, block origin
+        row r, col c) of level k, as mean L per point."""
+        out = np.empty(a.size, dtype=np.float64)
+        if a.size == 0:
+            return out
+        m, Wp = self.margin, self.Wp
+        base = (r + m) * Wp + (c + m)
+        grid, off, wts = self.grids[k], self.offsets[k], self.weights[k]
+        step_n = max(1, _CHUNK // off.shape[1])
+        for i in range(0, a.size, step_n):
+            sel = a[i:i + step_n]
+            idx = np.take(off, sel, axis=0)
+            idx += base[i:i + step_n, None]
+            if wts is not None:            # merged entries: integer counts x uint8, exact in float32
+                out[i:i + step_n] = np.einsum("ij,ij->i", np.take(grid, idx), np.take(wts, sel, axis=0)) / _Q
+            elif k:
+                out[i:i + step_n] = np.take(grid, idx).sum(axis=1, dtype=np.uint32) / _Q
+            else:
+                out[i:i + step_n] = np.take(grid, idx).sum(axis=1)     # float32 pairwise sum
+        self.nodes += a.size
+        self.per_level[k] += a.size
+        self.lookups += a.size * off.shape[1]
+        return out / self.N
+
+
 class GlobalSearch:
     """Branch-and-bound search of a map's likelihood field for a point set (see module docstring)."""
 
@@ -332,20 +403,14 @@ class GlobalSearch:
             out[i:i + step] = vals.mean(axis=1)
         return out
 
-    # -- search ------------------------------------------------------------------------------------
-    def search(self, points, max_candidates: int = 8, min_separation: float = 1.0,
-               min_angle_separation: float = math.radians(45), keep_ratio: float = 0.5,
-               angular_step: Optional[float] = None, region=None) -> List[Candidate]:
-        """Ranked (best first), distinct candidate poses of the robot for ``points`` (N, 2) given
-        in the robot frame; see the module docstring. ``region`` = (x, y, yaw, dxy, dyaw) limits
-        the search to robot cells within dxy (per axis) of (x, y) and headings within dyaw of yaw."""
-        pts = self._check_points(points)
-        if max_candidates < 1:
-            return []
+    def _prepare(self, pts: np.ndarray, angular_step: Optional[float]) -> "_Prepared":
+        """Heading discretisation, heading groups, bound grids and per-(group, point) offsets for a
+        point set (see the module docstring, *Bounds*)."""
         info = self.info
         res = info.resolution
         H, W = info.shape
         N = pts.shape[0]
+        K = self.levels - 1
         r_ext = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
         if angular_step is None:
             angular_step = float(np.clip(res / max(r_ext, 1e-9), math.radians(0.5), math.radians(5.0)))
@@ -353,7 +418,6 @@ class GlobalSearch:
             raise ValueError(f"angular_step must be > 0, got {angular_step!r}")
         nh = max(1, int(math.ceil(2.0 * math.pi / angular_step - 1e-9)))
         step = 2.0 * math.pi / nh
-        K = self.levels - 1
 
         # heading groups per level: G_k ~ 2^(k-1) / (cells moved per heading step at r_ext)
         motion = max(r_ext * step / res, 1e-9)
@@ -392,11 +456,23 @@ class GlobalSearch:
             self._build(need)
         # per level: a point whose offsets over a group span w cells per axis reads the max over
         # a window of 2^k + w - 1 cells; a few window classes per level (smallest one >= w)
-        grids, offsets = [], []
+        # From level 3 on, the points whose offsets start in the same b x b cell block (b = 2 at
+        # levels 3 and 4, then 4, 8) are merged into one entry with their count as weight and
+        # the union of their ranges: its window covers every member's, so count x its maximum
+        # bounds the members' sum. About 2.5x fewer lookups at b = 2 (5 cm voxels; more with
+        # denser points) for a window one cell wider, where the windows are 10 to 50 cells
+        # anyway (a random hall, 451 / 1149 points: 7 % / 25 % less time).
+        grids, offsets, weights = [], [], []
         Wp = W + 2 * margin
         plane = (H + 2 * margin) * Wp
         for k in range(K + 1):
             lo_r, hi_r, lo_c, hi_c = ranges[k]
+            wts = None
+            if k >= 3 and N > 1:
+                merged = _merge_ranges(lo_r, hi_r, lo_c, hi_c, min(1 << max(k - 3, 1), _MERGE_MAX))
+                if merged[0].shape[1] <= 0.8 * N:
+                    lo_r, hi_r, lo_c, hi_c, wts = merged
+            weights.append(wts)
             spread = np.maximum(hi_r - lo_r, hi_c - lo_c) + 1
             top = int(spread.max())
             classes = np.unique([max(1, -(-top // 4)), max(1, -(-top // 2)), top])
@@ -404,7 +480,27 @@ class GlobalSearch:
             stack = [self._window((1 << k) + int(w) - 1, k > 0, margin) for w in classes]
             grids.append(np.stack(stack).ravel() if len(stack) > 1 else stack[0].ravel())
             offsets.append(cls * plane + lo_r * Wp + lo_c)
-        m = margin
+
+        return _Prepared(nh, step, G, ngroups, grids, offsets, weights, margin, Wp, N)
+
+    # -- search ------------------------------------------------------------------------------------
+    def search(self, points, max_candidates: int = 8, min_separation: float = 1.0,
+               min_angle_separation: float = math.radians(45), keep_ratio: float = 0.5,
+               angular_step: Optional[float] = None, region=None) -> List[Candidate]:
+        """Ranked (best first), distinct candidate poses of the robot for ``points`` (N, 2) given
+        in the robot frame; see the module docstring. ``region`` = (x, y, yaw, dxy, dyaw) limits
+        the search to robot cells within dxy (per axis) of (x, y) and headings within dyaw of yaw."""
+        pts = self._check_points(points)
+        if max_candidates < 1:
+            return []
+        info = self.info
+        res = info.resolution
+        H, W = info.shape
+        N = pts.shape[0]
+        prep = self._prepare(pts, angular_step)
+        nh, step, G, ngroups = prep.nh, prep.step, prep.G, prep.ngroups
+        K = len(G) - 1
+        evaluate = prep.evaluate
 
         # allowed robot cells and headings
         if region is None:
@@ -425,30 +521,6 @@ class GlobalSearch:
             padded = np.zeros(ngroups[k] * G[k], dtype=bool)
             padded[:nh] = head_ok
             group_ok.append(padded.reshape(ngroups[k], G[k]).any(axis=1))
-
-        stats = dict(nodes=0, lookups=0)
-        per_level = [0] * (K + 1)
-        inv_n = 1.0 / N
-        inv_q = 1.0 / _Q
-
-        def evaluate(k, a, r, c):
-            out = np.empty(a.size, dtype=np.float64)
-            if a.size == 0:
-                return out
-            base = (r + m) * Wp + (c + m)
-            grid, off = grids[k], offsets[k]
-            step_n = max(1, _CHUNK // N)
-            for i in range(0, a.size, step_n):
-                idx = np.take(off, a[i:i + step_n], axis=0)
-                idx += base[i:i + step_n, None]
-                if k:
-                    out[i:i + step_n] = np.take(grid, idx).sum(axis=1, dtype=np.uint32) * inv_q
-                else:
-                    out[i:i + step_n] = np.take(grid, idx).sum(axis=1)     # float32 pairwise sum
-            stats["nodes"] += a.size
-            per_level[k] += a.size
-            stats["lookups"] += a.size * N
-            return out * inv_n
 
         accepted: List[Tuple[int, int, int, float]] = []      # (h, row, col, score)
         # "within": distance <= min_separation and heading difference <= min_angle_separation
@@ -603,14 +675,14 @@ class GlobalSearch:
             rest = pool_max()
             if rest == -np.inf:
                 break
-            if best_score is not None and stats["lookups"] > self.max_lookups:
+            if best_score is not None and prep.lookups > self.max_lookups:
                 complete = False
                 break
             t = max(min(t - _ROUND_STEP, rest), _MIN_SCORE)
 
-        self.last_stats = dict(nodes=stats["nodes"], lookups=stats["lookups"], rounds=rounds,
+        self.last_stats = dict(nodes=prep.nodes, lookups=prep.lookups, rounds=rounds,
                                threshold=float(t), complete=complete, headings=nh, points=N,
-                               angular_step=step, per_level=per_level, heading_groups=G)
+                               angular_step=step, per_level=prep.per_level, heading_groups=G)
         out = []
         d = np.arange(-_COV_HALF, _COV_HALF + 1, _COV_STRIDE)
         dr, dc, dh = (x.ravel() for x in np.meshgrid(d, d, d, indexing="ij"))
