@@ -3,7 +3,7 @@
 
     /usr/bin/python3 bench/amcl_defaults_battery.py [--worlds office_loop,lobby,room_corridor]
         [--runs N] [--seeds 1,2] [-p name=value ...] [--variant NAME] [--filter-seed K]
-        [--yaml] [-v]
+        [--yaml] [--spin RAD] [-v]
 
 Each run records a simulated Kinect drive with diffbot_nav_py.sim.recording (Scenario(sensor=
 "kinect"), depthimage_to_laserscan as sim.launch runs it, the scripted operator's waypoint tour at
@@ -87,10 +87,11 @@ def kinect_scan_config() -> DepthToScanConfig:
     return DepthToScanConfig(**{**params, "scan_height": 10})
 
 
-def record_drive(world: str, start, tour, seed: int) -> dict:
-    """Scans (with the odometry at their stamps) and ground truth of one simulated drive."""
+def record_drive(world: str, start, tour, seed: int, spin: float = 0.0) -> dict:
+    """Scans (with the odometry at their stamps) and ground truth of one simulated drive
+    (``spin`` [rad]: first a turn on the spot, as the test bags' global-localisation drives)."""
     scenario = Scenario(f"defaults_{world}_{seed}", os.path.join(ROOT, "maps", world + ".yaml"),
-                        URDF, waypoints=tour, start=start, sensor="kinect", scan_rate=5.0,
+                        URDF, waypoints=tour, start=start, sensor="kinect", scan_rate=5.0, spin=spin,
                         depth_to_scan=kinect_scan_config(),
                         operator=OperatorConfig(waypoints=[[0.0, 0.0]], max_speed=SPEED),
                         max_duration=400.0, seed=seed)
@@ -174,6 +175,8 @@ def main(argv=None) -> int:
                         help="offset of the filter's seed from the recording's")
     parser.add_argument("--yaml", action="store_true",
                         help="start from config/amcl.yaml instead of the defaults (comparison)")
+    parser.add_argument("--spin", type=float, default=0.0,
+                        help="turn on the spot by this angle [rad] before the tour")
     parser.add_argument("-v", action="store_true", help="print the error every 10 s")
     args = parser.parse_args(argv)
     overrides = {}
@@ -189,14 +192,15 @@ def main(argv=None) -> int:
     label = ("config/amcl.yaml" if args.yaml else "defaults") + (f" + {given}" if given else "")
     print(f"amcl defaults battery: parameters {label}, variant "
           f"{args.variant or 'none'}, "
-          f"seeds {seeds} (filter +{args.filter_seed}), {SPEED} m/s, converged = final error < "
+          f"seeds {seeds} (filter +{args.filter_seed}), {SPEED} m/s, spin {args.spin:g} rad, "
+          f"converged = final error < "
           f"{POS_OK} m and < {YAW_OK} rad")
     for world in args.worlds.split(","):
         starts = WORLDS[world][:args.runs] if args.runs > 0 else WORLDS[world]
         results = []
         for si, (start, tour) in enumerate(starts):
             for seed in seeds:
-                drive = record_drive(world, start, tour, seed)
+                drive = record_drive(world, start, tour, seed, args.spin)
                 r = localise(drive, seed + args.filter_seed, overrides, args.variant)
                 results.append(r)
                 since = f"{r['since']:.0f} s" if r["since"] is not None else "-"
