@@ -5,7 +5,9 @@ Subscribes ``sim/wheel_rpm`` (geometry_msgs/Vector3Stamped: x left, y right true
 clock waits for them, see :mod:`diffbot_nav_py.sim.simulator`) and ``sim/obstacle`` (visualization_msgs/Marker: ADD a CYLINDER or
 CUBE to place or move an obstacle, DELETE, DELETEALL) and ``sim/slip`` (geometry_msgs/Vector3:
 x left, y right forced slip fraction in [0, 0.95], a wet patch for fault tests; a negative x
-returns to the configured slip model). Publishes ``base_pose_ground_truth``
+returns to the configured slip model) and ``sim/teleport`` (geometry_msgs/Pose2D: lift the robot
+to that pose in the world, stopped — a kidnapping; the wheels and the odometry know nothing of
+it). Publishes ``base_pose_ground_truth``
 (nav_msgs/Odometry in ``~global_frame``), ``gyro`` (geometry_msgs/Vector3, z the true yaw rate
 plus ``~gyro_bias`` and white noise ``~gyro_noise`` [rad/s], with the ground truth: the input of
 base_controller's ``use_imu``), ``sim/collision`` (std_msgs/Bool, latched, on change),
@@ -24,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty, EmptyResponse
 import numpy as np
-from geometry_msgs.msg import Vector3, Vector3Stamped
+from geometry_msgs.msg import Pose2D, Vector3, Vector3Stamped
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
@@ -66,6 +68,7 @@ class SimWorldNode:
         rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, self.on_wheel_rpm, queue_size=20)
         rospy.Subscriber("sim/obstacle", Marker, self.on_obstacle, queue_size=20)
         rospy.Subscriber("sim/slip", Vector3, self.on_slip, queue_size=5)
+        rospy.Subscriber("sim/teleport", Pose2D, self.on_teleport, queue_size=1)
         self.gyro_pub = rospy.Publisher("gyro", Vector3, queue_size=10)
         self.gyro_rng = np.random.default_rng(self.config.seed + 1)
         rospy.Service("sim/clear_obstacles", Empty, self.on_clear)
@@ -158,6 +161,16 @@ class SimWorldNode:
             self.sim.world.clear()
         self.publish_obstacles([])
         return EmptyResponse()
+
+    def on_teleport(self, msg: Pose2D) -> None:
+        if not all(np.isfinite([msg.x, msg.y, msg.theta])):
+            rospy.logwarn("sim_world: teleport to a non-finite pose (%r, %r, %r) ignored", msg.x, msg.y, msg.theta)
+            return
+        with self.lock:
+            self.sim.robot.reset((msg.x, msg.y, msg.theta))
+            hit = self.sim.state.in_collision
+        rospy.logwarn("sim_world: robot teleported to (%.2f, %.2f, %.0f deg)%s", msg.x, msg.y,
+                      np.degrees(msg.theta), " - inside a wall or obstacle" if hit else "")
 
     def on_reset(self, _req) -> EmptyResponse:
         with self.lock:
