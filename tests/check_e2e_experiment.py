@@ -57,8 +57,9 @@ class ExperimentEndToEnd(unittest.TestCase):
         goals = self.result.get("goals", [])
         expected = len(rospy.get_param("~goals", [])) + bool(rospy.get_param("~obstacle_goal", {}))
         self.assertEqual(len(goals), expected, self.result.get("notes"))
-        if rospy.get_param("~localize", "global") == "global":
-            self.assertIsNotNone(self.result.get("convergence_time"), "the cloud never converged")
+        if rospy.get_param("~localize", "auto") == "auto":
+            self.assertIsNotNone(self.result.get("convergence_time"),
+                                 "not localised: %s" % self.result.get("localize_messages"))
         for goal in goals:
             rospy.loginfo("e2e navigation: goal %s: %s after %.0f s, %.2f m from its true place (%s)",
                           goal["name"], goal["status"], goal["duration"], goal["final_error"], goal["note"])

@@ -22,9 +22,9 @@ mapping:
            [0.0, 0.0]]
     tour_timeout: 1200
 navigation:
-  # experiments 2 and 3 on the maps saved by experiment 1. Global localisation: turns and 1 m legs
-  # until the cloud converges, and global_localization again whenever the scans of the last turn
-  # do not fit the map at the estimate (experiment_stage ~converge_min_fit)
+  # experiments 2 and 3 on the maps saved by experiment 1. Global localisation: the auto_localizer's
+  # localize service (turns, a global search of the map, legs while another place fits nearly as
+  # well; docs/localization.md), called again once if it refuses
   lobby:
     goals:
       - {name: "east corridor", x: 9.0, y: 1.0, yaw: 0.0}
@@ -32,7 +32,7 @@ navigation:
     # experiment 3: on the way a person steps onto the path 1.2 m ahead of the robot
     obstacle_goal: {name: "past a person", x: 0.5, y: 3.0, yaw: 3.14159}
     goal_timeout: 300
-    converge_timeout: 180
+    localize_attempts: 2
   room_corridor:
     goals:
       - {name: "room to corridor", x: 2.5, y: -3.2, yaw: 0.0}
@@ -40,4 +40,4 @@ navigation:
     # experiment 3 on the way back along the corridor
     obstacle_goal: {name: "back past a person", x: 4.0, y: -3.3, yaw: 3.14159}
     goal_timeout: 300
-    converge_timeout: 200
+    localize_attempts: 2

@@ -13,6 +13,9 @@
   <arg name="real_time_factor" default="1.0" doc="sim: simulated seconds per wall second"/>
   <arg name="safety" default="true"
        doc="velocity_smoother + collision_monitor between move_base and the base (docs/safety.md)"/>
+  <arg name="auto_localizer" default="true"
+       doc="auto_localizer: `rosservice call /localize` finds the robot on the map without a pose (docs/localization.md)"/>
+  <arg name="relocalize" default="true" doc="auto_localizer localises again when the robot is lost (kidnapped)"/>
 
   <include if="$(arg sim)" file="$(find diffbot_bringup)/launch/sim.launch">
     <arg name="world" value="$(arg world)"/>
@@ -37,6 +40,12 @@
     <rosparam command="load" file="$(find diffbot_bringup)/config/global_costmap_params.yaml"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/local_costmap_params.yaml"/>
     <rosparam command="load" file="$(find diffbot_bringup)/config/base_local_planner_params.yaml"/>
+  </node>
+
+  <!-- its turns and legs go through the safety layer like move_base's commands -->
+  <node if="$(arg auto_localizer)" pkg="diffbot_nav_py" type="auto_localizer" name="auto_localizer" machine="laptop" output="screen">
+    <param name="monitor" value="$(arg relocalize)"/>
+    <remap if="$(arg safety)" from="cmd_vel" to="cmd_vel_nav"/>
   </node>
 
   <group if="$(arg safety)">

@@ -68,26 +68,24 @@ class NavigationRun:
     ground_truth: Track
     estimates: List[Track]         # odometry, AMCL
     cloud_snapshots: List[Tuple[float, np.ndarray]]   # (t, particles (N, 3))
-    convergence_time: Optional[float]                  # [s] from global_localization to convergence
+    convergence_time: Optional[float]                  # [s] from the localize call to the accepted place
     goals: List[GoalOutcome]
     obstacle: Optional[Tuple[float, float, float]] = None   # (x, y, radius) of the unknown obstacle
     notes: List[str] = field(default_factory=list)
-    converge_legs: int = 0         # legs driven during the last global localisation attempt
-    converge_fits: List[float] = field(default_factory=list)   # scan fit at each converged cloud
+    localize_messages: List[str] = field(default_factory=list)   # auto_localizer's answer per attempt
+    localize_error: str = ""       # the accepted place against the truth, 2 s later
 
 
 def _convergence_details(run: NavigationRun) -> str:
-    """How global localisation went: legs driven, and the clouds refused because the scans of the
-    turn before did not fit the map there (experiment_stage ~converge_min_fit)."""
-    text = f", with {run.converge_legs} leg(s) driven between full turns" if run.converge_legs else ""
+    """How global localisation went: the auto_localizer's answers (refusals first), and how far
+    from the truth amcl was 2 s after taking the place."""
     converged = run.convergence_time is not None
-    refused = run.converge_fits[:-1] if converged else run.converge_fits
-    if refused:
-        text += (f"; the cloud had collapsed {len(refused)} time(s) on a place where the scans of the last "
-                 "turn did not fit the map (" + ", ".join(f"{f:.0%}" for f in refused) + " of the readings "
-                 "within 0.2 m of a wall), and global_localization was called again")
-    if converged and run.converge_fits:
-        text += f"; at the accepted pose {run.converge_fits[-1]:.0%} of them fit"
+    refused = run.localize_messages[:-1] if converged else run.localize_messages
+    text = "".join(f"; refused first: {m}" for m in refused)
+    if converged and run.localize_messages:
+        text += f"; {run.localize_messages[-1]}"
+    if converged and run.localize_error:
+        text += f"; amcl then {run.localize_error}"
     return text
 
 
@@ -258,11 +256,11 @@ def write_report(out_dir: str, mapping: List[MappingRun], navigation: List[Navig
         plot_navigation(run, os.path.join(out_dir, png))
         plot_cloud(run, os.path.join(out_dir, cloud_png))
         plot_errors(run, os.path.join(out_dir, err_png))
-        conv = (f"{run.convergence_time:.1f} s" if run.convergence_time is not None else "**did not converge**")
+        conv = (f"after {run.convergence_time:.1f} s" if run.convergence_time is not None else "**not localised**")
         conv += _convergence_details(run)
         lines += [f"### World `{run.world_name}`", "",
-                  f"Global localisation from a uniform cloud: converged after {conv}. AMCL's errors "
-                  "below count from convergence on, against the ground truth carried into the saved "
+                  f"Global localisation (auto_localizer: turns, global search, legs): localised {conv}. "
+                  "AMCL's errors below count from then on, against the ground truth carried into the saved "
                   "map's frame, so they include the SLAM map's own distortion.", "",
                   f"![particle cloud]({cloud_png})", "",
                   "| trajectory | RMSE [m] | max error [m] | yaw RMSE [deg] |", "| --- | --- | --- | --- |"]

@@ -7,8 +7,8 @@ launch with its own master and clock; ``experiment_stage`` records it).
 
 1. mapping, in each world of the config: the scripted operator drives the tour, slam_gmapping
    builds the map, map_saver saves it as maps/<world>_slam.{pgm,yaml};
-2. navigation on the saved map of the navigation world: global_localization, turning until
-   the cloud converges, the goals;
+2. navigation on the saved map of the navigation world: global localisation by the
+   auto_localizer node (``localize``: turns, global search, legs while ambiguous), the goals;
 3. the unknown obstacle: a person steps onto the planned path ahead of the robot.
 Progress lines ("experiment: ...") are shown while it runs; each stage's full log is kept
 beside the report.
@@ -154,7 +154,7 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
                          {"stage": "navigation", "output": out, "map_in_world": [float(v) for v in map_in_world],
                           "goals": cfg.get("goals", []), "obstacle_goal": cfg.get("obstacle_goal", {}),
                           "goal_timeout": float(cfg.get("goal_timeout", 400.0)),
-                          "converge_timeout": float(cfg.get("converge_timeout", 120.0))})
+                          "localize_attempts": int(cfg.get("localize_attempts", 2))})
     run_stage(f"experiments 2 and 3: navigation in '{world}'", "experiment_navigation.launch",
               [f"world:={world}", f"map:={nav_map}", f"stage_params:={stage}"],
               os.path.join(work, f"navigation_{world}.log"), float(cfg.get("stage_timeout", 2400.0)), env)
@@ -164,7 +164,7 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
     result, truth, estimates = recording
     est = rows(result, "estimate")
     if len(est):
-        # before the cloud converges the estimate is a guess: score AMCL from convergence on
+        # before the robot is localised the estimate is a guess: score AMCL from then on
         converged = result.get("converged_stamp")
         e = to_world(map_in_world, est if converged is None else est[est[:, 0] >= converged])
         estimates.append(Track("AMCL", e[:, 0], e[:, 1:]))
@@ -183,7 +183,7 @@ def navigation_stage(world: str, cfg: dict, map_in_world, maps_dir: str, work: s
     run = NavigationRun(world, load_map(os.path.join(maps_dir, f"{world}.yaml")), saved, truth_track,
                         estimates, [(t + truth[0, 0], c) for t, c in clouds], result.get("convergence_time"),
                         goals, obstacle, list(result.get("notes", [])),
-                        int(result.get("converge_legs", 0)), [float(f) for f in result.get("converge_fits", [])])
+                        [str(m) for m in result.get("localize_messages", [])], str(result.get("localize_error", "")))
     run.cpu = result.get("cpu", {})
     return run
 

@@ -4,7 +4,7 @@ runner (``thesis_experiments``) starts one launch per stage and writes the repor
 
 Private parameters:
 - ``~stage``: ``mapping`` (wait for the scripted operator's tour, save the map with map_saver),
-  ``navigation`` (global localisation, drive until the cloud converges, the goals, the unknown
+  ``navigation`` (global localisation by the auto_localizer, the goals, the unknown
   obstacle) or ``soak`` (random goals for ``~duration`` s on ``~world_map``, node CPU and memory
   at start and end);
 - ``~output``: JSON file the recording is written to;
@@ -12,17 +12,12 @@ Private parameters:
 - navigation: ``~map_in_world`` [x, y, yaw] (the saved map's frame in the world: the SLAM map
   starts where the robot started), ``~goals`` (list of {name, x, y, yaw} in the world),
   ``~obstacle_goal`` ({name, x, y, yaw}, or empty), ``~obstacle_ahead`` [m] (1.2),
-  ``~obstacle_radius`` [m] (0.2), ``~obstacle_after`` [m] (0.3), ``~obstacle_bearing`` [deg] (20), ``~goal_timeout`` [s], ``~converge_timeout`` [s],
-  ``~cmd_vel_topic`` (where the rotation for convergence is sent), ``~converge_turn_rate``
-  [rad/s] (0.3), ``~converge_min_turn`` [rad] (2 pi: turn at least this much), ``~converge_leg``
-  [m] (1.0: after each full turn drive up to this far towards the most open heading seen, then
-  turn again; 0: turn on the spot only), ``~converge_speed`` [m/s] (0.15), ``~converge_min_front``
-  [m] (0.8: end a leg this far from what is ahead), ``~converge_min_fit`` (0.6: a converged cloud
-  counts only if this share of the last turn's finite readings lies within 0.2 m of a wall of
-  ``map`` at amcl's estimate; below it, global_localization is called again), ``~scan_topic``
-  (``scan``), ``~plan_topic``,
-  ``~localize``: ``global`` (global_localization, then turns and legs until converged) or
-  ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says);
+  ``~obstacle_radius`` [m] (0.2), ``~obstacle_after`` [m] (0.3), ``~obstacle_bearing`` [deg] (20),
+  ``~goal_timeout`` [s], ``~plan_topic``,
+  ``~localize``: ``auto`` (the auto_localizer node's ``localize`` service: it turns, searches the
+  map, drives legs while ambiguous and hands the place to amcl; this stage only records) or
+  ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says),
+  ``~localize_attempts`` (2: call ``localize`` again after a refusal, from where the robot is then);
 Times are ROS (simulated) seconds; all progress goes to the log.
 """
 from __future__ import annotations
@@ -41,19 +36,16 @@ import rosgraph
 import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
-from geometry_msgs.msg import PoseArray, Twist
+from geometry_msgs.msg import PoseArray
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
-from nav_msgs.msg import OccupancyGrid, Odometry, Path
-from sensor_msgs.msg import LaserScan
+from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import Bool
-from std_srvs.srv import Empty
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 
 from ..evaluation import compose, invert, path_length
-from ..conversions import msg_to_occupancy_map, transform_to_matrix
-from ..experiments.explore import LocalisationDrive, ScanFit
 
 STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
@@ -106,9 +98,6 @@ class ExperimentStage:
         self.clouds = []                 # (t, particles)
         self.latest_cloud = None
         self.latest_plan = None
-        self.converge_scans = []         # (t, odom pose, beam headings, ranges) while localising
-        self.converge_fit_window = 0.0
-        self.scan_fit = None
         self.result = {"stage": self.stage, "notes": []}
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -136,61 +125,6 @@ class ExperimentStage:
     def on_cloud(self, msg: PoseArray) -> None:
         pts = np.array([(p.position.x, p.position.y, quaternion_to_yaw(p.orientation)) for p in msg.poses])
         self.latest_cloud = (msg.header.stamp.to_sec() or rospy.get_time(), pts.reshape(-1, 3))
-
-    def on_converge_scan(self, msg: LaserScan, policy: LocalisationDrive) -> None:
-        """Feed the localisation drive a scan: beam headings in the base frame (any laser mounting,
-        from tf; a laser that cannot be placed yet is skipped), at the latest odometry pose."""
-        frame = msg.header.frame_id.lstrip("/")
-        try:
-            t = self.tf_buffer.lookup_transform("base_link", frame, rospy.Time(0))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as e:
-            rospy.logwarn_throttle(10.0, "experiment: scan frame %r not in tf yet (%s)", frame, e)
-            return
-        angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
-        m = transform_to_matrix(t.transform)
-        # beam directions (cos a, sin a, 0) rotated into the base frame
-        headings = np.arctan2(m[1, 0] * np.cos(angles) + m[1, 1] * np.sin(angles),
-                              m[0, 0] * np.cos(angles) + m[0, 1] * np.sin(angles))
-        ranges = np.asarray(msg.ranges, dtype=float)
-        with self.lock:
-            if not self.odom:
-                return
-            pose = self.odom[-1]
-            policy.add_scan(pose[1:], headings, ranges)
-            # the scans of the last turn, for the fit check at convergence (4 a second is plenty)
-            if not self.converge_scans or pose[0] - self.converge_scans[-1][0] >= 0.25:
-                self.converge_scans.append((pose[0], pose[1:], headings, ranges))
-                while self.converge_scans and pose[0] - self.converge_scans[0][0] > self.converge_fit_window:
-                    self.converge_scans.pop(0)
-
-    def on_converge_map(self, msg: OccupancyGrid) -> None:
-        try:
-            grid = msg_to_occupancy_map(msg)
-        except ValueError as e:
-            rospy.logwarn("experiment: map for the fit check refused: %s", e)
-            return
-        self.scan_fit = ScanFit(grid.occupied, grid.info)
-
-    def converge_fit(self, truth: bool = False):
-        """(share of the last turn's readings that fit the map at amcl's estimate, count), or None
-        without map or map -> odom. ``truth``: at the true pose instead (for the log)."""
-        if self.scan_fit is None:
-            return None
-        if truth:
-            with self.lock:
-                if not self.truth or not self.odom:
-                    return None
-                true_in_map = compose(invert(self.result.get("map_in_world", [0.0, 0.0, 0.0])), self.truth[-1][1:])
-                map_odom = compose(true_in_map, invert(self.odom[-1][1:]))
-        else:
-            try:
-                t = self.tf_buffer.lookup_transform("map", "odom", rospy.Time(0))
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
-                return None
-            map_odom = (t.transform.translation.x, t.transform.translation.y, quaternion_to_yaw(t.transform.rotation))
-        with self.lock:
-            scans = [(compose(map_odom, pose), headings, ranges) for _, pose, headings, ranges in self.converge_scans]
-        return self.scan_fit.fit(scans)
 
     def on_plan(self, msg: Path) -> None:
         self.latest_plan = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses]).reshape(-1, 2)
@@ -304,17 +238,6 @@ class ExperimentStage:
                       goal["name"], status, outcome["duration"], outcome["path_length"], outcome["final_error"])
         return outcome
 
-    def global_localization(self) -> None:
-        """Call global_localization until the cloud has spread over the map (amcl ignores the call
-        until it has its map: wait for its first cloud)."""
-        rospy.wait_for_service("global_localization", 60.0)
-        self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
-        for _ in range(20):
-            rospy.ServiceProxy("global_localization", Empty)()
-            rospy.sleep(1.0)
-            if self.latest_cloud is not None and cloud_spread(self.latest_cloud[1])[0] > 1.0:
-                break
-
     def estimate_error(self) -> str:
         """The latest map -> base_link against the ground truth (for the log: the simulator's truth
         is what the recording is for; nothing here drives by it)."""
@@ -327,115 +250,57 @@ class ExperimentStage:
         return "%.2f m / %.0f deg from the truth" % (math.hypot(x - truth[0], y - truth[1]),
                                                      abs(math.degrees(math.remainder(yaw - truth[2], 2 * math.pi))))
 
-    def converge(self, cmd_pub) -> None:
-        self.global_localization()
-        t0 = rospy.get_time()
-        timeout = float(rospy.get_param("~converge_timeout", 120.0))
-        turn_rate = float(rospy.get_param("~converge_turn_rate", 0.3))
-        # a cloud can collapse on a look-alike place within a quarter turn of a 57 degree view:
-        # convergence counts only once the robot has turned ~converge_min_turn (a full turn) and
-        # so has shown amcl the whole room
-        min_turn = float(rospy.get_param("~converge_min_turn", 2.0 * math.pi))
-        leg = float(rospy.get_param("~converge_leg", 1.0))
-        # ... and only if the scans of that turn fit the map at the estimate: a cloud collapsed on
-        # a look-alike place fits them badly, and then global_localization is called again
-        min_fit = float(rospy.get_param("~converge_min_fit", 0.6))
-        self.converge_fit_window = min_turn / max(turn_rate, 1e-3) + 5.0
-
-        def new_policy():
-            # turning on the spot shows amcl one place only; where two places look alike the cloud
-            # keeps both, so after each full turn the robot drives a leg towards open floor
-            return LocalisationDrive(turn_rate=turn_rate, speed=float(rospy.get_param("~converge_speed", 0.15)),
-                                     leg=leg, min_front=float(rospy.get_param("~converge_min_front", 0.8)),
-                                     full_turn=min_turn if leg > 0.0 else math.inf)
-        policy = new_policy()
-        scan_sub = rospy.Subscriber(rospy.get_param("~scan_topic", "scan"), LaserScan,
-                                    lambda msg: self.on_converge_scan(msg, policy), queue_size=1)
-        map_sub = rospy.Subscriber("map", OccupancyGrid, self.on_converge_map, queue_size=1)
-        rospy.loginfo("experiment: global_localization called; turning%s until the cloud converges",
-                      " and driving %.1f m legs" % leg if leg > 0.0 else " in place")
+    def localize(self) -> None:
+        """Global localisation by the auto_localizer node: its ``localize`` service turns, searches
+        the map, drives legs while the place is ambiguous and hands the place to amcl as
+        ``initialpose``, or refuses; this stage only calls it (``~localize_attempts`` times at most,
+        each attempt from wherever the last one left the robot) and records what happened."""
+        attempts = int(rospy.get_param("~localize_attempts", 2))
+        rospy.wait_for_service("localize", 120.0)
+        # amcl must hold the map before it can take the initial pose: wait for its first cloud
+        self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
-        converged_at = None
-        twist = Twist()
-        next_snapshot = t0 + 5.0
-        with self.lock:
-            odom_start = len(self.odom)
-        legs = attempts = 0
-        fits = []
-        while not rospy.is_shutdown() and rospy.get_time() - t0 < timeout:
-            with self.lock:
-                pose = self.odom[-1] if len(self.odom) > odom_start else None
-            if pose is not None:
-                with self.lock:
-                    twist.linear.x, twist.angular.z = policy.command(pose[1:], pose[0])
-                if policy.legs != legs:
-                    legs = policy.legs
-                    rospy.loginfo("experiment: localising: leg %d driven, turning again", legs)
-            cmd_pub.publish(twist)
-            rospy.sleep(0.2)
-            cloud = self.latest_cloud
-            if cloud is None:
-                continue
-            pos, yaw = cloud_spread(cloud[1])
-            if rospy.get_time() >= next_snapshot and len(self.clouds) < 3:
-                self.clouds.append(cloud)
-                next_snapshot += 10.0
-            with self.lock:
-                yaws = np.array([row[3] for row in self.odom[odom_start:]])
-            turned = float(np.abs(np.diff(np.unwrap(yaws))).sum()) if len(yaws) > 1 else 0.0
-            if pos < 0.25 and yaw < 0.25 and turned >= min_turn:
-                fit = self.converge_fit()
-                if fit is not None:
-                    fits.append(round(fit[0], 3))
-                    rospy.loginfo("experiment: cloud converged; %.0f%% of the last turn's %d readings "
-                                  "fit the map there (%s; at the true pose %s)", 100.0 * fit[0], fit[1],
-                                  self.estimate_error(), "%.0f%%" % (100.0 * (self.converge_fit(truth=True) or [float("nan")])[0]))
-                if fit is not None and fit[0] < min_fit:
-                    attempts += 1
-                    rospy.logwarn("experiment: the scans do not fit the map at amcl's estimate (%.0f%% < "
-                                  "%.0f%%): a look-alike place; global_localization again",
-                                  100.0 * fit[0], 100.0 * min_fit)
-                    cmd_pub.publish(Twist())
-                    self.global_localization()
-                    with self.lock:
-                        odom_start = len(self.odom)
-                        self.converge_scans = []
-                        policy = new_policy()
-                    legs = 0
-                    continue
-                converged_at = rospy.get_time() - t0
+        call = rospy.ServiceProxy("localize", Trigger)
+        t0 = rospy.get_time()
+        messages = []
+        for attempt in range(1, attempts + 1):
+            rospy.loginfo("experiment: calling localize (attempt %d of %d)", attempt, attempts)
+            try:
+                answer = call()
+            except rospy.ServiceException as err:
+                messages.append(f"localize failed: {err}")
+                rospy.logerr("experiment: %s", messages[-1])
+                break
+            messages.append(answer.message)
+            if answer.success:
+                self.result["convergence_time"] = rospy.get_time() - t0
                 self.result["converged_stamp"] = rospy.get_time()
                 break
-            rospy.loginfo_throttle(5.0, "experiment: localising (%s): %d particles, spread %.2f m / %.0f deg",
-                                   policy.phase, len(cloud[1]), pos, math.degrees(yaw))
-        scan_sub.unregister()
-        map_sub.unregister()
-        self.result["converge_legs"] = policy.legs
-        self.result["converge_fits"] = fits
-        self.result["converge_retries"] = attempts
-        cmd_pub.publish(Twist())
+            rospy.logwarn("experiment: localize refused: %s", answer.message)
+        self.result["localize_messages"] = messages
+        self.result["localize_attempts"] = len(messages)
+        if self.result.get("convergence_time") is None:
+            rospy.logwarn("experiment: not localised after %d attempt(s)", len(messages))
+            return
+        rospy.sleep(2.0)                    # amcl takes the pose and its first updates
+        self.result["localize_error"] = self.estimate_error()
+        rospy.loginfo("experiment: localised after %.1f s (%s): %s", self.result["convergence_time"],
+                      self.result["localize_error"], messages[-1])
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
-        self.result["convergence_time"] = converged_at
-        if converged_at is None:
-            rospy.logwarn("experiment: the cloud did not converge within %.0f s", timeout)
-        else:
-            rospy.loginfo("experiment: converged after %.1f s", converged_at)
-        rospy.sleep(1.0)
 
     def run_navigation(self) -> None:
         map_in_world = [float(v) for v in rospy.get_param("~map_in_world", [0.0, 0.0, 0.0])]
         self.result["map_in_world"] = map_in_world
         self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
-        cmd_pub = rospy.Publisher(rospy.get_param("~cmd_vel_topic", "cmd_vel"), Twist, queue_size=1)
         client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
         if not client.wait_for_server(rospy.Duration(120.0)):
             rospy.logerr("experiment: no move_base action server")
             self.result["notes"].append("move_base never came up")
             return
-        if rospy.get_param("~localize", "global") == "global":
-            self.converge(cmd_pub)
+        if rospy.get_param("~localize", "auto") == "auto":
+            self.localize()
         else:          # "initial_pose": amcl starts from its initial_pose_* (the robot's true start)
             rospy.loginfo("experiment: starting from amcl's initial pose (no global localisation)")
         goals = []
