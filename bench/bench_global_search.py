@@ -8,7 +8,7 @@ pillars at random, nothing repeats, so the search goes all the way down to keep_
 (the expensive case). The points are a simulated
 360 degree Kinect turn on the spot (57 degree, 160-beam scans every 0.06 rad of a 0.6 rad/s turn,
 0.45-4 m, 1 cm range noise, NaN beyond range, a little odometry drift in the turn), stitched and
-thinned to 5 cm voxels by stitch_scans, searched with the defaults (8 candidates, keep_ratio 0.5,
+thinned to 5 cm voxels by stitch_scans (2.5 and 2 cm in the two dense rows), searched with the defaults (8 candidates, keep_ratio 0.5,
 1 m / 45 degree separation, angular step resolution / farthest point). Times are CPU time of this
 process (best of 3, bench/timing.py) for search() alone; the map's likelihood field and pyramid
 are built once before timing (as the node does once per map). Ratio: the 1000 ms target.
@@ -136,7 +136,8 @@ CASES = [("office", "room", (6.0, 4.0, 0.7), 0.05),
          ("office", "corner of a small room", (18.9, 2.0, -2.5), 0.05),
          ("random hall", "A", (5.02, 5.03, 0.3), 0.05),
          ("random hall", "B", (12.3, 14.1, 2.0), 0.05),
-         ("random hall", "B, 2.5 cm voxels", (12.3, 14.1, 2.0), 0.025)]
+         ("random hall", "B, 2.5 cm voxels", (12.3, 14.1, 2.0), 0.025),
+         ("random hall", "B, 2 cm voxels", (12.3, 14.1, 2.0), 0.02)]
 
 
 def case_points(occupancy: OccupancyMap, pose, seed: int = 0, voxel: float = 0.05):

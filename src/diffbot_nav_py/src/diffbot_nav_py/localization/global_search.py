@@ -182,20 +182,19 @@ def _merge_ranges(lo_r, hi_r, lo_c, hi_c, b: int):
     their count; rows with fewer than U entries are padded with their first entry at weight 0."""
     ng, n = lo_r.shape
     br, bc = lo_r // b, lo_c // b
-    br = br - br.min()
-    bc = bc - bc.min()
-    span_c = int(bc.max()) + 1
-    key = (np.arange(ng, dtype=np.int64)[:, None] * (int(br.max()) + 1) + br) * span_c + bc
-    flat = key.ravel()
-    order = np.argsort(flat, kind="stable")
-    sk = flat[order]
-    starts = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
-    row = order[starts] // n
+    key = (br - br.min()) * (int(bc.max() - bc.min()) + 1) + (bc - bc.min())
+    order = np.argsort(key, axis=1)                          # per row: blocks together
+    sk = np.take_along_axis(key, order, axis=1)
+    new_block = np.ones(sk.shape, dtype=bool)
+    new_block[:, 1:] = sk[:, 1:] != sk[:, :-1]
+    starts = np.flatnonzero(new_block.ravel())
+    row = starts // n
+    order = (order + (np.arange(ng) * n)[:, None]).ravel()
     parts = [np.minimum.reduceat(lo_r.ravel()[order], starts),
              np.maximum.reduceat(hi_r.ravel()[order], starts),
              np.minimum.reduceat(lo_c.ravel()[order], starts),
              np.maximum.reduceat(hi_c.ravel()[order], starts)]
-    count = np.diff(np.r_[starts, flat.size]).astype(np.float32)
+    count = np.diff(np.r_[starts, ng * n]).astype(np.float32)
     first = np.searchsorted(row, np.arange(ng))
     pos = np.arange(starts.size) - first[row]
     u = int(pos.max()) + 1
@@ -432,8 +431,8 @@ class GlobalSearch:
         # range of them over each heading group (min/max of the two half-groups below)
         th = np.arange(nh) * step
         c, s = np.cos(th)[:, None], np.sin(th)[:, None]
-        off_c = np.floor((c * pts[:, 0] - s * pts[:, 1]) / res + 0.5).astype(np.intp)
-        off_r = np.floor((s * pts[:, 0] + c * pts[:, 1]) / res + 0.5).astype(np.intp)
+        off_c = np.floor((c * pts[:, 0] - s * pts[:, 1]) / res + 0.5).astype(np.int32)   # (small:
+        off_r = np.floor((s * pts[:, 0] + c * pts[:, 1]) / res + 0.5).astype(np.int32)   # cells)
         ranges = [(off_r, off_r, off_c, off_c)]
         for k in range(1, K + 1):
             prev = ranges[-1]
@@ -456,19 +455,19 @@ class GlobalSearch:
             self._build(need)
         # per level: a point whose offsets over a group span w cells per axis reads the max over
         # a window of 2^k + w - 1 cells; a few window classes per level (smallest one >= w)
-        # From level 3 on, the points whose offsets start in the same b x b cell block (b = 2 at
-        # levels 3 and 4, then 4, 8) are merged into one entry with their count as weight and
-        # the union of their ranges: its window covers every member's, so count x its maximum
-        # bounds the members' sum. About 2.5x fewer lookups at b = 2 (5 cm voxels; more with
-        # denser points) for a window one cell wider, where the windows are 10 to 50 cells
-        # anyway (a random hall, 451 / 1149 points: 7 % / 25 % less time).
+        # Above the leaves, the points whose offsets start in the same b x b cell block (b = 2 up
+        # to level 4, then 4, 8) are merged into one entry with their count as weight and the
+        # union of their ranges: its window covers every member's, so count x its maximum bounds
+        # the members' sum. About 2.5x fewer lookups per node at b = 2 with 5 cm voxels (more
+        # with denser points) for windows one cell wider; more nodes pass, but in the random
+        # hall of the bench it saves 28 % of the lookups at 451 points and 63 % at 1561.
         grids, offsets, weights = [], [], []
         Wp = W + 2 * margin
         plane = (H + 2 * margin) * Wp
         for k in range(K + 1):
             lo_r, hi_r, lo_c, hi_c = ranges[k]
             wts = None
-            if k >= 3 and N > 1:
+            if k >= 1 and N > 1:
                 merged = _merge_ranges(lo_r, hi_r, lo_c, hi_c, min(1 << max(k - 3, 1), _MERGE_MAX))
                 if merged[0].shape[1] <= 0.8 * N:
                     lo_r, hi_r, lo_c, hi_c, wts = merged
@@ -479,7 +478,7 @@ class GlobalSearch:
             cls = np.searchsorted(classes, spread)
             stack = [self._window((1 << k) + int(w) - 1, k > 0, margin) for w in classes]
             grids.append(np.stack(stack).ravel() if len(stack) > 1 else stack[0].ravel())
-            offsets.append(cls * plane + lo_r * Wp + lo_c)
+            offsets.append(cls.astype(np.intp) * plane + lo_r.astype(np.intp) * Wp + lo_c)
 
         return _Prepared(nh, step, G, ngroups, grids, offsets, weights, margin, Wp, N)
 
