@@ -25,13 +25,17 @@ closure in 2D LIDAR SLAM", section V)
     at node origin + lo: the sum over the points of the window maxima bounds every leaf score in
     the node. Window maxima of any size come from P by the sparse-table trick (two overlapping
     power-of-two windows per axis); per level the points fall into up to three window sizes
-    (the smallest of top/4, top/2, top >= the point's spread). The bound grids are stored as
-    uint8 rounded up to 1/255 (still bounds, a quarter of the memory for the random gathers);
-    the leaves read the exact float32 field. Heading groups are about half the block size in
-    cells of motion of the farthest point (``G_k ≈ 2^(k-1) / (r_max·step/res)``, G_0 = 1): for
-    a given window size that needs the fewest nodes (G = 2^(k-2) and 2^k both cost 15-20 % more
-    in the 11 x 9 m test room); with G = 1 at every level this is Cartographer's per-heading matcher. Children: the
-    4 sub-blocks x the 2 half-groups (or the same group where G does not halve).
+    (the smallest of top/4, top/2, top >= the point's spread). Above the leaves, points whose
+    window starts fall in the same b x b cell block (b = 2 up to level 4, then 4, 8) are merged
+    into one entry: the union of their ranges, weighted by their count (2.5x fewer lookups per
+    node at 5 cm voxels, more with denser points, for windows a cell wider). The bound grids
+    are stored as uint8 rounded up to 1/255 (still bounds; a quarter of the memory for the
+    random gathers); the leaves read the exact float32 field. Heading groups are about half the
+    block size in cells of motion of the farthest point (``G_k ≈ 2^(k-1) / (r_max·step/res)``,
+    G_0 = 1): for a given window size that needs the fewest nodes (G = 2^(k-2) and 2^k both
+    cost 15-20 % more in the 11 x 9 m test room); with G = 1 at every level and no merging this
+    is Cartographer's per-heading matcher. Children: the 4 sub-blocks x the 2 half-groups (or
+    the same group where G does not halve).
 
     *Branch and bound, best-first in batches.* All nodes are evaluated as numpy arrays, one level
     at a time: a batch gathers ``P[node origin + point offset]`` for (nodes x points) at once. A
@@ -47,10 +51,11 @@ closure in 2D LIDAR SLAM", section V)
     (otherwise the thousands of good poses around the best one would be expanded for nothing).
     The search stops when ``max_candidates`` are accepted or t has reached ``keep_ratio`` x best
     (every leaf above that has been decided; never below a mean L of 0.001: a map or point set
-    where no pose explains anything gives no candidates), or, once the best is known, when the work budget
-    (``max_lookups`` point lookups, checked between rounds) is spent: then the candidates are
-    exact down to the threshold reached (``last_stats["threshold"]``,
-    ``last_stats["complete"] = False``). ``last_stats`` also counts nodes and lookups per level.
+    where no pose explains anything gives no candidates), or, once the best is known, when the
+    work budget (``max_lookups`` point lookups, checked between rounds) is spent: then the
+    candidates are exact down to the threshold reached (``last_stats["threshold"]``,
+    ``last_stats["complete"] = False``). ``last_stats`` also counts nodes and lookups (per
+    level too), rounds, headings and the heading groups.
 
     *Covariance.* Score-weighted second moments of the leaf poses within ±8 cells and ±8 heading
     steps of the candidate, every second one (9 x 9 x 9 poses), with weights = score minus 90 %
@@ -65,10 +70,11 @@ Parameters
     laser_sigma_hit / laser_likelihood_max_dist). ``levels`` (default: enough that a top block
     spans at least a quarter of the map, at most 8): number of pyramid levels. ``max_point_range``
     (5 m): the pad of the pyramid; points farther out are fine, the pyramid is rebuilt with a
-    larger pad on first use. In :meth:`GlobalSearch.search`: ``angular_step`` (default
-    resolution / farthest point range, clipped to [0.5°, 5°], then shrunk so the headings tile
-    2π), ``region`` = (x, y, yaw, dxy, dyaw): only robot cells whose centre is within dxy of
-    (x, y) per axis and headings within dyaw of yaw.
+    larger pad on first use. ``max_lookups`` (3e8, about 1.5 s here): the work budget above.
+    In :meth:`GlobalSearch.search`: ``angular_step`` (default resolution / farthest point
+    range, clipped to [0.5°, 5°], then shrunk so the headings tile 2π), ``region`` = (x, y, yaw,
+    dxy, dyaw): only robot cells whose centre is within dxy of (x, y) per axis and headings
+    within dyaw of yaw (same heading grid and scores as the global search).
 
 Limits
     The returned pose is the discrete optimum (a cell centre and a heading of the grid); no
@@ -78,10 +84,16 @@ Limits
     symmetric or repetitive maps give several candidates of nearly equal score (which is the
     point of returning several).
 
-Speed (``/usr/bin/python3 bench/run.py global_search``; one core, OpenBLAS 1 thread)
-    20 x 20 m office-like map at 0.05 m (400 x 400 cells), a simulated 360° Kinect turn
-    (0.45-4 m, 1 cm noise), 8 candidates at keep_ratio 0.5:
-    see the numbers in the bench table (recorded in the commit that last changed them).
+Speed (``/usr/bin/python3 bench/run.py global_search``; CPU time of search(), one core)
+    20 x 20 m maps at 0.05 m (400 x 400 cells), a simulated 360° Kinect turn (0.45-4 m, 1 cm
+    noise) stitched at 5 cm voxels, defaults (8 candidates, keep_ratio 0.5), load average 5.3
+    on the 2 shared cores: a repetitive office 75-171 ms (279-594 points; the 8 look-alike
+    places end the search at 0.75-0.8 x best); a random hall where nothing repeats, so the
+    search goes down to 0.5 x best, 232-413 ms at 319-451 points, 516 ms at 1149 points (2.5 cm
+    voxels) and 581 ms at 1561 points (2 cm voxels). Building the field and pyramid for a map:
+    ~0.02 s. The work grows with the points and with the number of poses scoring above the
+    final threshold (keep_ratio x best when fewer than max_candidates distinct places score
+    that well); a search that needs more than ``max_lookups`` stops early, as above.
 """
 from __future__ import annotations
 
