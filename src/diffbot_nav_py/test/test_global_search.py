@@ -211,6 +211,31 @@ def test_every_node_bound_covers_the_leaves_below_it(seed, random_points):
         assert (bound >= leaves.max(axis=1) - 1e-6).all(), k
 
 
+def test_region_search_and_work_budget_against_brute_force():
+    occupancy = tiny_map()
+    rng = np.random.default_rng(11)
+    pose = (1.3, 0.6, 2.0)
+    points = scan_points(occupancy, pose, beams=150, rng=rng, noise=0.02)
+    search = searcher(occupancy, levels=4)
+    cands = search.search(points, max_candidates=3, min_separation=0.3)
+    nh = search.last_stats["headings"]
+    poses, scores = brute_force(search, occupancy, points, nh)
+    # a window around a pose that is not the best: the best of the window, its scores
+    centre = (0.2, 0.75, -1.0)
+    region = search.search(points, region=(*centre, 0.4, 0.5), max_candidates=1)
+    inside = (np.abs(poses[:, 0] - centre[0]) <= 0.4 + 1e-9) & (np.abs(poses[:, 1] - centre[1]) <= 0.4 + 1e-9) \
+        & (np.abs(wrap_angle(poses[:, 2] - centre[2])) <= 0.5 + 1e-9)
+    assert region[0].score == pytest.approx(scores[inside].max(), abs=1e-6)
+    assert region[0].score < cands[0].score
+    # a budget of one lookup: the best is still exact, the rest is flagged as cut short
+    starved = GlobalSearch(occupancy.occupied, occupancy.free, occupancy.info, levels=4, max_lookups=1)
+    few = starved.search(points, max_candidates=3, min_separation=0.3)
+    assert few[0].score == pytest.approx(scores.max(), abs=1e-6)
+    assert not starved.last_stats["complete"]
+    assert all(c.score >= starved.last_stats["threshold"] - 1e-6 for c in few)
+    assert [c.pose for c in few] == [c.pose for c in cands[:len(few)]]
+
+
 def test_merged_ranges_cover_their_members():
     from diffbot_nav_py.localization.global_search import _merge_ranges
     rng = np.random.default_rng(5)
