@@ -11,7 +11,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from amcl_fixtures import room_map, simulate_scan  # noqa: E402
 from diffbot_base.kinematics import wrap_angle  # noqa: E402
-from diffbot_nav_py.grid import GridInfo, raycast  # noqa: E402
+from diffbot_nav_py.grid import GridInfo  # noqa: E402
 from diffbot_nav_py.localization.global_search import Candidate, GlobalSearch, stitch_scans  # noqa: E402
 from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
 from diffbot_nav_py.slam.pose import compose  # noqa: E402
@@ -27,7 +27,8 @@ def grid_of(cells: np.ndarray, resolution: float, origin=(0.0, 0.0)) -> Occupanc
 
 def scan_points(occupancy: OccupancyMap, pose, beams=360, max_range=4.0, rng=None, noise=0.01,
                 outliers=0):
-    """A 360 degree scan at ``pose`` as points in the robot frame (ranges beyond max_range dropped)."""
+    """A 360 degree scan at ``pose`` (grid.raycast through amcl_fixtures.simulate_scan) as points
+    in the robot frame, thinned to the map's cells; ranges beyond max_range dropped."""
     angles = np.linspace(-math.pi, math.pi, beams, endpoint=False)
     r = simulate_scan(occupancy, pose, angles, max_range, rng, sigma=noise)
     if outliers:
