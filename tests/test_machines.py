@@ -15,7 +15,7 @@ PI = "192.0.2.10"            # TEST-NET-1: never a real host
 
 ON_PI = {"serial_node", "base_controller", "kinect_freenect", "depthimage_to_laserscan",
          "robot_state_publisher", "velocity_smoother", "collision_monitor"}
-ON_LAPTOP = {"slam_gmapping", "map_server", "amcl", "move_base", "rviz"}
+ON_LAPTOP = {"slam_gmapping", "map_server", "amcl", "move_base", "auto_localizer", "rviz"}
 
 
 def placement(launch_file, args, monkeypatch):
