@@ -32,20 +32,24 @@ headings, ranges)``, ``command(t) -> (v, w)``, ``status`` / ``message`` / ``map_
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from diffbot_base.kinematics import wrap_angle
 
 from ..evaluation import compose, invert
-from ..grid import distance_field, raycast
+from ..grid import GridInfo, distance_field, raycast, trace_rays
 from ..mapio import OccupancyMap
 from .global_search import Candidate, GlobalSearch, stitch_scans
 
 RUNNING, LOCALIZED, FAILED = "running", "localized", "failed"
-TURN, FACE, DRIVE = "turn", "face", "drive"
+_VIEWS: "OrderedDict" = OrderedDict()        # the maps' predicted views (see AutoLocalizer._map_views)
+TURN, FACE, DRIVE, SEARCH = "turn", "face", "drive", "search"
 
 
 @dataclass(frozen=True)
@@ -59,7 +63,7 @@ class AutoLocalizerConfig:
     min_front: float = 0.6            # [m] a leg ends this far short of the nearest reading ahead
     half_width: float = 0.225         # [m] half the corridor a leg needs (robot 0.125 + margin)
     timeout: float = 90.0             # [s] give up after this long
-    max_legs: int = 6                 # ... or after this many legs
+    max_legs: int = 40                # ... or after this many legs
     accept_ratio: float = 0.95        # the runner-up must score below this share of the best ...
     min_margin: float = 20.0          # ... and the best explain this many readings more than it
     min_score: float = 0.5            # the best must score at least this (mean likelihood 0..1)
@@ -79,6 +83,15 @@ class AutoLocalizerConfig:
     free_margin: float = 0.3          # [m] ... up to this short of its reading
     heading_bins: int = 36            # leg headings considered (every 10 deg)
     view_beams: int = 72              # beams of a predicted 360 deg view
+    plan_hypotheses: int = 8          # plausible candidates a route must serve (free under all)
+    plan_range: float = 10.0          # [m] farthest route (geodesic) considered
+    plan_resolution: float = 0.1      # [m] cells of the route planner's grid (robot frame)
+    plan_margin: float = 0.1          # [m] a route keeps half_width + this from the map's walls
+    view_lattice: float = 0.2         # [m] spacing of the map's precomputed 360 deg views
+    view_tolerance: float = 0.3       # [m] two predicted beams differing more than this differ
+    view_readings: float = 40.0       # predicted readings telling every pair apart: "clearly"
+    min_view_readings: float = 8.0    # a best place below this tells nothing: no route
+    arrive_tolerance: float = 0.3     # [m] a route's goal this near is reached
 
     def __post_init__(self) -> None:
         positive = ("turn_rate", "speed", "leg", "min_leg", "half_width", "timeout", "accept_ratio", "min_margin",
@@ -198,6 +211,10 @@ class AutoLocalizer:
         self.history: List[dict] = []              # every search: t, reference, points, candidates, decision
         self._scans: list = []                     # (t, odom pose, headings, ranges)
         self._turn_scans: list = []                # the latest turn's, for the free-space check
+        self._look_scans: list = []                # since the latest turn began (its legs too)
+        self._turn_place: Optional[Tuple[float, float]] = None   # odom (x, y) of the latest turn
+        self._route: List[Tuple[float, float]] = []   # odom waypoints towards the planned view
+        self._goal: Optional[Tuple[float, float]] = None        # the route's end (odom)
         self._odom: Optional[Tuple[float, float, float]] = None
         self._mount = (0.0, 0.0, 0.0)             # the scan's origin in the base frame
         self._latest = None                        # the latest scan (base-frame headings, ranges)
@@ -237,6 +254,7 @@ class AutoLocalizer:
         self._scans.append(row)
         if self._phase == TURN:
             self._turn_scans.append(row)
+        self._look_scans.append(row)
 
     # the state machine -----------------------------------------------------------------------
     def command(self, t: float) -> Tuple[float, float]:
@@ -254,18 +272,12 @@ class AutoLocalizer:
         if self._phase == TURN:
             if self._turned < 2.0 * math.pi:
                 return 0.0, cfg.turn_rate
-            self._search_and_decide()
-            if self.status != RUNNING:
-                return 0.0, 0.0
-            if self.legs >= cfg.max_legs:
-                return self._fail(f"gave up after {cfg.max_legs} legs: {self.message}")
-            target = self._choose_leg()
-            if target is None:
-                self._say("localising: no free heading for a leg; turning again")
-                self._start_turn()
-                return 0.0, cfg.turn_rate
-            self._target = target
-            self._phase = FACE
+            self._turn_place = (x, y)
+            if not self._next_move(turned=True):
+                return 0.0, 0.0 if self.status != RUNNING else cfg.turn_rate
+        elif self._phase == SEARCH:
+            if not self._next_move(turned=False):
+                return 0.0, 0.0 if self.status != RUNNING else cfg.turn_rate
         if self._phase == FACE:
             err = float(wrap_angle(self._target[0] - yaw))
             if abs(err) > 0.05:
@@ -284,8 +296,8 @@ class AutoLocalizer:
         if driven >= self._target[1] or blocked or t - t_start > self._target[1] / cfg.speed + 10.0:
             self.legs += 1
             self._say(f"localising: leg {self.legs} driven ({driven:.2f} m{', stopped: something ahead' if blocked else ''}); "
-                      "turning again")
-            self._start_turn()
+                      "searching again")
+            self._phase = SEARCH                   # stand still for one step, then search
             return 0.0, 0.0
         err = float(wrap_angle(self._target[0] - yaw))
         return cfg.speed, max(-cfg.turn_rate, min(cfg.turn_rate, err))
@@ -404,18 +416,16 @@ class AutoLocalizer:
 
     def _map_free_lengths(self, headings: np.ndarray, max_length: float) -> np.ndarray:
         """Per heading: how far the map leaves the robot's corridor free, the shortest over the
-        plausible candidates (the top four scoring at least ``plausible`` of the best): what the
+        plausible candidates (:meth:`_hypotheses`): what the
         camera cannot see (too near, too dark) the map may still know, and under every place the
         robot may be at the leg must be free."""
         cfg = self.config
         if not self.candidates:
             return np.full(len(headings), max_length)
         clearance = self._clearance()
-        rel = compose(invert(self.reference), self._odom)
         steps = np.arange(0.0, max_length + 1e-9, 0.5 * self.map.info.resolution)
         out = np.full(len(headings), max_length)
-        for c in self._plausible():
-            x, y, yaw = compose((c.x, c.y, c.yaw), rel)
+        for (x, y, yaw), _ in self._hypotheses():
             a = yaw + headings[:, None]
             col, row = self.map.info.world_to_cell(x + steps[None, :] * np.cos(a), y + steps[None, :] * np.sin(a))
             inside = self.map.info.in_bounds(col, row)
@@ -451,10 +461,11 @@ class AutoLocalizer:
             hit |= (diff <= tol).any(axis=1)
         return hit
 
-    def _too_near_points(self) -> np.ndarray:
-        """-Inf readings of the last turn (something within range_min) as points at 0.3 m."""
+    def _too_near_points(self, scans=None) -> np.ndarray:
+        """-Inf readings of ``scans`` (default: the last turn's; something within range_min) as
+        points at 0.3 m, in the frame of the latest odometry pose."""
         pts = []
-        for _, p, h, r in self._turn_scans:
+        for _, p, h, r in (self._turn_scans if scans is None else scans):
             near = r == -np.inf
             if near.any():
                 rel = compose(invert(self._odom), p)
@@ -487,11 +498,294 @@ class AutoLocalizer:
                 total += w
         return out / max(total, 1e-9)
 
+    def _next_move(self, turned: bool) -> bool:
+        """After a full turn (``turned``) or a leg: search, decide and, while ambiguous, set the
+        next leg (phase FACE, True). False when done (accepted / gave up) or a turn was begun."""
+        cfg = self.config
+        self._search_and_decide()
+        if self.status != RUNNING:
+            return False
+        if self.legs >= cfg.max_legs:
+            self._fail(f"gave up after {cfg.max_legs} legs: {self.message}")
+            return False
+        target = self._route_leg(turned)
+        if target is None and turned:
+            target = self._choose_leg()
+            if target is None:
+                self._say("localising: no free heading for a leg; turning again")
+        if target is None:
+            self._start_turn()
+            return False
+        self._target = target
+        self._phase = FACE
+        return True
+
+    # routes towards a telling view -------------------------------------------------------------
+    def _route_leg(self, turned: bool) -> Optional[Tuple[float, float]]:
+        """(heading in odom, length) of the next leg along a planned route, or None: no route
+        (nothing tells the candidates apart within reach), its goal reached, or its next leg not
+        safe from here (then a full turn looks again; after one, the per-leg choice decides)."""
+        cfg = self.config
+        x, y, yaw = self._odom
+        near_turn = (self._turn_place is not None
+                     and math.hypot(x - self._turn_place[0], y - self._turn_place[1]) < cfg.arrive_tolerance)
+        plan = self.plan_route()
+        if plan is None:
+            self._route, self._goal = [], None
+            return None
+        route, utility = plan
+        self._goal = route[-1]
+        if math.hypot(self._goal[0] - x, self._goal[1] - y) < cfg.arrive_tolerance:
+            self._route = []
+            if not near_turn:
+                self._say("localising: at the place where the candidates' views differ most; turning to look")
+            return None
+        self._route = list(route)
+        wx, wy = self._route[0]
+        heading = math.atan2(wy - y, wx - x)
+        want = min(cfg.leg, math.hypot(wx - x, wy - y))
+        length = self.safe_length(float(wrap_angle(heading - yaw)), want)
+        if length < min(cfg.min_leg, want):
+            self._say(f"localising: the route's next leg ({math.degrees(heading):.0f} deg odom) is not seen free"
+                      + ("" if turned else "; turning to look"))
+            return None
+        self._say(f"localising: leg of {length:.2f} m at {math.degrees(heading):.0f} deg (odom) on a "
+                  f"{self._route_length(route):.1f} m route to where the candidates' views differ "
+                  f"({utility:.0f} readings)")
+        return float(heading), float(length)
+
+    def _route_length(self, route) -> float:
+        pts = np.vstack([self._odom[:2], np.asarray(route)])
+        return float(np.hypot(*np.diff(pts, axis=0).T).sum())
+
+    def _hypotheses(self) -> List[Tuple[Tuple[float, float, float], float]]:
+        """The plausible candidates as (the robot's pose now in the map, score): the candidates
+        scoring at least ``plausible`` x the best, at most ``plan_hypotheses`` of them."""
+        if not self.candidates or self.reference is None:
+            return []
+        rel = compose(invert(self.reference), self._odom)
+        best = self.candidates[0].score
+        out = []
+        for c in self.candidates[:self.config.plan_hypotheses]:
+            if c.score >= self.config.plausible * best:
+                out.append((tuple(float(v) for v in compose((c.x, c.y, c.yaw), rel)), c.score))
+        return out
+
+    def plan_route(self):
+        """Where to look from, and how to get there: ``(waypoints in odom, readings)`` or None.
+
+        The robot's motion relative to where it is now is the same under every plausible
+        hypothesis, so the planner works on a grid in the robot's frame: a cell is open when, under
+        *every* hypothesis, it lies ``half_width + plan_margin`` clear of the map's walls (unknown
+        counts as wall). Over the cells reachable from the robot through open cells (Dijkstra,
+        8-connected, within ``plan_range``) it predicts each hypothesis's 360 deg view (from the
+        map's precomputed views, :meth:`_map_views`) and counts, for each pair of hypotheses, the
+        readings [voxels] whose predicted ranges differ by more than ``view_tolerance``; a cell's
+        worth is the smallest count over the pairs, capped at ``view_readings`` (a clear
+        difference). The goal is the nearest cell (geodesic) worth at least 90 % of the best cell;
+        None with fewer than two hypotheses or when the best cell is worth under
+        ``min_view_readings`` (nothing within reach tells them apart: a symmetric room). The path is
+        shortened to straight segments that stay on open cells."""
+        cfg = self.config
+        hyps = self._hypotheses()
+        if len(hyps) < 2:
+            return None
+        res = cfg.plan_resolution
+        n = int(math.ceil(cfg.plan_range / res))
+        side = 2 * n + 1
+        ax = (np.arange(side) - n) * res
+        px, py = np.meshgrid(ax, ax)                       # robot frame, row = y index, col = x index
+        clearance = self._clearance()
+        open_ = np.ones(px.shape, dtype=bool)
+        for (hx, hy, hyaw), _ in hyps:
+            c, s_ = math.cos(hyaw), math.sin(hyaw)
+            col, row = self.map.info.world_to_cell(hx + c * px - s_ * py, hy + s_ * px + c * py)
+            inside = self.map.info.in_bounds(col, row)
+            ok = np.zeros(px.shape, dtype=bool)
+            ok[inside] = clearance[row[inside], col[inside]] >= cfg.half_width + cfg.plan_margin
+            open_ &= ok
+        src = n * side + n
+        open_.flat[src] = True                              # the robot is where it is
+        dist, pred = self._geodesic(open_, src, res, cfg.plan_range)
+        reach = np.isfinite(dist)
+        # candidate goals: every other reachable cell (0.2 m apart), and the robot's own
+        sub = np.zeros(px.shape, dtype=bool)
+        sub[::2, ::2] = True
+        goals = np.flatnonzero(reach & sub.ravel())
+        if src not in goals:
+            goals = np.append(goals, src)
+        worth = self._view_worth(hyps, px.ravel()[goals], py.ravel()[goals])
+        top = float(worth.max())
+        if top < cfg.min_view_readings:
+            return None
+        good = goals[worth >= 0.9 * top]
+        goal = int(good[np.argmin(dist.ravel()[good])])
+        cells = [goal]
+        while cells[-1] != src and pred[cells[-1]] >= 0:
+            cells.append(int(pred[cells[-1]]))
+        cells = cells[::-1]
+        pts = np.column_stack([px.ravel()[cells], py.ravel()[cells]])
+        way = self._shortcut(pts, open_, n, res)
+        odom = compose(self._odom, np.column_stack([way, np.zeros(len(way))]))
+        return [(float(a), float(b)) for a, b in np.atleast_2d(odom)[:, :2]], top
+
+    @staticmethod
+    def _geodesic(open_: np.ndarray, src: int, res: float, limit: float):
+        """Dijkstra over the open cells of a square grid (8-connected): distances [m] (inf where
+        unreachable) and predecessors (flat indices, -9999 at the source / unreachable)."""
+        h, w = open_.shape
+        idx = np.arange(h * w).reshape(h, w)
+        rows, cols, wts = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            ra, rb = slice(0, h - dr), slice(dr, h)
+            ca, cb = (slice(0, w - dc), slice(dc, w)) if dc >= 0 else (slice(-dc, w), slice(0, w + dc))
+            both = open_[ra, ca] & open_[rb, cb]
+            rows.append(idx[ra, ca][both])
+            cols.append(idx[rb, cb][both])
+            wts.append(np.full(int(both.sum()), res * math.hypot(dr, dc)))
+        graph = coo_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))),
+                           shape=(h * w, h * w)).tocsr()
+        dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True, limit=limit)
+        return dist, pred
+
+    @staticmethod
+    def _shortcut(pts: np.ndarray, open_: np.ndarray, n: int, res: float) -> np.ndarray:
+        """The path's cells (robot frame, from the robot) as straight segments between the
+        waypoints kept, each segment on open cells only (sampled every res / 2)."""
+        def clear(a, b):
+            k = max(2, int(math.ceil(np.hypot(*(b - a)) / (0.5 * res))) + 1)
+            t = np.linspace(0.0, 1.0, k)[:, None]
+            q = a[None, :] + t * (b - a)[None, :]
+            col = np.rint(q[:, 0] / res).astype(int) + n
+            row = np.rint(q[:, 1] / res).astype(int) + n
+            return bool(open_[row, col].all())
+        out, i = [], 0
+        while i < len(pts) - 1:
+            j = len(pts) - 1
+            while j > i + 1 and not clear(pts[i], pts[j]):
+                j -= 1
+            out.append(pts[j])
+            i = j
+        return np.array(out) if out else pts[-1:].copy()
+
+    def _view_worth(self, hyps, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+        """Per robot-frame goal (gx, gy): the smallest, over the pairs of hypotheses, number of
+        predicted readings (voxels) that differ between their 360 deg views there, capped at
+        ``view_readings``; 0 where a view is unknown (the goal off the map's view lattice)."""
+        cfg = self.config
+        lattice, views, step = self._map_views()
+        info = self.map.info
+        beams = views.shape[1]
+        j = np.arange(beams)
+        pv = []
+        for (hx, hy, hyaw), _ in hyps:
+            c, s_ = math.cos(hyaw), math.sin(hyaw)
+            wx, wy = hx + c * gx - s_ * gy, hy + s_ * gx + c * gy
+            lc = np.floor((wx - info.origin_x) / step).astype(int)
+            lr = np.floor((wy - info.origin_y) / step).astype(int)
+            ok = (lc >= 0) & (lc < lattice.shape[1]) & (lr >= 0) & (lr < lattice.shape[0])
+            k = np.full(len(gx), -1)
+            k[ok] = lattice[lr[ok], lc[ok]]
+            shift = int(round(hyaw / (2.0 * math.pi / beams)))
+            v = views[np.maximum(k, 0)][:, (j + shift) % beams]      # robot-frame beam j
+            v[k < 0] = np.nan
+            pv.append(v)
+        per_beam = (2.0 * math.pi / beams) / cfg.voxel
+        worth = np.full(len(gx), np.inf)
+        for a in range(len(pv)):
+            for b in range(a + 1, len(pv)):
+                near = np.fmin(pv[a], pv[b])
+                far = np.fmax(pv[a], pv[b])
+                differ = (far - near > cfg.view_tolerance) & (near < cfg.max_range - 0.05) & (far >= 0.45)
+                readings = (differ * np.maximum(near, 0.45) * per_beam).sum(axis=1)
+                readings[np.isnan(pv[a]).any(axis=1) | np.isnan(pv[b]).any(axis=1)] = 0.0
+                worth = np.minimum(worth, readings)
+        return np.minimum(worth, cfg.view_readings)
+
+    def _map_views(self):
+        """The map's predicted 360 deg views on a lattice of ``view_lattice`` cells: (lattice
+        (rows, cols) -> view index or -1 off the free space, views (L, view_beams) [m] with beam
+        m at heading 2 pi m / view_beams in the map, the lattice step [m]). Cached per map."""
+        cfg = self.config
+        info = self.map.info
+        key = (hash(self.map.free.tobytes()), info.resolution, info.width, info.height, info.origin_x,
+               info.origin_y, cfg.view_lattice, cfg.view_beams, cfg.max_range)
+        hit = _VIEWS.get(key)
+        if hit is not None:
+            return hit
+        step = cfg.view_lattice
+        lw = int(math.ceil(info.size_x / step))
+        lh = int(math.ceil(info.size_y / step))
+        cx = info.origin_x + (np.arange(lw) + 0.5) * step
+        cy = info.origin_y + (np.arange(lh) + 0.5) * step
+        gx, gy = np.meshgrid(cx, cy)
+        col, row = info.world_to_cell(gx, gy)
+        inside = info.in_bounds(col, row)
+        ok = np.zeros(gx.shape, dtype=bool)
+        ok[inside] = self.map.free[row[inside], col[inside]]
+        lattice = np.full(gx.shape, -1, dtype=np.int64)
+        lattice[ok] = np.arange(int(ok.sum()))
+        beams = np.arange(cfg.view_beams) * 2.0 * math.pi / cfg.view_beams
+        views = raycast(self._blocking, info, gx[ok][:, None], gy[ok][:, None], beams[None, :], cfg.max_range)
+        out = (lattice, views, step)
+        _VIEWS[key] = out
+        while len(_VIEWS) > 4:
+            _VIEWS.popitem(last=False)
+        return out
+
+    def safe_length(self, heading: float, length: float) -> float:
+        """How far [m] (up to ``length``) a leg at ``heading`` (robot frame) may go: its corridor
+        (``half_width``) clear of every reading since the latest turn began (-Inf ones at 0.3 m)
+        up to ``min_front`` short of the nearest, its centre line on space those scans saw
+        through (a ray passed it before its reading; NaN saw nothing), and free in the map under
+        every plausible hypothesis."""
+        cfg = self.config
+        scans = [(p, h, r) for _, p, h, r in self._look_scans]
+        if not scans:
+            return 0.0
+        pts = stitch_scans(scans, self._odom, voxel=cfg.voxel, max_range=cfg.max_range)
+        near = self._too_near_points(self._look_scans)
+        blocking = np.vstack([pts, near]) if len(near) else pts
+        hs = np.array([heading])
+        free = free_leg_lengths(blocking, hs, np.array([True]), cfg.half_width, length + cfg.min_front)
+        free = np.minimum(free, self._map_free_lengths(hs, length + cfg.min_front))
+        out = min(length, float(free[0]) - cfg.min_front)
+        return max(0.0, min(out, self._seen_through(heading, length)))
+
+    def _seen_through(self, heading: float, length: float) -> float:
+        """How far along ``heading`` (robot frame) the scans since the latest turn began saw
+        through every 0.1 m cell of the centre line (up to 0.1 m short of each reading)."""
+        cfg = self.config
+        res, half = 0.1, cfg.max_range + 0.5
+        info = GridInfo(res, int(2 * half / res), int(2 * half / res), -half, -half)
+        seen = np.zeros(info.shape, dtype=bool)
+        inv = invert(self._odom)
+        for _, pose, h, r in self._look_scans[::2]:
+            ox, oy, oyaw = compose(inv, pose)
+            reach = np.where(r == np.inf, cfg.max_range, np.where(np.isfinite(r), np.minimum(r, cfg.max_range), 0.0)) - 0.1
+            sel = reach > 0.1
+            if not sel.any():
+                continue
+            a = oyaw + h[sel][::2]
+            d = reach[sel][::2]
+            col, row, _ = trace_rays(info, ox, oy, ox + d * np.cos(a), oy + d * np.sin(a))
+            seen[row, col] = True
+        steps = np.arange(0.0, length + 1e-9, 0.05)
+        col, row = info.world_to_cell(steps * math.cos(heading), steps * math.sin(heading))
+        inside = info.in_bounds(col, row)
+        ok = np.zeros(len(steps), dtype=bool)
+        ok[inside] = seen[row[inside], col[inside]]
+        ok[0] = True                                        # the robot's own cell
+        if ok.all():
+            return length
+        return float(steps[max(int(np.argmin(ok)) - 1, 0)])
+
     def _start_turn(self) -> None:
         self._phase = TURN
         self._turned = 0.0
         self._last_yaw = None
         self._turn_scans = []
+        self._look_scans = []
 
     def _fail(self, message: str) -> Tuple[float, float]:
         self.status, self.message = FAILED, message
