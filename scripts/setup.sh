@@ -25,9 +25,21 @@ if [ ${#missing[@]} -gt 0 ]; then
   echo "[setup] installing Debian packages: ${missing[*]}"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
   export DEBIAN_FRONTEND=noninteractive
-  { $SUDO apt-get update -qq && \
-    $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"; } >"$ROOT/apt.log" 2>&1 || {
-    tail -30 "$ROOT/apt.log"; echo "[setup] apt-get failed (full log: apt.log)"; exit 1; }
+  # another apt or dpkg (unattended-upgrades, a second set-up) may hold the locks: wait for it
+  # (DPkg::Lock::Timeout for dpkg's lock; the package lists' lock by retrying) up to 10 minutes
+  APT=($SUDO apt-get -o DPkg::Lock::Timeout=600)
+  for attempt in $(seq 1 60); do
+    if { "${APT[@]}" update -qq && \
+         "${APT[@]}" install -y -qq --no-install-recommends "${missing[@]}"; } >"$ROOT/apt.log" 2>&1; then
+      break
+    fi
+    if grep -q "Could not get lock\|Unable to lock\|is another process using it" "$ROOT/apt.log" && [ "$attempt" -lt 60 ]; then
+      echo "[setup] apt is busy (another process holds its lock); waiting 10 s (attempt $attempt of 60)"
+      sleep 10
+      continue
+    fi
+    tail -30 "$ROOT/apt.log"; echo "[setup] apt-get failed (full log: apt.log)"; exit 1
+  done
 else
   echo "[setup] Debian packages: all present"
 fi
