@@ -293,7 +293,7 @@ def loop_simulate(config, pose, vel, samples, steps):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_vectorised_rollouts_equal_the_step_loop_bit_for_bit(seed):
+def test_vectorised_rollouts_equal_the_step_loop(seed):
     rng = np.random.default_rng(seed)
     config = THESIS if seed % 2 == 0 else TrajectoryPlannerConfig(acc_lim_y=float(seed > 2), holonomic_robot=True)
     tp = TrajectoryPlanner(config, FOOTPRINT, 0.135, 0.22)
@@ -304,7 +304,10 @@ def test_vectorised_rollouts_equal_the_step_loop_bit_for_bit(seed):
     samples[20:30] = vel
     pose = tuple(rng.uniform(-5, 5, 3))
     poses, steps, dt = tp.simulate(pose, vel, samples)
-    assert np.array_equal(poses, loop_simulate(config, pose, vel, samples, steps))
+    # the same arithmetic in the same order; numpy's SIMD sin/cos may still round the last bit
+    # differently for differently laid-out arrays on some processors (AVX-512: 1e-15 seen), so
+    # equal to within 1e-12 m / rad, not to the bit
+    np.testing.assert_allclose(poses, loop_simulate(config, pose, vel, samples, steps), rtol=0.0, atol=1e-12)
 
 
 def test_rollouts_respect_velocity_and_acceleration_limits():
