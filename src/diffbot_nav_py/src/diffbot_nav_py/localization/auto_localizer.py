@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -78,6 +79,8 @@ class AutoLocalizerConfig:
     max_candidates: int = 8
     plausible: float = 0.8            # candidates scoring this share of the best steer the legs
     search_candidates: int = 24       # candidates the search returns for re-scoring
+    min_clearance: float = 0.1        # [m] a candidate this near a wall has the robot's body in it
+    plan_clearance: float = 0.15      # [m] a candidate this near a wall does not steer the legs
     free_weight: float = 1.0          # a ray through a wall costs as much as an endpoint on one gains
     free_spacing: float = 0.3         # [m] samples along each ray for the free-space check ...
     free_margin: float = 0.3          # [m] ... up to this short of its reading
@@ -87,7 +90,7 @@ class AutoLocalizerConfig:
     plan_range: float = 10.0          # [m] farthest route (geodesic) considered
     plan_resolution: float = 0.1      # [m] cells of the route planner's grid (robot frame)
     plan_margin: float = 0.1          # [m] a route keeps half_width + this from the map's walls
-    view_lattice: float = 0.2         # [m] spacing of the map's precomputed 360 deg views
+    view_lattice: float = 0.1         # [m] spacing of the map's precomputed 360 deg views
     view_tolerance: float = 0.3       # [m] two predicted beams differing more than this differ
     view_readings: float = 40.0       # predicted readings telling every pair apart: "clearly"
     min_view_readings: float = 8.0    # a best place below this tells nothing: no route
@@ -369,11 +372,22 @@ class AutoLocalizer:
             self.message = "localised: " + decision.reason
 
     def _rescore(self, found: List[Candidate], points: np.ndarray, scans) -> List[Candidate]:
-        """The search's candidates re-ranked with the free-space evidence: from each score, the
+        """The search's candidates without those where the robot's body would overlap a wall
+        (closer than ``min_clearance`` to a non-free cell), re-ranked with the free-space
+        evidence: from each score, the
         share (per endpoint, times ``free_weight``) of the points the rays saw through that land
         inside a wall there (an occupied cell at least two cells from the nearest free one, so that
         rays grazing a wall at the true place, off by the search's half-cell steps, do not count)."""
         cfg = self.config
+        if found:
+            # no place where the robot's body (radius 0.125 m) would be inside a wall: the
+            # distance between cell centres to the nearest non-free cell of the candidate's cell
+            # at least min_clearance (the search's own error is ~ a cell)
+            col, row = self.map.info.world_to_cell([c.x for c in found], [c.y for c in found])
+            inside = self.map.info.in_bounds(col, row)
+            room = np.zeros(len(found))
+            room[inside] = self._clearance()[row[inside], col[inside]]
+            found = [c for c, r in zip(found, room) if r >= cfg.min_clearance]
         if not found or cfg.free_weight == 0:
             return list(found)
         free = free_samples(scans, self.reference, cfg.max_range, cfg.free_spacing, cfg.free_margin)
@@ -430,10 +444,21 @@ class AutoLocalizer:
             col, row = self.map.info.world_to_cell(x + steps[None, :] * np.cos(a), y + steps[None, :] * np.sin(a))
             inside = self.map.info.in_bounds(col, row)
             ok = np.zeros(col.shape, dtype=bool)
-            ok[inside] = clearance[row[inside], col[inside]] > cfg.half_width
+            ok[inside] = clearance[row[inside], col[inside]] > self._need(clearance, x, y, cfg.half_width, steps)[
+                np.nonzero(inside)[1]]
             first_bad = np.where(ok.all(axis=1), len(steps), np.argmin(ok, axis=1))
             out = np.minimum(out, np.where(first_bad >= len(steps), max_length, steps[np.maximum(first_bad - 1, 0)]))
         return out
+
+    def _need(self, clearance: np.ndarray, x: float, y: float, need: float, dist: np.ndarray) -> np.ndarray:
+        """The clearance [m] a leg or route must keep at ``dist`` [m] from the robot at (x, y) under
+        one hypothesis: ``need``, but within 0.5 m of the robot no more than the robot has there
+        now less 2 cm (never below ``plan_clearance``), so that a hypothesis that puts the robot
+        near a wall lets it drive away from the wall rather than forbid every move."""
+        col, row = self.map.info.world_to_cell(x, y)
+        now = float(clearance[row, col]) if self.map.info.in_bounds(col, row) else 0.0
+        here = min(need, max(self.config.plan_clearance, now - 0.02))
+        return np.where(np.asarray(dist) <= 0.5, here, need)
 
     def _plausible(self) -> List[Candidate]:
         """The top four candidates scoring at least ``plausible`` x the best."""
@@ -560,15 +585,24 @@ class AutoLocalizer:
 
     def _hypotheses(self) -> List[Tuple[Tuple[float, float, float], float]]:
         """The plausible candidates as (the robot's pose now in the map, score): the candidates
-        scoring at least ``plausible`` x the best, at most ``plan_hypotheses`` of them."""
+        scoring at least ``plausible`` x the best, at most ``plan_hypotheses`` of them, leaving
+        out those that put the robot now within ``plan_clearance`` of a wall (its body would
+        touch it: a fit that slid into a corner; if kept, it would forbid every leg)."""
         if not self.candidates or self.reference is None:
             return []
+        cfg = self.config
         rel = compose(invert(self.reference), self._odom)
         best = self.candidates[0].score
+        clearance = self._clearance()
         out = []
-        for c in self.candidates[:self.config.plan_hypotheses]:
-            if c.score >= self.config.plausible * best:
-                out.append((tuple(float(v) for v in compose((c.x, c.y, c.yaw), rel)), c.score))
+        for c in self.candidates[:cfg.plan_hypotheses]:
+            if c.score < cfg.plausible * best:
+                continue
+            now = tuple(float(v) for v in compose((c.x, c.y, c.yaw), rel))
+            col, row = self.map.info.world_to_cell(now[0], now[1])
+            if not (self.map.info.in_bounds(col, row) and clearance[row, col] >= cfg.plan_clearance):
+                continue                # the robot's body would touch a wall there: not steering
+            out.append((now, c.score))
         return out
 
     def plan_route(self):
@@ -577,7 +611,7 @@ class AutoLocalizer:
         The robot's motion relative to where it is now is the same under every plausible
         hypothesis, so the planner works on a grid in the robot's frame: a cell is open when, under
         *every* hypothesis, it lies ``half_width + plan_margin`` clear of the map's walls (unknown
-        counts as wall). Over the cells reachable from the robot through open cells (Dijkstra,
+        counts as wall; near the robot less, :meth:`_need`). Over the cells reachable from the robot through open cells (Dijkstra,
         8-connected, within ``plan_range``) it predicts each hypothesis's 360 deg view (from the
         map's precomputed views, :meth:`_map_views`) and counts, for each pair of hypotheses, the
         readings [voxels] whose predicted ranges differ by more than ``view_tolerance``; a cell's
@@ -597,12 +631,14 @@ class AutoLocalizer:
         px, py = np.meshgrid(ax, ax)                       # robot frame, row = y index, col = x index
         clearance = self._clearance()
         open_ = np.ones(px.shape, dtype=bool)
+        dist0 = np.hypot(px, py)
         for (hx, hy, hyaw), _ in hyps:
             c, s_ = math.cos(hyaw), math.sin(hyaw)
             col, row = self.map.info.world_to_cell(hx + c * px - s_ * py, hy + s_ * px + c * py)
             inside = self.map.info.in_bounds(col, row)
+            need = self._need(clearance, hx, hy, cfg.half_width + cfg.plan_margin, dist0)
             ok = np.zeros(px.shape, dtype=bool)
-            ok[inside] = clearance[row[inside], col[inside]] >= cfg.half_width + cfg.plan_margin
+            ok[inside] = clearance[row[inside], col[inside]] >= need[inside]
             open_ &= ok
         src = n * side + n
         open_.flat[src] = True                              # the robot is where it is
@@ -696,7 +732,14 @@ class AutoLocalizer:
             for b in range(a + 1, len(pv)):
                 near = np.fmin(pv[a], pv[b])
                 far = np.fmax(pv[a], pv[b])
-                differ = (far - near > cfg.view_tolerance) & (near < cfg.max_range - 0.05) & (far >= 0.45)
+                # a beam differs only if it differs from the other view's beam and both its
+                # neighbours, both ways: the lattice (a cell off) and the beam rounding (half a
+                # beam) alone then cannot make two mirror-image views differ at grazing walls
+                gap = np.full(near.shape, np.inf)
+                for sh in (-1, 0, 1):
+                    gap = np.fmin(gap, np.abs(pv[a] - np.roll(pv[b], sh, axis=1)))
+                    gap = np.fmin(gap, np.abs(np.roll(pv[a], sh, axis=1) - pv[b]))
+                differ = (gap > cfg.view_tolerance) & (near <= cfg.max_range - 0.5) & (far >= 0.45)
                 readings = (differ * np.maximum(near, 0.45) * per_beam).sum(axis=1)
                 readings[np.isnan(pv[a]).any(axis=1) | np.isnan(pv[b]).any(axis=1)] = 0.0
                 worth = np.minimum(worth, readings)
@@ -754,7 +797,8 @@ class AutoLocalizer:
 
     def _seen_through(self, heading: float, length: float) -> float:
         """How far along ``heading`` (robot frame) the scans since the latest turn began saw
-        through every 0.1 m cell of the centre line (up to 0.1 m short of each reading)."""
+        through the centre line: a ray passed (up to 0.1 m short of its reading) through each
+        0.1 m cell on it or a neighbour; the first 0.15 m are the robot's own place."""
         cfg = self.config
         res, half = 0.1, cfg.max_range + 0.5
         info = GridInfo(res, int(2 * half / res), int(2 * half / res), -half, -half)
@@ -770,12 +814,13 @@ class AutoLocalizer:
             d = reach[sel][::2]
             col, row, _ = trace_rays(info, ox, oy, ox + d * np.cos(a), oy + d * np.sin(a))
             seen[row, col] = True
+        seen = binary_dilation(seen, np.ones((3, 3), dtype=bool))    # a ray passed within a cell
         steps = np.arange(0.0, length + 1e-9, 0.05)
         col, row = info.world_to_cell(steps * math.cos(heading), steps * math.sin(heading))
         inside = info.in_bounds(col, row)
         ok = np.zeros(len(steps), dtype=bool)
         ok[inside] = seen[row[inside], col[inside]]
-        ok[0] = True                                        # the robot's own cell
+        ok[steps <= 0.15] = True                            # where the robot's body is now
         if ok.all():
             return length
         return float(steps[max(int(np.argmin(ok)) - 1, 0)])
