@@ -95,6 +95,10 @@ class AutoLocalizerConfig:
     view_readings: float = 40.0       # predicted readings telling every pair apart: "clearly"
     min_view_readings: float = 8.0    # a best place below this tells nothing: no route
     arrive_tolerance: float = 0.3     # [m] a route's goal this near is reached
+    blind_range: float = 4.9          # [m] the depth camera reads nothing (NaN) beyond about this
+    route_front: float = 0.3          # [m] a route's leg keeps this to a reading ahead (its bends
+                                      # are planned clear of the map's walls; min_front is for legs
+                                      # chosen from the turn alone)
 
     def __post_init__(self) -> None:
         positive = ("turn_rate", "speed", "leg", "min_leg", "half_width", "timeout", "accept_ratio", "min_margin",
@@ -227,6 +231,7 @@ class AutoLocalizer:
         self._turned = 0.0
         self._last_yaw: Optional[float] = None
         self._target: Optional[Tuple[float, float]] = None   # leg (heading in odom, length)
+        self._front = config.min_front             # the leg's distance kept to a reading ahead
         self._leg_start: Optional[Tuple[float, float, float]] = None
 
     # inputs --------------------------------------------------------------------------------
@@ -285,7 +290,7 @@ class AutoLocalizer:
             err = float(wrap_angle(self._target[0] - yaw))
             if abs(err) > 0.05:
                 return 0.0, math.copysign(min(cfg.turn_rate, max(0.1, 1.5 * abs(err))), err)
-            if self.ahead_clear(self._target[1]) < cfg.min_leg:
+            if self.ahead_clear(self._target[1], self._front) < min(cfg.min_leg, self._target[1]):
                 # the live view along the leg disagrees with the turn (too near to see, or in the
                 # way): no leg this way; look again
                 self._say("localising: the view ahead is not clear for the leg; turning again")
@@ -295,7 +300,7 @@ class AutoLocalizer:
             self._leg_start = (x, y, t)
         x0, y0, t_start = self._leg_start
         driven = math.hypot(x - x0, y - y0)
-        blocked = self.ahead_clear(self._target[1] - driven) < min(cfg.min_leg, self._target[1] - driven)
+        blocked = self.ahead_clear(self._target[1] - driven, self._front) < min(cfg.min_leg, self._target[1] - driven)
         if driven >= self._target[1] or blocked or t - t_start > self._target[1] / cfg.speed + 10.0:
             self.legs += 1
             self._say(f"localising: leg {self.legs} driven ({driven:.2f} m{', stopped: something ahead' if blocked else ''}); "
@@ -305,9 +310,9 @@ class AutoLocalizer:
         err = float(wrap_angle(self._target[0] - yaw))
         return cfg.speed, max(-cfg.turn_rate, min(cfg.turn_rate, err))
 
-    def ahead_clear(self, length: float) -> float:
+    def ahead_clear(self, length: float, front: Optional[float] = None) -> float:
         """How far [m] the latest scan shows the robot's corridor (``half_width``) free straight
-        ahead, keeping ``min_front`` to a reading, capped at ``length``; 0 when the middle of the
+        ahead, keeping ``front`` (default ``min_front``) to a reading, capped at ``length``; 0 when the middle of the
         view reads mostly NaN or -Inf (too near to measure: never drive into what is not seen)."""
         cfg = self.config
         if self._latest is None:
@@ -325,7 +330,8 @@ class AutoLocalizer:
         along = self._mount[0] + r[ok] * np.cos(h[ok])
         across = self._mount[1] + r[ok] * np.sin(h[ok])
         ahead = (along > 0.0) & (np.abs(across) <= cfg.half_width)
-        free = float(along[ahead].min()) - cfg.min_front if ahead.any() else cfg.max_range - cfg.min_front
+        front = cfg.min_front if front is None else front
+        free = float(along[ahead].min()) - front if ahead.any() else cfg.max_range - front
         return max(0.0, min(length, free))
 
     def expire(self, t: float) -> bool:
@@ -534,6 +540,7 @@ class AutoLocalizer:
             self._fail(f"gave up after {cfg.max_legs} legs: {self.message}")
             return False
         target = self._route_leg(turned)
+        self._front = cfg.route_front if target is not None else cfg.min_front
         if target is None and turned:
             target = self._choose_leg()
             if target is None:
@@ -567,17 +574,43 @@ class AutoLocalizer:
             return None
         self._route = list(route)
         wx, wy = self._route[0]
-        heading = math.atan2(wy - y, wx - x)
+        toward = math.atan2(wy - y, wx - x)
         want = min(cfg.leg, math.hypot(wx - x, wy - y))
-        length = self.safe_length(float(wrap_angle(heading - yaw)), want)
+        # the route's heading, or the nearest one within 45 deg of it that is safe and that the
+        # camera will see along (a view ahead beyond its far limit reads NaN: taken as too near)
+        length, heading = 0.0, toward
+        for off in (0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0, 45.0, -45.0):
+            h = float(wrap_angle(toward + math.radians(off)))
+            rel = float(wrap_angle(h - yaw))
+            if self._blind_ahead(rel):
+                continue
+            length = self.safe_length(rel, want if off == 0.0 else min(want, cfg.leg * math.cos(math.radians(off))),
+                                      cfg.route_front)
+            if length >= min(cfg.min_leg, want):
+                heading = h
+                break
+        else:
+            length = 0.0
         if length < min(cfg.min_leg, want):
-            self._say(f"localising: the route's next leg ({math.degrees(heading):.0f} deg odom) is not seen free"
+            self._say(f"localising: the route's next leg ({math.degrees(toward):.0f} deg odom) is not seen free"
                       + ("" if turned else "; turning to look"))
             return None
         self._say(f"localising: leg of {length:.2f} m at {math.degrees(heading):.0f} deg (odom) on a "
                   f"{self._route_length(route):.1f} m route to where the candidates' views differ "
                   f"({utility:.0f} readings)")
         return float(heading), float(length)
+
+    def _blind_ahead(self, heading: float) -> bool:
+        """True when, under some plausible hypothesis, the map predicts that the middle of the
+        camera's view along ``heading`` (robot frame) lies beyond the camera's far limit
+        (``blind_range``): the live check ahead would read NaN there and stop the leg."""
+        cfg = self.config
+        beams = np.radians(np.linspace(-15.0, 15.0, 7))
+        for (hx, hy, hyaw), _ in self._hypotheses():
+            r = raycast(self._blocking, self.map.info, hx, hy, hyaw + heading + beams, cfg.blind_range + 0.1)
+            if np.mean(r > cfg.blind_range) > 0.85:
+                return True
+        return False
 
     def _route_length(self, route) -> float:
         pts = np.vstack([self._odom[:2], np.asarray(route)])
@@ -776,10 +809,10 @@ class AutoLocalizer:
             _VIEWS.popitem(last=False)
         return out
 
-    def safe_length(self, heading: float, length: float) -> float:
+    def safe_length(self, heading: float, length: float, front: float) -> float:
         """How far [m] (up to ``length``) a leg at ``heading`` (robot frame) may go: its corridor
         (``half_width``) clear of every reading since the latest turn began (-Inf ones at 0.3 m)
-        up to ``min_front`` short of the nearest, its centre line on space those scans saw
+        up to ``front`` short of the nearest, its centre line on space those scans saw
         through (a ray passed it before its reading; NaN saw nothing), and free in the map under
         every plausible hypothesis."""
         cfg = self.config
@@ -790,9 +823,9 @@ class AutoLocalizer:
         near = self._too_near_points(self._look_scans)
         blocking = np.vstack([pts, near]) if len(near) else pts
         hs = np.array([heading])
-        free = free_leg_lengths(blocking, hs, np.array([True]), cfg.half_width, length + cfg.min_front)
-        free = np.minimum(free, self._map_free_lengths(hs, length + cfg.min_front))
-        out = min(length, float(free[0]) - cfg.min_front)
+        free = free_leg_lengths(blocking, hs, np.array([True]), cfg.half_width, length + front)
+        free = np.minimum(free, self._map_free_lengths(hs, length + front))
+        out = min(length, float(free[0]) - front)
         return max(0.0, min(out, self._seen_through(heading, length)))
 
     def _seen_through(self, heading: float, length: float) -> float:
