@@ -51,6 +51,20 @@ def symmetric_room():
     return OccupancyMap(data, info)
 
 
+def twin_room_corridor():
+    """Two identical 3 x 3 m rooms (same door, same box in the same corner) north of a 1.6 m
+    corridor whose ends differ (west plain, east a bench): from inside a room both rooms look
+    the same; only the corridor, through the door, tells them apart."""
+    info, data, x, y = canvas(12.0, 6.0)
+    rect(data, x, y, 0.5, 0.5, 11.5, 2.1, 0)                      # the corridor
+    rect(data, x, y, 10.8, 0.5, 11.5, 1.1, 100)                   # bench at its east end
+    for x0 in (1.5, 7.0):
+        rect(data, x, y, x0, 2.3, x0 + 3.0, 5.3, 0)               # room
+        rect(data, x, y, x0 + 1.0, 2.0, x0 + 2.0, 2.4, 0)         # door, 1 m
+        rect(data, x, y, x0 + 2.3, 4.5, x0 + 3.0, 5.3, 100)       # cabinet in the NE corner
+    return OccupancyMap(data, info)
+
+
 def scan(omap, pose, rng):
     r = raycast(omap.occupied, omap.info, pose[0], pose[1], pose[2] + FOV, 4.0)
     r = r + rng.normal(0.0, 0.01, r.shape)
@@ -147,6 +161,62 @@ def test_legs_stay_clear_of_what_the_turn_saw():
     clearance = distance_field(omap.occupied, RES)
     col, row = omap.info.world_to_cell(path[:, 0], path[:, 1])
     assert clearance[row, col].min() > 0.125
+
+
+def test_leaves_a_room_that_only_the_corridor_tells_apart_and_localises():
+    """Inside either room every reading fits both: the localiser must plan a route out through
+    the door (free under both rooms' hypotheses), see a corridor end and then accept the right
+    room."""
+    omap = twin_room_corridor()
+    start = (2.6, 3.4, 0.7)                          # in the west room, the door behind it
+    loc, truth, odom, path = run(omap, start, AutoLocalizerConfig(timeout=110.0), seconds=115.0)
+    assert loc.status == LOCALIZED, loc.message
+    x, y, yaw = loc.pose_in_map(odom)
+    assert math.hypot(x - truth[0], y - truth[1]) < 0.2
+    assert abs(math.remainder(yaw - truth[2], 2 * math.pi)) < math.radians(6)
+    assert path[:, 1].min() < 2.1                    # it went out into the corridor
+    assert any("route" in line for line in loc.log)
+    clearance = distance_field(omap.occupied, RES)
+    col, row = omap.info.world_to_cell(path[:, 0], path[:, 1])
+    assert clearance[row, col].min() > 0.125         # and touched nothing on the way
+
+
+def test_a_planned_route_stays_free_under_every_hypothesis():
+    omap = twin_room_corridor()
+    loc = AutoLocalizer(omap)
+    cfg = loc.config
+    loc._odom = loc.reference = (0.4, -0.2, 0.3)       # some odom frame
+    # the robot in the west room, its twin in the east one, and a third fit 5 cm and 5 deg off
+    hyps = [(2.6, 3.4, 0.7), (8.1, 3.4, 0.7), (2.6, 3.35, 0.7 + math.radians(5))]
+    loc.candidates = [Candidate(*h, 0.9 - 0.01 * i, np.eye(3) * 1e-3) for i, h in enumerate(hyps)]
+    route, readings = loc.plan_route()
+    assert readings >= cfg.min_view_readings
+    way = np.vstack([loc._odom[:2], np.asarray(route)])
+    # every point of every straight segment, seen from each hypothesis
+    pts = np.vstack([a + t * (b - a) for a, b in zip(way[:-1], way[1:]) for t in np.linspace(0, 1, 50)])
+    rel = compose(invert(loc._odom), np.column_stack([pts, np.zeros(len(pts))]))
+    clearance = distance_field(~omap.free, RES)
+    for h in hyps:
+        world = compose(h, rel)
+        col, row = omap.info.world_to_cell(world[:, 0], world[:, 1])
+        assert omap.info.in_bounds(col, row).all()
+        far = np.hypot(rel[:, 0], rel[:, 1]) > 0.5     # near the robot a little less is allowed
+        assert clearance[row, col][far].min() >= cfg.half_width + cfg.plan_margin - 1e-9
+        assert clearance[row, col].min() >= cfg.plan_clearance
+    # and it leads out of the room: under the first hypothesis the goal is in the corridor
+    goal = compose(hyps[0], rel[-1])
+    assert goal[1] < 2.1
+
+
+def test_a_candidate_with_the_robot_inside_a_wall_is_no_place():
+    omap = asymmetric_room()
+    loc = AutoLocalizer(omap)
+    loc.reference = (0.0, 0.0, 0.0)
+    ok = Candidate(1.5, 1.5, 0.0, 0.9, np.eye(3))
+    in_pillar = Candidate(2.25, 3.25, 0.0, 0.95, np.eye(3))      # the pillar's middle
+    at_wall = Candidate(0.52, 2.0, 0.0, 0.95, np.eye(3))         # 2 cm from the west wall
+    kept = loc._rescore([in_pillar, ok, at_wall], np.zeros((0, 2)), [])
+    assert kept == [ok]
 
 
 def test_config_rejects_bad_values():

@@ -11,13 +11,34 @@
    other place* — its score at least ``min_score`` and the runner-up's below ``accept_ratio`` of
    it. Never on its own fit alone: a look-alike place can fit a turn's scans as well as the true
    one (two identical rooms, a symmetric hall, a long corridor), and then only the margin tells;
-4. otherwise **drive a leg**: among the headings the last turn saw free (forward only, the
-   robot's width plus a margin clear of every reading for the leg's length plus ``min_front``)
-   choose the one where the candidates' predicted views at the leg's end differ most
-   (ray casts on the map from each candidate's predicted pose, weighted by their scores) — the
-   leg that best tells them apart; drive it, turn again, search again with all scans;
+4. otherwise **drive towards a place that tells the candidates apart** (:meth:`AutoLocalizer.plan_route`).
+   The plausible hypotheses (candidates scoring at least ``plausible`` of the best, at most
+   ``plan_hypotheses``, none that puts the robot within ``plan_clearance`` of a wall) all agree
+   on how the robot moves relative to where it is now, so the planner works on a grid in the
+   robot's frame: a cell is open when it is ``half_width + plan_margin`` clear of the map's walls
+   under *every* hypothesis. Over the cells reachable through open cells (Dijkstra, within
+   ``plan_range``) it predicts each hypothesis's 360 deg view (ray casts on the map, precomputed
+   once per map on a ``view_lattice`` grid) and counts for each pair the readings whose ranges
+   differ clearly; the goal is the nearest place (geodesic) where the worst pair differs
+   (nearly) the most, and the route is that path cut into straight segments on open cells.
+   Legs of at most ``leg`` follow it; after each leg the localiser searches again (the camera
+   looked ahead while driving) and re-plans from the new candidates, without turning. It turns a
+   full turn again only at the goal (to see the view that differs), or where the next leg was
+   not seen free. A leg must be safe three ways (:meth:`AutoLocalizer.safe_length`): its
+   corridor (``half_width``) clear of every reading since the latest turn began up to
+   ``route_front`` short of the nearest, its centre line on space those scans saw through
+   (NaN saw nothing), and free in the map under every plausible hypothesis; before and while
+   driving, the live view ahead must confirm it (:meth:`AutoLocalizer.ahead_clear`: a view that
+   reads almost only NaN / -Inf counts as something too near, so a route leg turns up to 45 deg
+   off the route where the map predicts the camera would look beyond its far limit,
+   ``blind_range``). Legs only go forwards. Where no place within reach tells the hypotheses
+   apart (a symmetric room), it falls back to the leg the last turn saw free where the
+   candidates' predicted views differ most, and turns again after it;
 5. give up after ``timeout`` s (or ``max_legs`` legs) with a clear message naming the best two
    places and their scores, rather than accept a guess.
+
+Candidates that put the robot's centre within ``min_clearance`` of a non-free cell (its body
+would be in a wall: a fit slid into a corner) are dropped before the decision.
 
 The result is ``map_odom``: the map -> odom transform of the accepted place (the candidate's pose
 composed with the inverse of the odometry pose it refers to), and ``covariance`` (x, y, yaw) for
