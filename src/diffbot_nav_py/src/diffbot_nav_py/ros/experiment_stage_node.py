@@ -45,7 +45,7 @@ from visualization_msgs.msg import Marker
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 
-from ..evaluation import compose, invert, path_length
+from ..evaluation import compose, interpolate_poses, invert, path_length
 
 STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
@@ -239,14 +239,15 @@ class ExperimentStage:
         return outcome
 
     def estimate_error(self) -> str:
-        """The latest map -> base_link against the ground truth (for the log: the simulator's truth
-        is what the recording is for; nothing here drives by it)."""
-        truth = self.truth_now()
+        """The latest map -> base_link against the ground truth at the same stamp (for the log: the
+        simulator's truth is what the recording is for; nothing here drives by it)."""
         with self.lock:
-            est = self.estimate[-1][1:] if self.estimate else None
-        if truth is None or est is None:
+            est = self.estimate[-1] if self.estimate else None
+            rows = np.array(self.truth[-200:]).reshape(-1, 4)
+        if est is None or len(rows) == 0:
             return "no estimate yet"
-        x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est)
+        truth = interpolate_poses(rows[:, 0], rows[:, 1:], np.array([est[0]]))[0]
+        x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est[1:])
         return "%.2f m / %.0f deg from the truth" % (math.hypot(x - truth[0], y - truth[1]),
                                                      abs(math.degrees(math.remainder(yaw - truth[2], 2 * math.pi))))
 
