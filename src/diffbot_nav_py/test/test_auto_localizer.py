@@ -106,6 +106,11 @@ def test_decide_accepts_only_a_clear_winner():
     assert not few.accept and few.margin == pytest.approx(8.0)
     assert not decide([c(0.4)], 300, **rule).accept           # fits too poorly, even alone
     assert not decide([], 300, **rule).accept
+    # a search stopped by its work budget: places below its last threshold (0.78) were not
+    # decided, so the lone candidate is not unique
+    unfinished = decide([c(0.8)], 300, **rule, unseen_bound=0.78)
+    assert not unfinished.accept and "did not finish" in unfinished.reason
+    assert decide([c(0.8)], 300, **rule, unseen_bound=0.5).accept
 
 
 def test_free_leg_lengths_keep_the_robot_width_clear_and_never_drive_blind():

@@ -153,27 +153,36 @@ class Decision:
 
 
 def decide(candidates: Sequence[Candidate], points: int, accept_ratio: float, min_margin: float,
-           min_score: float) -> Decision:
+           min_score: float, unseen_bound: float = 0.0) -> Decision:
     """Accept the best candidate only if it scores at least ``min_score`` and the best *other*
     place scores below ``accept_ratio`` times it and at least ``min_margin`` readings' worth
     (score difference x ``points``) less. Scores are mean likelihoods per reading, so the margin
     counts how many more readings the best place explains: the evidence that tells two places
-    apart, which a ratio alone hides when most readings fit both (a symmetric hall)."""
+    apart, which a ratio alone hides when most readings fit both (a symmetric hall).
+
+    ``unseen_bound``: a score that places the search did not decide may still reach (a search
+    stopped by its work budget is exact only down to its last threshold); the runner-up counts
+    as at least that good."""
     if not candidates:
         return Decision(False, "no place in the map fits the scans", 1.0, 0.0)
     best = candidates[0]
-    second = candidates[1].score if len(candidates) > 1 else 0.0
+    listed = candidates[1].score if len(candidates) > 1 else 0.0
+    second = max(listed, float(unseen_bound))
     ratio = second / best.score if best.score > 0 else 1.0
     margin = (best.score - second) * points
     if best.score < min_score:
         return Decision(False, f"the best place fits the scans too poorly (score {best.score:.2f} < "
                                f"{min_score:.2f})", ratio, margin)
     if ratio > accept_ratio or margin < min_margin:
-        other = candidates[1]
+        if len(candidates) > 1 and listed >= second:
+            other = candidates[1]
+            runner_up = (f"({other.x:.2f}, {other.y:.2f}, {math.degrees(other.yaw):.0f} deg) "
+                         f"{other.score:.3f}")
+        else:
+            runner_up = f"a place the search did not finish with may reach {second:.3f}"
         return Decision(False, f"a look-alike place fits nearly as well: ({best.x:.2f}, {best.y:.2f}, "
-                               f"{math.degrees(best.yaw):.0f} deg) scores {best.score:.3f}, "
-                               f"({other.x:.2f}, {other.y:.2f}, {math.degrees(other.yaw):.0f} deg) "
-                               f"{other.score:.3f} (ratio {ratio:.3f}, margin {margin:.0f} of {points} readings; "
+                               f"{math.degrees(best.yaw):.0f} deg) scores {best.score:.3f}, {runner_up} "
+                               f"(ratio {ratio:.3f}, margin {margin:.0f} of {points} readings; "
                                f"needed <= {accept_ratio:.2f} and >= {min_margin:.0f})", ratio, margin)
     return Decision(True, f"({best.x:.2f}, {best.y:.2f}, {math.degrees(best.yaw):.0f} deg) scores "
                           f"{best.score:.3f}, the next place {ratio:.2f} of it ({margin:.0f} readings fewer)",
@@ -384,7 +393,9 @@ class AutoLocalizer:
                                    min_separation=cfg.min_separation,
                                    min_angle_separation=cfg.min_angle_separation)
         self.candidates = self._rescore(found, points, scans)[:cfg.max_candidates]
-        decision = decide(self.candidates, len(points), cfg.accept_ratio, cfg.min_margin, cfg.min_score)
+        stats = getattr(self.search, "last_stats", None) or {}
+        unseen = 0.0 if stats.get("complete", True) else float(stats.get("threshold", 0.0))
+        decision = decide(self.candidates, len(points), cfg.accept_ratio, cfg.min_margin, cfg.min_score, unseen)
         self.history.append(dict(t=self._now, reference=self.reference, points=len(points), accept=decision.accept,
                                  ratio=decision.ratio, margin=decision.margin,
                                  candidates=[(c.x, c.y, c.yaw, c.score) for c in self.candidates]))
