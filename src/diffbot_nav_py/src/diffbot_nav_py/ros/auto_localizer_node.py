@@ -129,17 +129,22 @@ class AutoLocalizerNode:
         c = msg.pose.covariance
         self.amcl_std = math.sqrt(max(c[0], 0.0) + max(c[7], 0.0))
 
-    def odom_pose(self, stamp=rospy.Time(0)):
-        t = self.tf.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp)
+    def odom_pose(self, stamp=rospy.Time(0), timeout=rospy.Duration(0)):
+        t = self.tf.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp, timeout)
         return transform_to_pose2d(t)
 
     def on_scan(self, msg: LaserScan) -> None:
         frame = strip_frame(msg.header.frame_id)
+        # the odometry pose at the scan's own stamp: the depth camera's scans arrive a few tenths of
+        # a second late, and at 0.4 rad/s of turning the latest pose would rotate every scan by
+        # several degrees (16 deg seen in the simulator under load)
+        stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time(0)
         try:
             mount = transform_to_matrix(self.tf.lookup_transform(self.cfg.base_frame, frame, rospy.Time(0)).transform)
-            odom = self.odom_pose()
+            odom = self.odom_pose(stamp, rospy.Duration(0.2))
         except TF_ERRORS as err:
-            rospy.logwarn_throttle(10.0, "auto_localizer: scan frame %r or odometry not in tf (%s)", frame, err)
+            rospy.logwarn_throttle(10.0, "auto_localizer: scan frame %r or odometry at the scan's stamp not in tf "
+                                   "(%s): scan skipped", frame, err)
             return
         angles = msg.angle_min + msg.angle_increment * np.arange(len(msg.ranges))
         headings = np.arctan2(mount[1, 0] * np.cos(angles) + mount[1, 1] * np.sin(angles),
@@ -160,7 +165,7 @@ class AutoLocalizerNode:
             monitor.reset()              # amcl is still searching (or not there): not a lost robot
             return
         try:
-            t = self.tf.lookup_transform(self.cfg.global_frame, self.cfg.base_frame, rospy.Time(0))
+            t = self.tf.lookup_transform(self.cfg.global_frame, self.cfg.base_frame, stamp, rospy.Duration(0.2))
         except TF_ERRORS:
             return                       # not localised yet: nothing to check
         if monitor.add(now, compose(transform_to_pose2d(t), origin), headings, ranges):
