@@ -51,16 +51,6 @@ STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", 
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
 
 
-def cloud_spread(particles: np.ndarray):
-    """(std of x and y combined [m], circular std of yaw [rad]) of a particle cloud (N, 3)."""
-    if len(particles) == 0:
-        return float("inf"), float("inf")
-    pos = float(np.sqrt(particles[:, 0].var() + particles[:, 1].var()))
-    r = np.hypot(np.cos(particles[:, 2]).mean(), np.sin(particles[:, 2]).mean())
-    yaw = float(np.sqrt(-2.0 * np.log(max(r, 1e-12))))
-    return pos, yaw
-
-
 def node_stats() -> dict:
     """{node: (CPU seconds used so far, resident memory [MiB])} of every node known to the master."""
     master = rosgraph.Master("/experiment_stage")
