@@ -15,7 +15,8 @@
        doc="velocity_smoother + collision_monitor between move_base and the base (docs/safety.md)"/>
   <arg name="auto_localizer" default="true"
        doc="auto_localizer: `rosservice call /localize` finds the robot on the map without a pose (docs/localization.md)"/>
-  <arg name="relocalize" default="true" doc="auto_localizer localises again when the robot is lost (kidnapped)"/>
+  <arg name="relocalize" default="false"
+       doc="auto_localizer localises again when the scans stop fitting at amcl's estimate (a kidnapped robot); off by default: it can fire on an unmapped obstacle (docs/localization.md)"/>
 
   <include if="$(arg sim)" file="$(find diffbot_bringup)/launch/sim.launch">
     <arg name="world" value="$(arg world)"/>

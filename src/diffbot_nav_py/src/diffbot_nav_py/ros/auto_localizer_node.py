@@ -11,7 +11,7 @@ clearly ahead of every other) and :class:`diffbot_nav_py.localization.lost.LostM
 - ``~candidates`` (geometry_msgs/PoseArray, latched) and ``~candidate_markers``
   (visualization_msgs/MarkerArray, latched): the places of the latest search with their scores,
   for RViz; progress on rosout;
-- with ``~monitor`` (true): while ``amcl_pose`` is sure of itself (position std below
+- with ``~monitor`` (false; navigation.launch ``relocalize:=true``): while ``amcl_pose`` is sure of itself (position std below
   ``~lost_max_std``), the scans at the estimate in ``global_frame`` (tf, from amcl) are checked
   against the map; when they fit badly (``~lost_fit``) for ``~lost_time`` s while the robot moves,
   it is taken as lost (kidnapped, slipped): stopped (move_base's goals cancelled) and localised
@@ -59,7 +59,7 @@ class NodeConfig:
     rate: float = 10.0                # [Hz] command loop
     input_timeout: float = 1.0        # [s] scan or odometry older than this: stand still
     localize_on_start: bool = False
-    monitor: bool = True              # re-localise when the scans stop fitting at the estimate
+    monitor: bool = False             # re-localise when the scans stop fitting at the estimate
     lost_fit: float = 0.25            # ... share of readings within 0.2 m of a wall
     lost_time: float = 10.0           # [s] ... over this long
     lost_max_std: float = 0.5         # [m] ... while amcl_pose is this sure (a wide cloud is searching, not lost)
