@@ -46,7 +46,7 @@ from diffbot_base.ros import load_config
 from ..conversions import msg_to_occupancy_map, strip_frame, transform_to_matrix
 from ..evaluation import compose
 from ..localization.auto_localizer import FAILED, LOCALIZED, RUNNING, AutoLocalizer, AutoLocalizerConfig
-from ..localization.global_search import GlobalSearch
+from ..localization.global_search import GlobalSearch, stitch_scans
 from ..localization.lost import LostMonitor
 from .costmap_2d_ros import TF_ERRORS, transform_to_pose2d
 
@@ -96,6 +96,7 @@ class AutoLocalizerNode:
         self.last_scan_t = None
         self.last_odom_t = None
         self.amcl_std = math.inf         # position std of the latest amcl_pose [m]
+        self.recent = []                 # (t, beam origin in odom, headings, ranges): the lost check's window
         self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
         self.pose_pub = rospy.Publisher("initialpose", PoseWithCovarianceStamped, queue_size=1, latch=True)
         self.cand_pub = rospy.Publisher("~candidates", PoseArray, queue_size=1, latch=True)
@@ -168,12 +169,45 @@ class AutoLocalizerNode:
             t = self.tf.lookup_transform(self.cfg.global_frame, self.cfg.base_frame, stamp, rospy.Duration(0.2))
         except TF_ERRORS:
             return                       # not localised yet: nothing to check
+        with self.lock:
+            self.recent.append((now, compose(odom, origin), headings, ranges))
+            while self.recent and now - self.recent[0][0] > self.cfg.lost_time:
+                self.recent.pop(0)
         if monitor.add(now, compose(transform_to_pose2d(t), origin), headings, ranges):
-            rospy.logwarn("auto_localizer: the scans have not fitted the map at the estimate for %.0f s "
-                          "(%.0f%% < %.0f%%): the robot is lost; stopping and localising again",
-                          self.cfg.lost_time, 100.0 * (monitor.share() or 0.0), 100.0 * self.cfg.lost_fit)
+            share = monitor.share() or 0.0
             monitor.reset()
+            elsewhere = self.better_place_elsewhere(transform_to_pose2d(t), odom)
+            if elsewhere is None:
+                rospy.loginfo("auto_localizer: the scans fit the map at the estimate poorly (%.0f%% < %.0f%% for %.0f s), "
+                              "but no other place fits them clearly better: not lost", 100.0 * share,
+                              100.0 * self.cfg.lost_fit, self.cfg.lost_time)
+                return
+            rospy.logwarn("auto_localizer: the scans have not fitted the map at the estimate for %.0f s "
+                          "(%.0f%% < %.0f%%) and %s: the robot is lost; stopping and localising again",
+                          self.cfg.lost_time, 100.0 * share, 100.0 * self.cfg.lost_fit, elsewhere)
             threading.Thread(target=self.localize, daemon=True).start()
+
+    def better_place_elsewhere(self, estimate, odom):
+        """Why the last ``lost_time`` s of scans fit another place clearly better than amcl's
+        estimate (by the localize rule: ratio and margin), or None if they do not."""
+        with self.lock:
+            scans = [(p, h, r) for _, p, h, r in self.recent]
+        cfg = self.algo_cfg
+        points = stitch_scans(scans, odom, voxel=cfg.voxel, max_range=cfg.max_range)
+        if len(points) < cfg.min_points:
+            return None
+        found = self.search.search(points, max_candidates=cfg.max_candidates, min_separation=cfg.min_separation,
+                                   min_angle_separation=cfg.min_angle_separation)
+        if not found:
+            return None
+        best = found[0]
+        here = float(self.search.score(points, np.array([estimate]))[0])
+        near = (math.hypot(best.x - estimate[0], best.y - estimate[1]) < cfg.min_separation
+                and abs(math.remainder(best.yaw - estimate[2], 2.0 * math.pi)) < cfg.min_angle_separation)
+        if near or here > cfg.accept_ratio * best.score or (best.score - here) * len(points) < cfg.min_margin:
+            return None
+        return (f"({best.x:.2f}, {best.y:.2f}) fits them at {best.score:.2f} against {here:.2f} at the estimate "
+                f"({len(points)} readings)")
 
     # localising ----------------------------------------------------------------------------
     def on_localize(self, _req) -> TriggerResponse:
