@@ -33,22 +33,23 @@ def rect(data, x, y, x0, y0, x1, y1, value):
     data[(x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)] = value
 
 
-def asymmetric_room():
-    """6 x 4 m room with a pillar off centre and a box in one corner."""
+def room_with(*boxes):
+    """A 6 x 4 m room (free 0.5..6.5 x 0.5..4.5 on a 7 x 5 m map) with solid boxes (x0, y0, x1, y1)."""
     info, data, x, y = canvas(7.0, 5.0)
     rect(data, x, y, 0.5, 0.5, 6.5, 4.5, 0)
-    rect(data, x, y, 2.0, 3.0, 2.5, 3.5, 100)
-    rect(data, x, y, 5.6, 0.5, 6.5, 1.2, 100)
+    for box in boxes:
+        rect(data, x, y, *box, 100)
     return OccupancyMap(data, info)
+
+
+def asymmetric_room():
+    """6 x 4 m room with a pillar off centre and a box in one corner."""
+    return room_with((2.0, 3.0, 2.5, 3.5), (5.6, 0.5, 6.5, 1.2))
 
 
 def symmetric_room():
     """A 6 x 4 m room with two pillars placed 180 deg symmetrically: every pose has a twin."""
-    info, data, x, y = canvas(7.0, 5.0)
-    rect(data, x, y, 0.5, 0.5, 6.5, 4.5, 0)
-    rect(data, x, y, 2.0, 3.0, 2.5, 3.5, 100)
-    rect(data, x, y, 4.5, 1.5, 5.0, 2.0, 100)
-    return OccupancyMap(data, info)
+    return room_with((2.0, 3.0, 2.5, 3.5), (4.5, 1.5, 5.0, 2.0))
 
 
 def twin_room_corridor():
