@@ -527,14 +527,9 @@ class AutoLocalizer:
     def _too_near_points(self, scans=None) -> np.ndarray:
         """-Inf readings of ``scans`` (default: the last turn's; something within range_min) as
         points at 0.3 m, in the frame of the latest odometry pose."""
-        pts = []
-        for _, p, h, r in (self._turn_scans if scans is None else scans):
-            near = r == -np.inf
-            if near.any():
-                rel = compose(invert(self._odom), p)
-                a = rel[2] + h[near]
-                pts.append(np.column_stack([rel[0] + 0.3 * np.cos(a), rel[1] + 0.3 * np.sin(a)]))
-        return np.vstack(pts) if pts else np.zeros((0, 2))
+        near = [(p, h[r == -np.inf], np.full(int((r == -np.inf).sum()), 0.3))
+                for _, p, h, r in (self._turn_scans if scans is None else scans)]
+        return stitch_scans(near, self._odom, voxel=None)
 
     def _view_difference(self, headings: np.ndarray, length: np.ndarray) -> np.ndarray:
         """Per leg heading: the score-weighted mean difference of the candidates' predicted 360 deg

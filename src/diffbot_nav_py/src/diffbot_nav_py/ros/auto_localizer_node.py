@@ -41,6 +41,7 @@ from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
+from diffbot_base.kinematics import wrap_angle
 from diffbot_base.ros import load_config
 
 from ..conversions import msg_to_occupancy_map, strip_frame, transform_to_matrix
@@ -203,7 +204,7 @@ class AutoLocalizerNode:
         best = found[0]
         here = float(self.search.score(points, np.array([estimate]))[0])
         near = (math.hypot(best.x - estimate[0], best.y - estimate[1]) < cfg.min_separation
-                and abs(math.remainder(best.yaw - estimate[2], 2.0 * math.pi)) < cfg.min_angle_separation)
+                and abs(float(wrap_angle(best.yaw - estimate[2]))) < cfg.min_angle_separation)
         if near or here > cfg.accept_ratio * best.score or (best.score - here) * len(points) < cfg.min_margin:
             return None
         return (f"({best.x:.2f}, {best.y:.2f}) fits them at {best.score:.2f} against {here:.2f} at the estimate "
