@@ -50,7 +50,7 @@ class ObstacleDropFault(unittest.TestCase):
         x, y, yaw = probe.pose()[:3]
         ox = x + (FOOTPRINT[2][0] + AHEAD + RADIUS) * math.cos(yaw)
         oy = y + (FOOTPRINT[2][0] + AHEAD + RADIUS) * math.sin(yaw)
-        gaps = []
+        gaps, gap_times = [], []
         done = threading.Event()
 
         def watch_gap():        # edge of the obstacle to the footprint, from the ground truth
@@ -61,6 +61,7 @@ class ObstacleDropFault(unittest.TestCase):
                 d = np.array([ox - px, oy - py])
                 local = np.array([[c * d[0] + s * d[1], -s * d[0] + c * d[1]]])
                 gaps.append(float(distance_to_polygon(local, fp)[0]) - RADIUS)
+                gap_times.append(time.time())
                 time.sleep(0.02)
 
         pub.publish(marker(Marker.ADD, ox, oy, RADIUS))
@@ -76,16 +77,25 @@ class ObstacleDropFault(unittest.TestCase):
         self.assertLess(min(gaps), AHEAD, "the robot never drove towards the obstacle")
         with probe.lock:
             states = [s for t, s in probe.monitor_states if t >= t_drop]
+            history = [(round(t - t_drop, 2), s) for t, s in probe.monitor_states]
         # the monitor acted: stop (points in the stop zone / contact imminent), no_data (the
         # obstacle fills the view: blind scans), or it was slowing the robot (approach, slowdown)
         # while move_base's planner, which had marked the obstacle, stopped first
         # — or move_base (replanning at 1 Hz) turned away before the obstacle came within the
-        # monitor's slowdown zone (footprint + 0.25 m); once inside it, the monitor must act
+        # monitor's slowdown zone (footprint + 0.25 m); once inside it, the monitor must act on
+        # every forward command it passes to the base. (The monitor judges commands: a robot that
+        # was already told to stop and coasts into the zone gives it nothing to act on — seen once
+        # in CI on a loaded machine: monitor "free", the robot at rest inside the zone, no contact.)
         acted = [s for s in states if s in ("stop", "no_data", "approach", "slowdown")]
         lines = [m.msg for m in probe.log_lines("/collision_monitor") if m.header.stamp.to_sec() >= stamp_drop and
                  any(k in m.msg for k in ("STOP", "NO_DATA", "approach", "slowdown"))]
-        if min(gaps) < 0.25:
-            self.assertTrue(acted, f"collision monitor states after the drop: {states}")
+        inside = [t for t, g in zip(list(gap_times), list(gaps)) if g < 0.25]
+        # (0.3 s: a few scan periods, the latency from a scan to the command the monitor judged on it)
+        forward = [c for c in probe.cmds_since(inside[0] + 0.3) if c[1] > 0.01] if inside else []
+        if forward:
+            self.assertTrue(acted, f"{len(forward)} forward command(s) reached the base inside the slowdown "
+                            f"zone, collision monitor states after the drop: {states} (all: {history}); "
+                            f"closest gap {min(gaps):.3f} m")
             self.assertTrue(lines, "no collision monitor log line about the obstacle")
         for node in ("/move_base", "/collision_monitor"):
             self.assertTrue(probe.alive(node), node)
@@ -99,7 +109,8 @@ class ObstacleDropFault(unittest.TestCase):
         self.assertLess(math.hypot(px - GOAL[0], py - GOAL[1]), 0.5)   # amcl's error at a goal reaches 0.36-0.52 m (docs/faults-sensing.md)
         self.assertFalse(probe.collided())
         print(f"obstacle (radius {RADIUS} m) dropped {gaps[0]:.2f} m ahead; closest gap {min_gap:.3f} m; "
-              f"monitor states {states[:8]}")
+              f"monitor states {states[:8]} (all: {history[:12]}); forward commands inside the slowdown zone: "
+              f"{len(forward)}")
 
 
 if __name__ == "__main__":
