@@ -16,6 +16,8 @@ from typing import Tuple
 
 import numpy as np
 
+from .geometry import wrap_angle
+
 @dataclass(frozen=True)
 class DiffDriveGeometry:
     """Geometry of the drive; defaults are the thesis robot's.
@@ -48,11 +50,6 @@ class DiffDriveGeometry:
     def wheel_circumference(self) -> float:
         """Distance one wheel revolution rolls [m]."""
         return math.pi * self.wheel_diameter
-
-
-def wrap_angle(angle):
-    """Wrap an angle [rad] (scalar or array) into [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def counts_to_distance(counts, geometry: DiffDriveGeometry = DiffDriveGeometry()):
