@@ -24,7 +24,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from visualization_msgs.msg import MarkerArray
 
-from diffbot_base.conversions import quaternion_to_matrix, quaternion_to_yaw
+from diffbot_base.conversions import quaternion_to_yaw
+from diffbot_base.geometry import quaternion_to_matrix
 from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError

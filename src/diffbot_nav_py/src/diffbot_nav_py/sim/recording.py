@@ -33,7 +33,7 @@ from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.conversions import quaternion_to_matrix, rpy_to_quaternion
+from diffbot_base.geometry import quaternion_to_matrix, rpy_to_quaternion
 from diffbot_base.firmware_model import FirmwareConfig, FirmwareModel
 from diffbot_base.odometry import OdometryConfig, WheelOdometry
 
