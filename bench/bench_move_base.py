@@ -15,7 +15,8 @@ from diffbot_nav_py.costmap.costmap2d import LETHAL_OBSTACLE, Costmap2D
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.grid import GridInfo
 from diffbot_nav_py.planning.navfn import NavfnConfig, NavfnPlanner
-from diffbot_nav_py.planning.trajectory import LocalPlanner, TrajectoryPlannerConfig
+from diffbot_nav_py.planning.local_planner import LocalPlanner
+from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 from timing import best_time
 
 FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]

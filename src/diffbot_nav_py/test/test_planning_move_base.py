@@ -11,7 +11,8 @@ from diffbot_nav_py.planning.move_base import ABORT_TEXT, PLANNING_R, CycleInput
 from diffbot_nav_py.planning.navfn import NavfnPlanner
 from diffbot_nav_py.planning.recovery import (ClearCostmapConfig, ClearCostmapRecovery, RotateConfig,
                                               RotateRecovery)
-from diffbot_nav_py.planning.trajectory import LocalPlanner, TrajectoryPlannerConfig, limit_acceleration
+from diffbot_nav_py.planning.local_planner import LocalPlanner, limit_acceleration
+from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 
 FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 COMMON = {"footprint": FOOTPRINT, "obstacle_range": 1.5, "raytrace_range": 3.0,

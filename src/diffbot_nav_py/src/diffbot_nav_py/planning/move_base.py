@@ -16,9 +16,9 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from ..costmap.collision import footprint_cost
+from .local_planner import LocalPlanner
 from .navfn import NavfnPlanner, PlanResult
 from .recovery import RecoveryContext
-from .trajectory import LocalPlanner
 
 PLANNING, CONTROLLING, CLEARING = "PLANNING", "CONTROLLING", "CLEARING"
 PLANNING_R, CONTROLLING_R, OSCILLATION_R = "PLANNING_R", "CONTROLLING_R", "OSCILLATION_R"

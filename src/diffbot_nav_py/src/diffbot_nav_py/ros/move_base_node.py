@@ -33,7 +33,8 @@ from ..planning.move_base import CycleInput, MoveBase, MoveBaseConfig
 from ..planning.navfn import NavfnConfig, NavfnPlanner
 from ..planning.recovery import (CLEAR_TYPE, ROTATE_TYPE, ClearCostmapConfig, ClearCostmapRecovery,
                                  RotateConfig, RotateRecovery)
-from ..planning.trajectory import LocalPlanner, TrajectoryPlannerConfig, limit_acceleration
+from ..planning.local_planner import LocalPlanner, limit_acceleration
+from ..planning.trajectory_config import TrajectoryPlannerConfig
 from .costmap_2d_ros import TF_ERRORS, Costmap2DROS, transform_to_pose2d
 
 def _config(cls, params, name, ignore=(), **extra):
