@@ -37,6 +37,18 @@ class Rollouts:
     cost: np.ndarray         # (K,) >= 0 legal; -1 footprint hit / off map; -2 no path from there
 
 
+@dataclass
+class Samples:
+    """One cycle's samples (K, 3) in upstream's order: [0, n_fwd) forward, [n_fwd, n_str) strafing,
+    [n_str, K - 1) in-place rotations (raw_th: their vθ before min_in_place_vel_theta), K - 1 escape."""
+
+    samples: np.ndarray
+    n_fwd: int
+    n_str: int
+    raw_th: np.ndarray
+    dvth: float              # vθ step between the samples
+
+
 class TrajectoryPlanner:
     """base_local_planner::TrajectoryPlanner: sample, simulate, score, choose."""
 
@@ -231,9 +243,27 @@ class TrajectoryPlanner:
         return min_vx, max_vx, min_vth, max_vth
 
     def find_best(self, costmap: Costmap2D, pose, vel) -> Tuple[np.ndarray, float, Optional[Rollouts], int]:
-        """(best sample (vx, vy, vθ), its cost, the rollouts, index); cost < 0 when nothing is legal."""
-        c = self.config
+        """(best sample (vx, vy, vθ), its cost, the rollouts, index); cost < 0 when nothing is legal.
+
+        Upstream's order: sample, simulate and score every sample at once, pick the best forward
+        (then strafing) sample, let an in-place rotation toward open space beat it, update the
+        oscillation flags; with nothing legal, back up (escape)."""
+        s = self.sample(pose, vel)
+        ro = self.rollouts(costmap, pose, vel, s.samples, check_seen=True)
+        best, best_cost = self._pick_forward(s, ro.cost)
+        best, best_cost = self._pick_strafe(s, ro.cost, best, best_cost)
+        best, best_cost = self._pick_rotation(costmap, s, ro, best, best_cost)
         x, y, th = pose
+        if best >= 0 and best_cost >= 0:
+            self._update_oscillation_flags(s.samples[best], x, y)
+            self._reset_flags(x, y, th)
+            return s.samples[best], best_cost, ro, best
+        return self._escape(s, ro, x, y, th)
+
+    def sample(self, pose, vel) -> Samples:
+        """Upstream's samples within the velocity window: per vx the straight one, then the arcs;
+        the strafes (holonomic only); the in-place rotations; last the escape (backing up)."""
+        c = self.config
         min_vx, max_vx, min_vth, max_vth = self.velocity_window(pose, vel)
         nvx, nth = c.vx_samples, c.vtheta_samples
         dvx = (max_vx - min_vx) / (nvx - 1) if nvx > 1 else 0.0
@@ -256,35 +286,50 @@ class TrajectoryPlanner:
         samples[n_fwd:n_str, 1] = strafe
         samples[n_str:n_rot, 2] = limited
         samples[n_rot, 0] = c.escape_vel
-        ro = self.rollouts(costmap, pose, vel, samples, check_seen=True)
-        cost = ro.cost
-        best, best_cost = -1, -1.0
-        if n_fwd:
-            # beyond upstream: samples that barely move (|vx| below trans_stopped_velocity, e.g. the
-            # ±0.008 m/s that thesis's symmetric min/max_vel_x give) are no motion at all; letting them
-            # win keeps the robot standing on a curving path forever (standing still has path
-            # distance 0); without them the in-place rotations below can turn it toward the path
-            legal = (cost[:n_fwd] >= 0) & (np.abs(samples[:n_fwd, 0]) >= c.trans_stopped_velocity)
-            if legal.any():
-                best = int(np.argmin(np.where(legal, cost[:n_fwd], np.inf)))
-                best_cost = float(cost[best])
-        for k in range(n_fwd, n_str):            # strafing (holonomic only), upstream's rules
-            vy = samples[k, 1]
+        return Samples(samples, n_fwd, n_str, raw_th, dvth)
+
+    def _pick_forward(self, s: Samples, cost: np.ndarray) -> Tuple[int, float]:
+        """(index, cost) of the cheapest legal forward sample; (-1, -1.0) if there is none."""
+        if not s.n_fwd:
+            return -1, -1.0
+        # beyond upstream: samples that barely move (|vx| below trans_stopped_velocity, e.g. the
+        # ±0.008 m/s that thesis's symmetric min/max_vel_x give) are no motion at all; letting them
+        # win keeps the robot standing on a curving path forever (standing still has path
+        # distance 0); without them the in-place rotations below can turn it toward the path
+        legal = (cost[:s.n_fwd] >= 0) & (np.abs(s.samples[:s.n_fwd, 0]) >= self.config.trans_stopped_velocity)
+        if not legal.any():
+            return -1, -1.0
+        best = int(np.argmin(np.where(legal, cost[:s.n_fwd], np.inf)))
+        return best, float(cost[best])
+
+    def _pick_strafe(self, s: Samples, cost: np.ndarray, best: int, best_cost: float) -> Tuple[int, float]:
+        """Strafing (holonomic only), upstream's rules: as cheap, and not the stuck side."""
+        for k in range(s.n_fwd, s.n_str):
+            vy = s.samples[k, 1]
             if cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0):
                 if (vy > 0 and not self.stuck_left_strafe) or (vy < 0 and not self.stuck_right_strafe):
                     best, best_cost = k, float(cost[k])
+        return best, best_cost
+
+    def _pick_rotation(self, costmap: Costmap2D, s: Samples, ro: Rollouts, best: int,
+                       best_cost: float) -> Tuple[int, float]:
+        """An in-place rotation toward open space: the legal one (not the stuck side, as cheap as
+        the best so far unless that strafes) whose end pose looks heading_lookahead ahead onto
+        the smallest goal distance."""
+        c, samples, cost = self.config, s.samples, ro.cost
+        n_rot = s.n_str + len(s.raw_th)
         heading_dist = math.inf
         # goal distance heading_lookahead ahead of each in-place rotation's end pose (inf off the map)
-        rot = np.arange(n_str, n_rot)
+        rot = np.arange(s.n_str, n_rot)
         end = ro.poses[rot, ro.steps[rot] - 1]
         ac, ar, ain = costmap.world_to_map(end[:, 0] + c.heading_lookahead * np.cos(end[:, 2]),
                                            end[:, 1] + c.heading_lookahead * np.sin(end[:, 2]))
         aheads = (np.where(ain, self.goal_dist[np.where(ain, ar, 0), np.where(ain, ac, 0)], np.inf).tolist()
                   if self.goal_dist is not None else [math.inf] * len(rot))
-        for i, k in enumerate(range(n_str, n_rot)):   # in-place rotations toward open space
-            raw = raw_th[i]
+        for i, k in enumerate(range(s.n_str, n_rot)):
+            raw = s.raw_th[i]
             if not (cost[k] >= 0 and (cost[k] <= best_cost or best_cost < 0 or samples[best, 1] != 0.0)
-                    and (raw > dvth or raw < -dvth)):
+                    and (raw > s.dvth or raw < -s.dvth)):
                 continue
             ahead = aheads[i]
             if ahead == math.inf:
@@ -294,43 +339,48 @@ class TrajectoryPlanner:
                     best, best_cost, heading_dist = k, float(cost[k]), ahead
                 elif raw > 0 and not self.stuck_right:
                     best, best_cost, heading_dist = k, float(cost[k]), ahead
-        if best >= 0 and best_cost >= 0:
-            s = samples[best]
-            # upstream: "not vx > 0", meant for in-place rotation and strafing; with a negative
-            # min_vel_x (the thesis's -0.15) that also took reverse arcs for rotations and, as
-            # each one moved the reset point along, kept the robot creeping backwards at the
-            # slowest reverse sample with both rotations blocked (e2e_navigation, 2026-12-13)
-            if s[0] == 0.0:
-                if s[2] < 0:
-                    if self.rotating_right:
-                        self.stuck_right = True
-                    self.rotating_left = True
-                elif s[2] > 0:
-                    if self.rotating_left:
-                        self.stuck_left = True
-                    self.rotating_right = True
-                elif s[1] > 0:
-                    if self.strafe_right:
-                        self.stuck_right_strafe = True
-                    self.strafe_left = True
-                elif s[1] < 0:
-                    if self.strafe_left:
-                        self.stuck_left_strafe = True
-                    self.strafe_right = True
-                self.prev_xy = (x, y)
-            self._reset_flags(x, y, th)
-            return s, best_cost, ro, best
-        # nothing legal: back up slowly (escape)
-        k = len(samples) - 1
+        return best, best_cost
+
+    def _update_oscillation_flags(self, sample: np.ndarray, x: float, y: float) -> None:
+        """Upstream's rotating/strafing and stuck flags for the chosen sample (moving
+        oscillation_reset_dist away from (x, y) clears them again)."""
+        # upstream: "not vx > 0", meant for in-place rotation and strafing; with a negative
+        # min_vel_x (the thesis's -0.15) that also took reverse arcs for rotations and, as
+        # each one moved the reset point along, kept the robot creeping backwards at the
+        # slowest reverse sample with both rotations blocked (e2e_navigation, 2026-12-13)
+        if sample[0] != 0.0:
+            return
+        if sample[2] < 0:
+            if self.rotating_right:
+                self.stuck_right = True
+            self.rotating_left = True
+        elif sample[2] > 0:
+            if self.rotating_left:
+                self.stuck_left = True
+            self.rotating_right = True
+        elif sample[1] > 0:
+            if self.strafe_right:
+                self.stuck_right_strafe = True
+            self.strafe_left = True
+        elif sample[1] < 0:
+            if self.strafe_left:
+                self.stuck_left_strafe = True
+            self.strafe_right = True
+        self.prev_xy = (x, y)
+
+    def _escape(self, s: Samples, ro: Rollouts, x: float, y: float, th: float):
+        """Nothing legal: back up slowly (escape mode until escape_reset_dist/theta away)."""
+        c = self.config
+        k = len(s.samples) - 1
         self._reset_flags(x, y, th, escape_check=False)
-        if not self.escaping and cost[k] > -2.0:
+        if not self.escaping and ro.cost[k] > -2.0:
             self.escape_pose = (x, y, th)
             self.escaping = True
         if (math.hypot(x - self.escape_pose[0], y - self.escape_pose[1]) > c.escape_reset_dist
                 or abs(float(wrap_angle(self.escape_pose[2] - th))) > c.escape_reset_theta):
             self.escaping = False
         # upstream backs up even into an obstacle (cost -1 -> 1); we refuse to drive into one
-        return samples[k], float(cost[k]), ro, k
+        return s.samples[k], float(ro.cost[k]), ro, k
 
     def _reset_flags(self, x, y, th, escape_check: bool = True) -> None:
         c = self.config
