@@ -29,6 +29,8 @@ ABORT_TEXT = {
     OSCILLATION_R: "Robot is oscillating. Even after executing recovery behaviors.",
 }
 
+CIRCUMSCRIBED_RADIUS = 0.46    # m, upstream's default of ~local_costmap/circumscribed_radius
+
 
 @dataclass(frozen=True)
 class MoveBaseConfig:
@@ -94,7 +96,7 @@ class CycleOutput:
 
 class MoveBase:
     def __init__(self, config: MoveBaseConfig, global_planner: NavfnPlanner, local_planner: LocalPlanner,
-                 recoveries: list, clearing_radius: float = 0.46) -> None:
+                 recoveries: list, clearing_radius: float = CIRCUMSCRIBED_RADIUS) -> None:
         self.config = config
         self.global_planner = global_planner
         self.local_planner = local_planner

@@ -24,30 +24,16 @@ from nav_msgs.srv import GetPlan, GetPlanResponse
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
-from diffbot_base.params import config_from_params
-from diffbot_base.ros import load_config
 
 from ..conversions import strip_frame
 from ..costmap.costmap2d import FREE_SPACE
-from ..planning.move_base import CycleInput, MoveBase, MoveBaseConfig
-from ..planning.navfn import NavfnConfig, NavfnPlanner
-from ..planning.recovery import (CLEAR_TYPE, ROTATE_TYPE, ClearCostmapConfig, ClearCostmapRecovery,
-                                 RotateConfig, RotateRecovery)
+from ..planning.config import GLOBAL_COSTMAP, LOCAL_COSTMAP, load_move_base
 from ..planning.local_planner import LocalPlanner, limit_acceleration
-from ..planning.trajectory_config import TrajectoryPlannerConfig
+from ..planning.move_base import CycleInput, MoveBase
+from ..planning.navfn import NavfnPlanner
 from .costmap_2d_ros import TF_ERRORS, Costmap2DROS, transform_to_pose2d
 
-def _config(cls, params, name, ignore=(), **extra):
-    try:
-        p = dict(params or {})
-        p.update(extra)
-        cfg, unknown = config_from_params(cls, p, ignore=ignore)
-    except (ValueError, TypeError) as err:
-        rospy.logfatal("move_base: %s: %s", name, err)
-        raise SystemExit(2)
-    for key in unknown:
-        rospy.logwarn("move_base: unknown parameter '~%s%s' ignored", name + "/" if name else "", key)
-    return cfg
+_LOG = {"warn": rospy.logwarn, "error": rospy.logerr}
 
 
 def quaternion_valid(q) -> bool:
@@ -67,45 +53,32 @@ def quaternion_valid(q) -> bool:
 
 class MoveBaseNode:
     def __init__(self) -> None:
-        params = rospy.get_param("~", {})
-        # sub-namespaces (costmaps, planners, recoveries) are read by their own objects
-        ignore = tuple(k for k, v in params.items() if isinstance(v, dict)) + ("recovery_behaviors",)
-        self.config = load_config(MoveBaseConfig, "move_base", ignore=ignore)
+        try:
+            p = load_move_base(rospy.get_param("~", {}))
+        except ValueError as err:
+            rospy.logfatal("move_base: %s", err)
+            raise SystemExit(2)
+        for level, text in p.messages:
+            _LOG[level]("move_base: %s", text)
+        self.config, self.lp_config = p.move_base, p.local_planner
+        rospy.loginfo("move_base: %s", self.config)
         self.tf = tf2_ros.Buffer(rospy.Duration(10.0))
         self.tf_listener = tf2_ros.TransformListener(self.tf)
-        self.global_costmap = Costmap2DROS("global_costmap", self.tf)
-        self.local_costmap = Costmap2DROS("local_costmap", self.tf)
-
-        gp_ns = "GlobalPlanner" if self.config.base_global_planner.startswith("global_planner") else "NavfnROS"
-        self.gp_ns = gp_ns
-        navfn_params = {k: v for k, v in rospy.get_param("~" + gp_ns, {}).items() if k in NavfnConfig.__dataclass_fields__}
-        self.navfn = NavfnPlanner(_config(NavfnConfig, navfn_params, gp_ns))
-        lp_ns = "DWAPlannerROS" if self.config.base_local_planner.startswith("dwa") else "TrajectoryPlannerROS"
-        lp_params = dict(rospy.get_param("~" + lp_ns, {}))
-        lp_params.setdefault("controller_frequency", self.config.controller_frequency)
-        if lp_ns == "DWAPlannerROS":
-            lp_params.setdefault("dwa", True)
-        lp_known = {k: v for k, v in lp_params.items() if k in TrajectoryPlannerConfig.__dataclass_fields__}
-        for key in sorted(set(lp_params) - set(lp_known)):
-            rospy.logwarn("move_base: unknown parameter '~%s/%s' ignored", lp_ns, key)
-        self.lp_config = _config(TrajectoryPlannerConfig, lp_known, lp_ns)
-        if self.lp_config.holonomic_robot:
-            rospy.logwarn("move_base: %s/holonomic_robot is true (the default): strafing samples are "
-                          "used; set it false for a differential drive", lp_ns)
+        self.global_costmap = Costmap2DROS(GLOBAL_COSTMAP, self.tf)
+        self.local_costmap = Costmap2DROS(LOCAL_COSTMAP, self.tf)
+        self.gp_ns = gp_ns = p.global_planner_ns
+        lp_ns = p.local_planner_ns
+        self.navfn = NavfnPlanner(p.navfn)
         lcm = self.local_costmap.costmap
         self.local_planner = LocalPlanner(self.lp_config, lcm.footprint, lcm.inscribed_radius,
                                           lcm.circumscribed_radius)
-        circumscribed = float(rospy.get_param("~local_costmap/circumscribed_radius", 0.46))
-        clearing_radius = self.config.clearing_radius if self.config.clearing_radius >= 0 else circumscribed
-        self.clearing_radius = clearing_radius
-        recoveries = self.load_recoveries(lp_params, circumscribed)
-        self.move_base = MoveBase(self.config, self.navfn, self.local_planner, recoveries, clearing_radius)
+        self.clearing_radius = p.clearing_radius
+        self.move_base = MoveBase(self.config, self.navfn, self.local_planner, p.recoveries, p.clearing_radius)
         self.lock = threading.RLock()
         self.odom: Optional[Tuple[float, float, float]] = None
         self.odom_time = -math.inf
         self.last_cmd = (0.0, 0.0, 0.0)
         self.last_cmd_time = -math.inf
-        self.goal_msg: Optional[PoseStamped] = None
         self.costmaps_running = True
 
         self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=1)
@@ -133,67 +106,9 @@ class MoveBaseNode:
             self.stop_costmaps()
         rospy.loginfo("move_base: %s: %s", gp_ns, self.navfn.config)
         rospy.loginfo("move_base: %s: %s", lp_ns, self.lp_config)
-        rospy.loginfo("move_base: recovery behaviors: %s", [(r.name, r.type) for r in recoveries])
+        rospy.loginfo("move_base: recovery behaviors: %s", [(r.name, r.type) for r in p.recoveries])
         self.thread = threading.Thread(target=self.control_loop, daemon=True)
         self.thread.start()
-
-    # set-up -------------------------------------------------------------------------------------
-    def load_recoveries(self, lp_params, circumscribed):
-        def rotate_config(name):
-            p = dict(rospy.get_param("~" + name, {}))
-            src = {"acc_lim_theta": lp_params.get("acc_lim_theta", lp_params.get("acc_lim_th", 3.2)),
-                   "max_vel_theta": lp_params.get("max_vel_theta", lp_params.get("max_rotational_vel", 1.0)),
-                   "min_in_place_vel_theta": lp_params.get("min_in_place_vel_theta",
-                                                           lp_params.get("min_in_place_rotational_vel", 0.4)),
-                   "yaw_goal_tolerance": lp_params.get("yaw_goal_tolerance", 0.10)}
-            src.update({k: v for k, v in p.items() if k in ("sim_granularity", "frequency")})
-            return _config(RotateConfig, src, name)
-
-        def clear_config(name, reset_distance=None):
-            p = dict(rospy.get_param("~" + name, {}))
-            if reset_distance is not None:
-                p.setdefault("reset_distance", reset_distance)
-            if "layer_names" in p and not isinstance(p["layer_names"], (list, tuple)):
-                p["layer_names"] = [p["layer_names"]]
-            names = tuple(p.pop("layer_names", ("obstacles",)))
-            cfg = _config(ClearCostmapConfig, p, name)
-            return ClearCostmapConfig(cfg.reset_distance, cfg.invert_area_to_clear, cfg.force_updating,
-                                      cfg.affected_maps, names)
-
-        spec = rospy.get_param("~recovery_behaviors", None)
-        out = []
-        if spec is not None:
-            if not isinstance(spec, list):
-                rospy.logerr("move_base: recovery_behaviors must be a list of {name, type}; using the default list")
-                spec = None
-            else:
-                for entry in spec:
-                    if not isinstance(entry, dict) or "name" not in entry or "type" not in entry:
-                        rospy.logerr("move_base: recovery_behaviors entry %r needs name and type; "
-                                     "using the default list", entry)
-                        out, spec = [], None
-                        break
-                    kind = str(entry["type"]).replace("::", "/")
-                    if kind == CLEAR_TYPE:
-                        out.append(ClearCostmapRecovery(entry["name"], clear_config(entry["name"])))
-                    elif kind == ROTATE_TYPE:
-                        out.append(RotateRecovery(entry["name"], rotate_config(entry["name"])))
-                    else:
-                        rospy.logerr("move_base: recovery behavior type %r is not available (%s, %s); "
-                                     "using the default list", entry["type"], CLEAR_TYPE, ROTATE_TYPE)
-                        out, spec = [], None
-                        break
-        if spec is None:
-            out = [ClearCostmapRecovery("conservative_reset",
-                                        clear_config("conservative_reset", self.config.conservative_reset_dist))]
-            rotate = RotateRecovery("rotate_recovery", rotate_config("rotate_recovery"))
-            if self.config.clearing_rotation_allowed:
-                out.append(rotate)
-            out.append(ClearCostmapRecovery("aggressive_reset",
-                                            clear_config("aggressive_reset", 4.0 * circumscribed)))
-            if self.config.clearing_rotation_allowed:
-                out.append(rotate)
-        return out
 
     # callbacks ----------------------------------------------------------------------------------
     def on_odom(self, msg: Odometry) -> None:
