@@ -7,7 +7,8 @@ import pytest
 from diffbot_nav_py import grid
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.grid import GridInfo
-from diffbot_nav_py.planning.move_base import ABORT_TEXT, PLANNING_R, CycleInput, MoveBase, MoveBaseConfig
+from diffbot_nav_py.planning.move_base import (ABORT_TEXT, PLANNING_R, CycleInput, MoveBase, MoveBaseConfig,
+                                              goal_quaternion_valid)
 from diffbot_nav_py.planning.navfn import NavfnPlanner
 from diffbot_nav_py.planning.recovery import (ClearCostmapConfig, ClearCostmapRecovery, RotateConfig,
                                               RotateRecovery)
@@ -201,3 +202,14 @@ def test_planner_frequency_replans_around_a_person_on_the_plan():
         assert out is not None and out.outcome == "succeeded", (w.pose, w.mb.state, w.t)
         assert closest > radius + 0.125, closest       # the robot's half width: no contact
         assert math.hypot(w.pose[0] - 3.5, w.pose[1] - 1.0) <= 0.25
+
+
+def test_goal_quaternion_must_be_a_rotation_about_z():
+    s, c = math.sin(0.4), math.cos(0.4)
+    assert goal_quaternion_valid(0.0, 0.0, s, c) and goal_quaternion_valid(0.0, 0.0, 2 * s, 2 * c)
+    assert goal_quaternion_valid(0.0, 0.0, 0.0, -1.0)
+    assert not goal_quaternion_valid(0.0, 0.0, 0.0, 0.0)                      # zero
+    assert not goal_quaternion_valid(0.0, 0.0, math.nan, 1.0)                 # not finite
+    assert not goal_quaternion_valid(math.sin(0.1), 0.0, 0.0, math.cos(0.1))  # rolled by 0.2 rad
+    assert goal_quaternion_valid(math.sin(0.01), 0.0, 0.0, math.cos(0.01))    # 0.02 rad: within 1e-3
+

@@ -15,6 +15,8 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.geometry import normalize_quaternion, quaternion_is_valid
+
 from ..costmap.collision import footprint_cost
 from .local_planner import LocalPlanner
 from .navfn import NavfnPlanner, PlanResult
@@ -30,6 +32,15 @@ ABORT_TEXT = {
 }
 
 CIRCUMSCRIBED_RADIUS = 0.46    # m, upstream's default of ~local_costmap/circumscribed_radius
+
+
+def goal_quaternion_valid(x: float, y: float, z: float, w: float) -> bool:
+    """move_base's isQuaternionValid: a rotation (finite, not zero) purely about z (the rotated
+    z axis within 1e-3 of z)."""
+    if not quaternion_is_valid(x, y, z, w):
+        return False
+    x, y, _, _ = normalize_quaternion(x, y, z, w)
+    return abs(1 - 2 * (x * x + y * y) - 1.0) <= 1e-3
 
 
 @dataclass(frozen=True)

@@ -24,31 +24,17 @@ from nav_msgs.srv import GetPlan, GetPlanResponse
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import strip_frame, transform_points
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
-from ..conversions import strip_frame
 from ..costmap.costmap2d import FREE_SPACE
 from ..planning.config import GLOBAL_COSTMAP, LOCAL_COSTMAP, load_move_base
 from ..planning.local_planner import LocalPlanner, limit_acceleration
-from ..planning.move_base import CycleInput, MoveBase
+from ..planning.move_base import CycleInput, MoveBase, goal_quaternion_valid
 from ..planning.navfn import NavfnPlanner
-from .costmap_2d_ros import TF_ERRORS, Costmap2DROS, transform_to_pose2d
+from .costmap_2d_ros import Costmap2DROS
 
 _LOG = {"warn": rospy.logwarn, "error": rospy.logerr}
-
-
-def quaternion_valid(q) -> bool:
-    """move_base's isQuaternionValid: finite, non-zero, and a pure rotation about z."""
-    vals = (q.x, q.y, q.z, q.w)
-    if not all(math.isfinite(v) for v in vals):
-        return False
-    n2 = sum(v * v for v in vals)
-    if n2 < 1e-6:
-        return False
-    n = math.sqrt(n2)
-    x, y, z, w = (v / n for v in vals)
-    # rotated z axis: third column of the rotation matrix
-    zx, zy, zz = 2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)
-    return abs(zz - 1.0) <= 1e-3
 
 
 class MoveBaseNode:
@@ -136,18 +122,18 @@ class MoveBaseNode:
         if frame == gframe:
             return x, y, yaw
         try:
-            t = self.tf.lookup_transform(gframe, frame, rospy.Time(0), rospy.Duration(0.5))
+            t = lookup_pose2d(self.tf, gframe, frame, timeout=0.5)
         except TF_ERRORS as err:
             rospy.logwarn("move_base: failed to transform the goal from %s into %s: %s", frame, gframe, err)
             return None
-        tx, ty, tyaw = transform_to_pose2d(t)
-        c, s = math.cos(tyaw), math.sin(tyaw)
-        return tx + c * x - s * y, ty + s * x + c * y, yaw + tyaw
+        gx, gy = transform_points([(x, y)], t)[0]
+        return float(gx), float(gy), yaw + t[2]
 
     def on_goal(self) -> None:
         goal = self.server.accept_new_goal()
         pose = goal.target_pose
-        if not quaternion_valid(pose.pose.orientation):
+        q = pose.pose.orientation
+        if not goal_quaternion_valid(q.x, q.y, q.z, q.w):
             self.server.set_aborted(text="Aborting on goal because it was sent with an invalid quaternion")
             rospy.logerr("move_base: goal with an invalid quaternion rejected")
             self.stop_robot()
@@ -284,7 +270,7 @@ class MoveBaseNode:
         if g == l:
             return 0.0, 0.0, 0.0
         try:
-            return transform_to_pose2d(self.tf.lookup_transform(l, g, rospy.Time(0), rospy.Duration(0.05)))
+            return lookup_pose2d(self.tf, l, g, timeout=0.05)
         except TF_ERRORS as err:
             rospy.logwarn_throttle(5.0, "move_base: no transform %s <- %s: %s", l, g, err)
             return None
