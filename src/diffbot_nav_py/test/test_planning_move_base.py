@@ -213,3 +213,25 @@ def test_goal_quaternion_must_be_a_rotation_about_z():
     assert not goal_quaternion_valid(math.sin(0.1), 0.0, 0.0, math.cos(0.1))  # rolled by 0.2 rad
     assert goal_quaternion_valid(math.sin(0.01), 0.0, 0.0, math.cos(0.01))    # 0.02 rad: within 1e-3
 
+
+def test_external_plan_clears_round_the_start_and_ends_at_the_goal():
+    data, info = room()
+    w = World(data, info, (1.0, 1.0, 0.0))
+    w.gcm.update_map(1.0, 1.0, 0.0, 0.0)
+    master = w.gcm.master
+    c, r, _ = master.world_to_map(1.0, 1.0)
+    master.data[r - 2:r + 3, c - 2:c + 3] = 254                  # the robot stands in an obstacle
+    before = master.data.copy()
+    assert not w.mb.make_plan(w.gcm, (1.0, 1.0), (1.0, 3.0, 0.0)).ok
+    result = w.mb.external_plan(w.gcm, (1.0, 1.0, 0.0), (1.0, 3.0, 0.0), 0.0)
+    assert result.ok and np.array_equal(master.data, before)     # planned, then restored
+    assert result.path[-1].tolist() == [1.0, 3.0, 0.0]
+    strict = MoveBase(MoveBaseConfig(make_plan_clear_costmap=False), NavfnPlanner(), w.lp, [])
+    assert not strict.external_plan(w.gcm, (1.0, 1.0, 0.0), (1.0, 3.0, 0.0), 0.0).ok
+    # a goal in the wall: the plan ends within the tolerance, then the goal itself is added
+    wall = (1.0, 2.02, 0.0)
+    result = w.mb.external_plan(w.gcm, (1.0, 1.5, 0.0), wall, 0.3)
+    assert result.ok and result.path[-1].tolist() == list(wall)
+    assert math.hypot(*(result.path[-2, :2] - wall[:2])) > 0.05
+    plain = MoveBase(MoveBaseConfig(make_plan_add_unreachable_goal=False), NavfnPlanner(), w.lp, [])
+    assert math.hypot(*(plain.external_plan(w.gcm, (1.0, 1.5, 0.0), wall, 0.3).path[-1, :2] - wall[:2])) > 0.05

@@ -10,7 +10,7 @@ aborted at once, and the robot is stopped (zero command) whenever a cycle cannot
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import List, Optional, Tuple
 
 import numpy as np
@@ -18,6 +18,7 @@ import numpy as np
 from diffbot_base.geometry import normalize_quaternion, quaternion_is_valid
 
 from ..costmap.collision import footprint_cost
+from ..costmap.costmap2d import FREE_SPACE
 from .local_planner import LocalPlanner
 from .navfn import NavfnPlanner, PlanResult
 from .recovery import RecoveryContext
@@ -155,6 +156,30 @@ class MoveBase:
     def make_plan(self, costmap, start_xy, goal, tolerance=None) -> PlanResult:
         return self.global_planner.make_plan(costmap.master, start_xy, goal, tolerance,
                                              clear_radius=getattr(costmap, "inscribed_radius", 0.0))
+
+    def external_plan(self, costmap, start, goal, tolerance: float) -> PlanResult:
+        """A plan for the ``~make_plan`` service (from ``start`` (x, y, ...) to ``goal`` (x, y, yaw)).
+
+        With make_plan_clear_costmap the clearing_radius square around the start is planned as
+        free (the costmap is restored after); with make_plan_add_unreachable_goal the path ends
+        at the goal even when the plan stops short of it (within the tolerance)."""
+        c = self.config
+        master = costmap.master
+        saved = None
+        if c.make_plan_clear_costmap:
+            saved = master.data.copy()
+            side = 2 * self.clearing_radius
+            master.data[master.window_mask(start[0], start[1], side, side)] = FREE_SPACE
+        try:
+            result = self.make_plan(costmap, start[:2], goal, max(tolerance, 0.0))
+        finally:
+            if saved is not None:
+                master.data[...] = saved
+        path = result.path
+        if (result.ok and c.make_plan_add_unreachable_goal
+                and math.hypot(path[-1, 0] - goal[0], path[-1, 1] - goal[1]) > 1e-9):
+            result = replace(result, path=np.vstack([path, goal]))
+        return result
 
     def _plan(self, inp: CycleInput, out: CycleOutput) -> bool:
         gcm = inp.global_costmap

@@ -27,7 +27,6 @@ from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 from diffbot_base.geometry import strip_frame, transform_points
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
-from ..costmap.costmap2d import FREE_SPACE
 from ..planning.config import GLOBAL_COSTMAP, LOCAL_COSTMAP, load_move_base
 from ..planning.local_planner import LocalPlanner, limit_acceleration
 from ..planning.move_base import CycleInput, MoveBase, goal_quaternion_valid
@@ -58,7 +57,6 @@ class MoveBaseNode:
         lcm = self.local_costmap.costmap
         self.local_planner = LocalPlanner(self.lp_config, lcm.footprint, lcm.inscribed_radius,
                                           lcm.circumscribed_radius)
-        self.clearing_radius = p.clearing_radius
         self.move_base = MoveBase(self.config, self.navfn, self.local_planner, p.recoveries, p.clearing_radius)
         self.lock = threading.RLock()
         self.odom: Optional[Tuple[float, float, float]] = None
@@ -182,22 +180,11 @@ class MoveBaseNode:
             rospy.logerr("move_base: make_plan: start or goal cannot be put in the global frame")
             return resp
         with self.global_costmap.lock:
-            cm = self.global_costmap.costmap
-            saved = None
-            if self.config.make_plan_clear_costmap:
-                saved = cm.master.data.copy()
-                mask = cm.master.window_mask(start[0], start[1], 2 * self.clearing_radius, 2 * self.clearing_radius)
-                cm.master.data[mask] = FREE_SPACE
-            result = self.move_base.make_plan(cm, start[:2], goal, max(req.tolerance, 0.0))
-            if saved is not None:
-                cm.master.data[...] = saved
+            result = self.move_base.external_plan(self.global_costmap.costmap, start, goal, req.tolerance)
         if not result.ok:
             rospy.logwarn("move_base: make_plan: %s", result.message)
             return resp
-        path = result.path
-        if self.config.make_plan_add_unreachable_goal and math.hypot(path[-1, 0] - goal[0], path[-1, 1] - goal[1]) > 1e-9:
-            path = np.vstack([path, goal])
-        resp.plan = self.path_msg(path, resp.plan.header.frame_id)
+        resp.plan = self.path_msg(result.path, resp.plan.header.frame_id)
         return resp
 
     def on_clear_costmaps(self, _req) -> EmptyResponse:
