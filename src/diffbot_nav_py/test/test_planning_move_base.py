@@ -7,11 +7,13 @@ import pytest
 from diffbot_nav_py import grid
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.grid import GridInfo
-from diffbot_nav_py.planning.move_base import ABORT_TEXT, PLANNING_R, CycleInput, MoveBase, MoveBaseConfig
+from diffbot_nav_py.planning.move_base import (ABORT_TEXT, PLANNING_R, CycleInput, MoveBase, MoveBaseConfig,
+                                              goal_quaternion_valid)
 from diffbot_nav_py.planning.navfn import NavfnPlanner
 from diffbot_nav_py.planning.recovery import (ClearCostmapConfig, ClearCostmapRecovery, RotateConfig,
                                               RotateRecovery)
-from diffbot_nav_py.planning.trajectory import LocalPlanner, TrajectoryPlannerConfig, limit_acceleration
+from diffbot_nav_py.planning.local_planner import LocalPlanner, limit_acceleration
+from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 
 FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 COMMON = {"footprint": FOOTPRINT, "obstacle_range": 1.5, "raytrace_range": 3.0,
@@ -200,3 +202,36 @@ def test_planner_frequency_replans_around_a_person_on_the_plan():
         assert out is not None and out.outcome == "succeeded", (w.pose, w.mb.state, w.t)
         assert closest > radius + 0.125, closest       # the robot's half width: no contact
         assert math.hypot(w.pose[0] - 3.5, w.pose[1] - 1.0) <= 0.25
+
+
+def test_goal_quaternion_must_be_a_rotation_about_z():
+    s, c = math.sin(0.4), math.cos(0.4)
+    assert goal_quaternion_valid(0.0, 0.0, s, c) and goal_quaternion_valid(0.0, 0.0, 2 * s, 2 * c)
+    assert goal_quaternion_valid(0.0, 0.0, 0.0, -1.0)
+    assert not goal_quaternion_valid(0.0, 0.0, 0.0, 0.0)                      # zero
+    assert not goal_quaternion_valid(0.0, 0.0, math.nan, 1.0)                 # not finite
+    assert not goal_quaternion_valid(math.sin(0.1), 0.0, 0.0, math.cos(0.1))  # rolled by 0.2 rad
+    assert goal_quaternion_valid(math.sin(0.01), 0.0, 0.0, math.cos(0.01))    # 0.02 rad: within 1e-3
+
+
+def test_external_plan_clears_round_the_start_and_ends_at_the_goal():
+    data, info = room()
+    w = World(data, info, (1.0, 1.0, 0.0))
+    w.gcm.update_map(1.0, 1.0, 0.0, 0.0)
+    master = w.gcm.master
+    c, r, _ = master.world_to_map(1.0, 1.0)
+    master.data[r - 2:r + 3, c - 2:c + 3] = 254                  # the robot stands in an obstacle
+    before = master.data.copy()
+    assert not w.mb.make_plan(w.gcm, (1.0, 1.0), (1.0, 3.0, 0.0)).ok
+    result = w.mb.external_plan(w.gcm, (1.0, 1.0, 0.0), (1.0, 3.0, 0.0), 0.0)
+    assert result.ok and np.array_equal(master.data, before)     # planned, then restored
+    assert result.path[-1].tolist() == [1.0, 3.0, 0.0]
+    strict = MoveBase(MoveBaseConfig(make_plan_clear_costmap=False), NavfnPlanner(), w.lp, [])
+    assert not strict.external_plan(w.gcm, (1.0, 1.0, 0.0), (1.0, 3.0, 0.0), 0.0).ok
+    # a goal in the wall: the plan ends within the tolerance, then the goal itself is added
+    wall = (1.0, 2.02, 0.0)
+    result = w.mb.external_plan(w.gcm, (1.0, 1.5, 0.0), wall, 0.3)
+    assert result.ok and result.path[-1].tolist() == list(wall)
+    assert math.hypot(*(result.path[-2, :2] - wall[:2])) > 0.05
+    plain = MoveBase(MoveBaseConfig(make_plan_add_unreachable_goal=False), NavfnPlanner(), w.lp, [])
+    assert math.hypot(*(plain.external_plan(w.gcm, (1.0, 1.5, 0.0), wall, 0.3).path[-1, :2] - wall[:2])) > 0.05
