@@ -11,7 +11,7 @@ from geometry_msgs.msg import Twist, Vector3Stamped
 from rosgraph_msgs.msg import Log
 from std_srvs.srv import Empty
 
-from faults_nav import NavFaultClient, alive, node_pid
+from faults_nav import NavProbe, alive, node_pid
 
 WHEEL_CIRCUMFERENCE = math.pi * 0.1   # [m] config/base_controller.yaml wheel_diameter
 V = 0.2                               # [m/s] commanded
@@ -19,7 +19,7 @@ V = 0.2                               # [m/s] commanded
 
 class FirmwareResetFault(unittest.TestCase):
     def test_firmware_reset_while_driving(self):
-        c = NavFaultClient("faults_firmware_reset_test")
+        c = NavProbe("faults_firmware_reset_test", clock="sim")
         wheels = []      # (stamp, mean true wheel rpm) from firmware_sim's sim/wheel_rpm
         rpm_times = []   # arrival (wall) of the rpm messages over the link
         rospy.Subscriber("sim/wheel_rpm", Vector3Stamped, lambda m: wheels.append(

@@ -11,14 +11,14 @@ import rostest
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import LaserScan
 
-from sensing_faults import NavProbe
+from faults_nav import NavProbe, alive
 
 GOAL = (1.5, 0.0)
 
 
 class NanScanFault(unittest.TestCase):
     def setUp(self):
-        self.probe = NavProbe("faults_nan_scan_test")
+        self.probe = NavProbe("faults_nan_scan_test", clock="wall")
         self.stop = threading.Event()
 
     def tearDown(self):
@@ -60,7 +60,7 @@ class NanScanFault(unittest.TestCase):
         blind = probe.log_lines("/collision_monitor", "blind scan")
         self.assertLess(len(blind), 10, "the blind-scan warning is not throttled")
         for node in ("/amcl", "/move_base", "/collision_monitor"):
-            self.assertTrue(probe.alive(node), node)
+            self.assertTrue(alive(node), node)
         # real scans again: the goal is reached
         self.stop.set()
         probe.thaw_all()

@@ -17,8 +17,9 @@ import rostest
 from rosgraph_msgs.msg import Log
 from visualization_msgs.msg import Marker
 
+from diffbot_base.geometry import relative
 from diffbot_nav_py.safety.collision_monitor import distance_to_polygon
-from sensing_faults import FOOTPRINT, NavProbe
+from faults_nav import FOOTPRINT, NavProbe, alive
 
 GOAL = (2.0, 0.0)
 
@@ -37,13 +38,13 @@ def marker(action, x=0.0, y=0.0, radius=0.2):
 
 class ObstacleDropFault(unittest.TestCase):
     def test_obstacle_dropped_in_front(self):
-        probe = NavProbe("faults_obstacle_drop_test")
+        probe = NavProbe("faults_obstacle_drop_test", clock="wall")
         RADIUS = float(rospy.get_param("~radius", 0.2))
         AHEAD = float(rospy.get_param("~ahead", 0.4))     # [m] footprint front to the obstacle's edge
         pub = rospy.Publisher("sim/obstacle", Marker, queue_size=2, latch=True)
         probe.wait_ready()
         t0 = time.time()
-        probe.send(*GOAL)
+        probe.send_goal(*GOAL)
         # wait until the robot drives straight on towards the goal
         self.assertTrue(probe.wait_for(lambda: probe.moved_since(t0) > 0.2 and probe.pose()[3] > 0.1
                                        and abs(probe.pose()[4]) < 0.1, 120.0), "the robot never drove straight")
@@ -57,9 +58,7 @@ class ObstacleDropFault(unittest.TestCase):
             fp = np.array(FOOTPRINT)
             while not done.is_set():
                 px, py, pyaw = probe.pose()[:3]
-                c, s = math.cos(pyaw), math.sin(pyaw)
-                d = np.array([ox - px, oy - py])
-                local = np.array([[c * d[0] + s * d[1], -s * d[0] + c * d[1]]])
+                local = relative((px, py, pyaw), (ox, oy, 0.0))[None, :2]
                 gaps.append(float(distance_to_polygon(local, fp)[0]) - RADIUS)
                 gap_times.append(time.time())
                 time.sleep(0.02)
@@ -98,7 +97,7 @@ class ObstacleDropFault(unittest.TestCase):
                             f"closest gap {min(gaps):.3f} m")
             self.assertTrue(lines, "no collision monitor log line about the obstacle")
         for node in ("/move_base", "/collision_monitor"):
-            self.assertTrue(probe.alive(node), node)
+            self.assertTrue(alive(node), node)
         min_gap = min(gaps)
         # the person walks away: the robot drives on and reaches its goal
         pub.publish(marker(Marker.DELETE))

@@ -7,14 +7,14 @@ import unittest
 import rostest
 from rosgraph_msgs.msg import Log
 
-from sensing_faults import NavProbe
+from faults_nav import NavProbe, alive
 
 GOAL = (1.5, 0.0)
 
 
 class ScanSilentFault(unittest.TestCase):
     def setUp(self):
-        self.probe = NavProbe("faults_scan_silent_test")
+        self.probe = NavProbe("faults_scan_silent_test", clock="wall")
 
     def tearDown(self):
         self.probe.thaw_all()
@@ -38,7 +38,7 @@ class ScanSilentFault(unittest.TestCase):
                  and ("Sensor data is out of date" in m.msg or "robot pose" in m.msg)]
         self.assertTrue(stale, "move_base said nothing about the stale scan / pose")
         for node in ("/amcl", "/move_base", "/collision_monitor"):
-            self.assertTrue(probe.alive(node), node)
+            self.assertTrue(alive(node), node)
         stopped_for = time.time() - t_fault
         # the sensor comes back: the goal is reached
         probe.thaw_all()

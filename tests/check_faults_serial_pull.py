@@ -10,14 +10,14 @@ from actionlib_msgs.msg import GoalStatus
 from rosgraph_msgs.msg import Log
 from std_srvs.srv import SetBool
 
-from faults_nav import NavFaultClient, alive, node_pid
+from faults_nav import NavProbe, alive, node_pid
 
 GOAL = (1.5, 0.0)
 
 
 class SerialPullFault(unittest.TestCase):
     def test_cable_pulled_mid_goal(self):
-        c = NavFaultClient("faults_serial_pull_test")
+        c = NavProbe("faults_serial_pull_test", clock="sim")
         c.wait_ready(self)
         pid = node_pid("/serial_node")
         self.assertIsNotNone(pid)

@@ -1,8 +1,6 @@
 #!/usr/bin/python3
 """Fault suite: tf odom -> base_link stalls mid-goal (base_controller frozen), then resumes."""
 import math
-import os
-import signal
 import unittest
 
 import rospy
@@ -10,7 +8,7 @@ import rostest
 from actionlib_msgs.msg import GoalStatus
 from rosgraph_msgs.msg import Log
 
-from faults_nav import NavFaultClient, alive, node_pid
+from faults_nav import NavProbe, alive, node_pid
 
 GOAL = (1.5, 0.0)
 STALL = 6.0   # [s] of simulated time with odom -> base_link frozen
@@ -18,7 +16,7 @@ STALL = 6.0   # [s] of simulated time with odom -> base_link frozen
 
 class TfStallFault(unittest.TestCase):
     def test_tf_stalls_mid_goal(self):
-        c = NavFaultClient("faults_tf_stall_test")
+        c = NavProbe("faults_tf_stall_test", clock="sim")
         c.wait_ready(self)
         pid = node_pid("/base_controller")
         self.assertIsNotNone(pid)
@@ -28,7 +26,7 @@ class TfStallFault(unittest.TestCase):
                    90.0, "the robot to drive 0.3 m towards the goal", self)
         c.say("freezing base_controller (pid %d) at %.2f m from the start", pid, c.travelled(0.0))
         frozen_at = rospy.get_time()
-        os.kill(pid, signal.SIGSTOP)
+        c.freeze("/base_controller")
         try:
             # the robot stops: zero cmd_vel within 2.5 s (sim), then no motion and no command
             c.sim_sleep(max(0.0, frozen_at + 2.5 - rospy.get_time()))
@@ -54,7 +52,7 @@ class TfStallFault(unittest.TestCase):
             for node in ("/move_base", "/amcl"):
                 self.assertTrue(alive(node), f"{node} died")
         finally:
-            os.kill(pid, signal.SIGCONT)
+            c.thaw_all()
         c.say("base_controller resumed after %.1f s (sim)", rospy.get_time() - frozen_at)
         state = c.wait_goal(120.0)
         final = c.truth_now()

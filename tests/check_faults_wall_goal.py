@@ -7,22 +7,22 @@ import unittest
 import rostest
 from rosgraph_msgs.msg import Log
 
-from sensing_faults import NavProbe
+from faults_nav import NavProbe, alive
 
 
 class WallGoalFault(unittest.TestCase):
     def test_wall_goal_then_valid_goal(self):
-        probe = NavProbe("faults_wall_goal_test")
+        probe = NavProbe("faults_wall_goal_test", clock="wall")
         probe.wait_ready()
         x0, y0 = probe.pose()[:2]
         t0 = time.time()
         # the pillar of test_room (a 0.5 m box centred on (2.5, 1.0))
-        probe.send(2.5, 1.0)
+        probe.send_goal(2.5, 1.0)
         state, text = probe.wait_result(30.0)
         self.assertEqual(state, "ABORTED", text)
         self.assertIn("lies in an obstacle", text)
         # the outer wall band and far off the map
-        probe.send(10.0, 10.0)
+        probe.send_goal(10.0, 10.0)
         state, text = probe.wait_result(30.0)
         self.assertEqual(state, "ABORTED", text)
         self.assertIn("off the global costmap", text)
@@ -33,9 +33,9 @@ class WallGoalFault(unittest.TestCase):
         errors = [m.msg for m in probe.log_lines("/move_base", levels=(Log.ERROR,))]
         self.assertTrue(any("lies in an obstacle" in m for m in errors), errors)
         self.assertTrue(any("off the global costmap" in m for m in errors), errors)
-        self.assertTrue(probe.alive("/move_base"))
+        self.assertTrue(alive("/move_base"))
         # the next valid goal, 1 m ahead, is reached
-        probe.send(x0 + 1.0, y0)
+        probe.send_goal(x0 + 1.0, y0)
         state, text = probe.wait_result(150.0)
         self.assertEqual(state, "SUCCEEDED", text)
         x, y = probe.pose()[:2]

@@ -11,7 +11,7 @@ from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Log
 
-from faults_nav import NavFaultClient, alive
+from faults_nav import NavProbe, alive
 
 GOAL = (2.0, -1.0)
 SLIP = (0.4, 0.0)      # left, right fraction of grip lost
@@ -24,7 +24,7 @@ def nearest(samples, t):
 
 class WheelSlipFault(unittest.TestCase):
     def test_wheel_slip_during_goal(self):
-        c = NavFaultClient("faults_wheel_slip_test")
+        c = NavProbe("faults_wheel_slip_test", clock="sim")
         diags, covariances = [], []
         rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: diags.extend(
             s for s in m.status if s.name == "base_controller: odometry"), queue_size=50)

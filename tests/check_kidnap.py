@@ -14,10 +14,11 @@ import unittest
 
 import rospy
 import rostest
+from actionlib_msgs.msg import GoalStatus
 from geometry_msgs.msg import Pose2D
 
-from faults_nav import NavFaultClient
-from actionlib_msgs.msg import GoalStatus
+from diffbot_base.ros.tf import lookup_pose2d
+from faults_nav import NavProbe
 
 GOAL = (3.5, -1.0)               # south of the hall, between the bench and the pillars
 TELEPORT = (6.5, 3.2, math.pi)   # the north-east corner, facing west: 6.7 m from the start
@@ -25,7 +26,7 @@ TELEPORT = (6.5, 3.2, math.pi)   # the north-east corner, facing west: 6.7 m fro
 
 class Kidnap(unittest.TestCase):
     def test_kidnapped_robot_is_found_again_and_reaches_its_goal(self):
-        c = NavFaultClient("kidnap_test")
+        c = NavProbe("kidnap_test", clock="sim")
         c.wait_ready(self)
         teleport = rospy.Publisher("sim/teleport", Pose2D, queue_size=1, latch=True)
         c.sim_sleep(3.0)
@@ -51,8 +52,8 @@ class Kidnap(unittest.TestCase):
         self.assertLessEqual(t_found - t_kidnap, 60.0, "re-localising took too long")
         c.sim_sleep(3.0)                                     # amcl takes the pose
         truth = c.truth_now()
-        est = c.tf_buffer.lookup_transform("map", "base_link", rospy.Time(0)).transform
-        err = math.hypot(est.translation.x - truth[1], est.translation.y - truth[2])
+        est = lookup_pose2d(c.tf_buffer, "map", "base_link")
+        err = math.hypot(est[0] - truth[1], est[1] - truth[2])
         c.say("amcl after the re-localisation: %.2f m from the truth", err)
         self.assertLess(err, 0.4)
         # the goal was cancelled when the robot was stopped: send it again
