@@ -18,15 +18,12 @@ vary, so the mean and the worst update are given).
 import argparse
 import math
 import os
-import sys
 import time
 
 import numpy as np
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
 from diffbot_nav_py.amcl.localizer import Localizer, compose  # noqa: E402

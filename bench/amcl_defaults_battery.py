@@ -32,8 +32,6 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_nav_py", "src"))
-sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_base", "src"))
 
 from diffbot_base.kinematics import wrap_angle  # noqa: E402
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402

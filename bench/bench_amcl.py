@@ -16,13 +16,10 @@ CPU than the C++ amcl's ~5 CPU-s per 238 s drive at 5000 particles).
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "test"))
 
 import amcl_bag_eval  # noqa: E402
 import amcl_fixtures as F  # noqa: E402

@@ -16,14 +16,8 @@ are built once before timing (as the node does once per map). Ratio: the 1000 ms
 from __future__ import annotations
 
 import math
-import os
-import sys
 
 import numpy as np
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "test"))
 
 import amcl_fixtures as F  # noqa: E402
 from diffbot_nav_py.grid import GridInfo  # noqa: E402

@@ -18,13 +18,8 @@ import os
 
 # as the nodes run: one OpenBLAS thread (see bench/run.py)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-import pathlib
 import sys
 import time
-
-HERE = pathlib.Path(__file__).resolve().parent
-for lib in sorted(HERE.parent.glob("src/*/src")):
-    sys.path.insert(0, str(lib))
 
 from diffbot_nav_py.localization.battery import format_table, run_battery  # noqa: E402
 

@@ -22,13 +22,8 @@ import math
 import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-import pathlib
 import sys
 from dataclasses import replace
-
-HERE = pathlib.Path(__file__).resolve().parent
-for lib in sorted(HERE.parent.glob("src/*/src")):
-    sys.path.insert(0, str(lib))
 
 import numpy as np  # noqa: E402
 

@@ -17,9 +17,6 @@ import platform
 import sys
 
 HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))               # bench/timing.py
-for lib in sorted(HERE.parent.glob("src/*/src")):
-    sys.path.insert(0, str(lib))
 
 
 def machine() -> str:

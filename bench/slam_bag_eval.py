@@ -15,14 +15,11 @@ the true pose instead (no filter): the best map this sensor and drive can give.
 """
 import argparse
 import os
-import sys
 
 import numpy as np
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_base.params import config_from_params  # noqa: E402
 from diffbot_nav_py.evaluation import (compose, interpolate_poses, invert,  # noqa: E402

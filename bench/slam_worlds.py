@@ -11,14 +11,11 @@ precision/recall within 2 cells (docs/slam.md, "Kinect").
 """
 import argparse
 import os
-import sys
 
 import numpy as np
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_nav_py.evaluation import map_precision_recall, rmse  # noqa: E402
 from diffbot_nav_py.mapio import load_map  # noqa: E402

@@ -17,8 +17,6 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_nav_py", "src"))
-sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_base", "src"))
 
 import yaml  # noqa: E402
 

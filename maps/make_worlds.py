@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Generate the simulation worlds in maps/ (map_server yaml + pgm) from their layouts below.
 
-Run from anywhere: ``/usr/bin/python3 maps/make_worlds.py`` (rewrites maps/<world>.{pgm,yaml}).
+Run from anywhere after ``source scripts/env.sh``: ``/usr/bin/python3 maps/make_worlds.py``
+(rewrites maps/<world>.{pgm,yaml}).
 Each world is drawn in metres in the map frame: everything starts solid, free areas are carved
 out, furniture is drawn solid again. The robot's default start pose (0, 0, 0) is free in every
 world, facing +x. Resolution 0.05 m (the thesis costmap resolution).
@@ -9,15 +10,13 @@ world, facing +x. Resolution 0.05 m (the thesis costmap resolution).
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
+from diffbot_nav_py.grid import GridInfo
+from diffbot_nav_py.mapio import OccupancyMap, save_map
 
-from diffbot_nav_py.grid import GridInfo  # noqa: E402
-from diffbot_nav_py.mapio import OccupancyMap, save_map  # noqa: E402
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 RES = 0.05
 

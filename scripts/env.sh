@@ -7,6 +7,13 @@ unset PYTHONHOME PYENV_VERSION
 set +u
 # shellcheck disable=SC1091
 source "$_DIFFBOT_ROOT/devel/setup.bash"
+# devel/setup.bash put the packages (diffbot_base, diffbot_nav_py) on PYTHONPATH; add the one
+# module outside them that scripts share: the synthetic amcl scenes of the tests, which the
+# benchmarks (bench/bench_amcl.py, bench/bench_global_search.py) time (pytest.ini adds it for pytest).
+case ":${PYTHONPATH:-}:" in
+  *":$_DIFFBOT_ROOT/src/diffbot_nav_py/test:"*) ;;
+  *) export PYTHONPATH="${PYTHONPATH:+$PYTHONPATH:}$_DIFFBOT_ROOT/src/diffbot_nav_py/test" ;;
+esac
 export ROS_HOME="${ROS_HOME:-$_DIFFBOT_ROOT/build/ros_home}"
 export PYTHONDONTWRITEBYTECODE=1
 # The shared real data (bags, CARMEN logs): ../shared/data beside the repository, as on the

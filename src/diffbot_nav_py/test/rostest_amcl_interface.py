@@ -7,8 +7,6 @@ odometry pose ODOM) and base_link -> laser, publishes the latched map (amcl runs
 use_map_topic) and ray-cast scans at 10 Hz. Test methods run in name order.
 """
 import math
-import os
-import sys
 import threading
 import time
 import unittest
@@ -23,8 +21,7 @@ from nav_msgs.srv import SetMap, SetMapRequest
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from amcl_fixtures import room_map, simulate_scan  # noqa: E402
+from amcl_fixtures import room_map, simulate_scan
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion  # noqa: E402
 from diffbot_nav_py.conversions import occupancy_map_to_msg  # noqa: E402

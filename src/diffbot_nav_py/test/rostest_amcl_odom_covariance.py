@@ -10,8 +10,6 @@ same number of filter updates; with base_controller's slip covariance (x1000 the
 variance) the cloud must be about max_scale (10) times wider than with the nominal one.
 """
 import math
-import os
-import sys
 import threading
 import time
 import unittest
@@ -24,8 +22,7 @@ from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped, TransformSta
 from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from amcl_fixtures import room_map  # noqa: E402
+from amcl_fixtures import room_map
 
 from diffbot_base.conversions import yaw_to_quaternion  # noqa: E402
 from diffbot_nav_py.conversions import occupancy_map_to_msg  # noqa: E402

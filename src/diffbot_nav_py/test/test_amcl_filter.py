@@ -1,13 +1,10 @@
 """amcl particle filter: KLD bound and counts, resampling, clusters, circular statistics, convergence."""
 import math
-import os
-import sys
 
 import numpy as np
 from numpy.testing import assert_allclose
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from amcl_fixtures import room_map, simulate_scan  # noqa: E402
+from amcl_fixtures import room_map, simulate_scan
 
 from diffbot_nav_py.amcl import cluster  # noqa: E402
 from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, Bins, bin_keys, circular_mean,  # noqa: E402

@@ -1,14 +1,11 @@
 """amcl node logic without ROS: update gate, first-scan publication, resample cadence, map->odom."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from amcl_fixtures import room_map, simulate_scan  # noqa: E402
+from amcl_fixtures import room_map, simulate_scan
 
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
 from diffbot_nav_py.amcl.localizer import Localizer, compose, inverse  # noqa: E402

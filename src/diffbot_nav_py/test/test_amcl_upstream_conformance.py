@@ -4,14 +4,11 @@ Each test is named after the upstream behaviour it checks (amcl_node.cpp laserRe
 amcl_laser.cpp, pf.c); the expected values are computed by hand from upstream's formulas.
 """
 import math
-import os
-import sys
 
 import numpy as np
 from numpy.testing import assert_allclose
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from amcl_fixtures import room_map  # noqa: E402
+from amcl_fixtures import room_map
 
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
 from diffbot_nav_py.amcl.filter import ParticleFilter  # noqa: E402

@@ -1,15 +1,11 @@
 """localization.global_search: stitching scans, the branch-and-bound global pose search, scoring."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from amcl_fixtures import room_map, simulate_scan  # noqa: E402
+from amcl_fixtures import room_map, simulate_scan
 from diffbot_base.kinematics import wrap_angle  # noqa: E402
 from diffbot_nav_py.grid import GridInfo  # noqa: E402
 from diffbot_nav_py.localization.global_search import Candidate, GlobalSearch, stitch_scans  # noqa: E402
