@@ -8,6 +8,8 @@ import rospy
 import rostest
 from nav_msgs.msg import Odometry
 
+from diffbot_base.conversions import quaternion_to_yaw
+
 
 class OdometryDemoTest(unittest.TestCase):
     def test_square_closes(self):
@@ -18,7 +20,7 @@ class OdometryDemoTest(unittest.TestCase):
         def on_odom(msg):
             p = msg.pose.pose
             with lock:
-                poses.append((p.position.x, p.position.y, 2 * math.atan2(p.orientation.z, p.orientation.w)))
+                poses.append((p.position.x, p.position.y, quaternion_to_yaw(p.orientation)))
 
         rospy.Subscriber("odom", Odometry, on_odom)
         # 4 x (1 s + pi s) of driving after a 0.5 s delay; wait until the last quarter turn ends
