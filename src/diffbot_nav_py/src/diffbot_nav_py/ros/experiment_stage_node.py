@@ -18,7 +18,10 @@ Private parameters:
   map, drives legs while ambiguous and hands the place to amcl; this stage only records) or
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says),
   ``~localize_attempts`` (2: call ``localize`` again after a refusal, from where the robot is then);
-Times are ROS (simulated) seconds; all progress goes to the log.
+Times are ROS (simulated) seconds; all progress goes to the log. The parameters are
+:class:`~diffbot_nav_py.experiments.stage.StageConfig`; each stage is one class here
+(:class:`MappingStage`, :class:`NavigationStage`, :class:`SoakStage`) on what they share
+(:class:`Stage`: the recording; :class:`GoalStage`: move_base goals).
 """
 from __future__ import annotations
 
@@ -29,6 +32,7 @@ import subprocess
 import threading
 import time
 import xmlrpc.client
+from typing import Dict, Optional, Type
 
 import actionlib
 import numpy as np
@@ -44,8 +48,12 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import compose, inverse, transform_points, wrap_angle
+from diffbot_base.ros import load_config
+from diffbot_base.ros.tf import TF_ERRORS, transform_to_pose2d
 
-from ..evaluation import compose, interpolate_poses, invert, path_length
+from ..evaluation import interpolate_poses, path_length
+from ..experiments.stage import StageConfig, closest_approach, obstacle_spot
 
 STATUS_NAMES = {GoalStatus.SUCCEEDED: "reached", GoalStatus.ABORTED: "aborted", GoalStatus.REJECTED: "rejected",
                 GoalStatus.PREEMPTED: "preempted", GoalStatus.RECALLED: "recalled", GoalStatus.LOST: "lost"}
@@ -77,10 +85,14 @@ def node_stats() -> dict:
     return out
 
 
-class ExperimentStage:
-    def __init__(self) -> None:
-        self.stage = rospy.get_param("~stage")
-        self.output = rospy.get_param("~output")
+class Stage:
+    """What every stage records (ground truth, odometry, the map -> base_link estimate, contacts
+    with the world, amcl's cloud and the latest plan) and the recording it writes at the end."""
+
+    def __init__(self, config: StageConfig) -> None:
+        self.config = config
+        self.stage = config.stage
+        self.output = config.output
         self.lock = threading.Lock()
         self.truth, self.odom, self.estimate = [], [], []
         self.collisions = 0
@@ -95,9 +107,12 @@ class ExperimentStage:
         rospy.Subscriber("odom", Odometry, self.on_pose, callback_args=self.odom, queue_size=50)
         rospy.Subscriber("sim/collision", Bool, self.on_collision, queue_size=10)
         rospy.Subscriber("particlecloud", PoseArray, self.on_cloud, queue_size=1)
-        rospy.Subscriber(rospy.get_param("~plan_topic", "move_base/NavfnROS/plan"), Path, self.on_plan, queue_size=1)
+        rospy.Subscriber(config.plan_topic, Path, self.on_plan, queue_size=1)
         self.wall_start = time.time()
         rospy.Timer(rospy.Duration(0.1), self.sample_estimate, reset=True)
+
+    def run(self) -> None:
+        raise NotImplementedError
 
     # recording -----------------------------------------------------------------------------
     def on_pose(self, msg: Odometry, rows: list) -> None:
@@ -122,18 +137,22 @@ class ExperimentStage:
     def sample_estimate(self, _event=None) -> None:
         try:
             t = self.tf_buffer.lookup_transform("map", "base_link", rospy.Time(0))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+        except TF_ERRORS:
             return
         with self.lock:
             stamp = t.header.stamp.to_sec()
             if self.estimate and self.estimate[-1][0] >= stamp:
                 return
-            self.estimate.append((stamp, t.transform.translation.x, t.transform.translation.y,
-                                  quaternion_to_yaw(t.transform.rotation)))
+            self.estimate.append((stamp, *transform_to_pose2d(t)))
 
     def truth_now(self):
         with self.lock:
             return self.truth[-1][1:] if self.truth else None
+
+    def truth_since(self, start_index: int) -> np.ndarray:
+        """Ground-truth rows (t, x, y, yaw) recorded since row ``start_index``."""
+        with self.lock:
+            return np.array(self.truth[start_index:]).reshape(-1, 4)
 
     def wait_for(self, what: str, predicate, timeout: float, period: float = 0.5, progress=None) -> bool:
         deadline = rospy.get_time() + timeout
@@ -149,26 +168,42 @@ class ExperimentStage:
             rospy.logwarn("experiment: gave up waiting for %s after %.0f s", what, timeout)
         return False
 
+    def wait_for_truth(self) -> bool:
+        return self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
+
     def travelled(self) -> float:
-        with self.lock:
-            rows = np.array(self.truth)
+        rows = self.truth_since(0)
         return path_length(rows[:, 1:]) if len(rows) else 0.0
 
-    # stages ----------------------------------------------------------------------------------
-    def run_mapping(self) -> None:
+    def finish(self) -> None:
+        stats = node_stats()
+        with self.lock:
+            self.result.update(truth=self.truth, odom=self.odom, estimate=self.estimate, collisions=self.collisions,
+                               clouds=[(t, c.tolist()) for t, c in self.clouds],
+                               cpu={k: (v[0], time.time() - self.wall_start) for k, v in stats.items()})
+        os.makedirs(os.path.dirname(os.path.abspath(self.output)), exist_ok=True)
+        with open(self.output, "w") as f:
+            json.dump(self.result, f)
+        rospy.loginfo("experiment: %s stage recorded in %s", self.stage, self.output)
+
+
+class MappingStage(Stage):
+    """Experiment 1: wait for the scripted operator's tour, save the map with map_saver."""
+
+    def run(self) -> None:
         done = {}
         rospy.Subscriber("scripted_operator/done", Bool, lambda m: done.update(value=m.data))
         t0 = rospy.get_time()
-        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
+        self.wait_for_truth()
         rospy.loginfo("experiment: mapping — the scripted operator drives the tour")
         finished = self.wait_for("the operator's tour", lambda: done.get("value") is True,
-                                 float(rospy.get_param("~tour_timeout", 900.0)), progress=lambda: (
+                                 self.config.tour_timeout, progress=lambda: (
                                      f"mapping: {rospy.get_time() - t0:.0f} s, {self.travelled():.1f} m driven, "
                                      f"{self.collisions} collisions"))
         if not finished:
             self.result["notes"].append("the tour did not finish in time; the map was saved where it stood")
         rospy.sleep(2.0)   # let the SLAM node take the last scans into the map
-        name = rospy.get_param("~map_name")
+        name = self.config.map_name
         rospy.loginfo("experiment: saving the map with map_saver -f %s", name)
         proc = subprocess.run(["rosrun", "diffbot_nav_py", "map_saver", "-f", name], timeout=120,
                               capture_output=True, text=True)
@@ -178,10 +213,26 @@ class ExperimentStage:
         self.result["map_yaml"] = name + ".yaml"
         self.result["duration"] = rospy.get_time() - t0
 
+    run_mapping = run        # the name tests/check_e2e_experiment.py calls
+
+
+class GoalStage(Stage):
+    """A stage that sends move_base goals given in the world and records how each went."""
+
+    def move_base(self) -> Optional[actionlib.SimpleActionClient]:
+        """The move_base action client once the ground truth and the server are there (None and
+        a note when move_base never comes up)."""
+        self.wait_for_truth()
+        client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
+        if client.wait_for_server(rospy.Duration(120.0)):
+            return client
+        self.result["notes"].append("move_base never came up")
+        return None
+
     @staticmethod
     def goal_message(goal: dict, map_in_world) -> MoveBaseGoal:
         """The move_base goal, in the saved map's frame, of a goal given in the world."""
-        gx, gy, gyaw = compose(invert(map_in_world), [goal["x"], goal["y"], goal["yaw"]])
+        gx, gy, gyaw = compose(inverse(map_in_world), [goal["x"], goal["y"], goal["yaw"]])
         msg = MoveBaseGoal()
         msg.target_pose.header.frame_id = "map"
         msg.target_pose.header.stamp = rospy.Time.now()
@@ -190,7 +241,7 @@ class ExperimentStage:
         return msg
 
     def run_goal(self, client, goal: dict, map_in_world, during=None) -> dict:
-        timeout = float(rospy.get_param("~goal_timeout", 400.0))
+        timeout = self.config.goal_timeout
         with self.lock:
             start_index = len(self.truth)
         collisions0 = self.collisions
@@ -216,8 +267,7 @@ class ExperimentStage:
             status = "timeout"
         else:
             status = STATUS_NAMES.get(client.get_state(), "state %d" % client.get_state())
-        with self.lock:
-            rows = np.array(self.truth[start_index:]).reshape(-1, 4)
+        rows = self.truth_since(start_index)
         end = rows[-1, 1:] if len(rows) else (float("nan"),) * 3
         outcome = {"name": goal["name"], "goal": [goal["x"], goal["y"], goal["yaw"]], "status": status,
                    "duration": rospy.get_time() - t0, "path_length": path_length(rows[:, 1:]) if len(rows) else 0.0,
@@ -227,6 +277,31 @@ class ExperimentStage:
         rospy.loginfo("experiment: goal '%s': %s after %.1f s, %.2f m driven, %.2f m from the goal",
                       goal["name"], status, outcome["duration"], outcome["path_length"], outcome["final_error"])
         return outcome
+
+
+class NavigationStage(GoalStage):
+    """Experiments 2 and 3: global localisation by the auto_localizer, the goals, then the goal
+    on whose way a person steps onto the path."""
+
+    def run(self) -> None:
+        map_in_world = list(self.config.map_in_world)
+        self.result["map_in_world"] = map_in_world
+        client = self.move_base()
+        if client is None:
+            rospy.logerr("experiment: no move_base action server")
+            return
+        if self.config.localize == "auto":
+            self.localize()
+        else:          # "initial_pose": amcl starts from its initial_pose_* (the robot's true start)
+            rospy.loginfo("experiment: starting from amcl's initial pose (no global localisation)")
+        goals = []
+        for goal in self.config.goals:
+            goals.append(self.run_goal(client, goal, map_in_world))
+        if self.config.obstacle_goal:
+            goals.append(self.run_obstacle(client, self.config.obstacle_goal, map_in_world))
+        self.result["goals"] = goals
+
+    run_navigation = run     # the name tests/check_e2e_experiment.py calls
 
     def estimate_error(self) -> str:
         """The latest map -> base_link against the ground truth at the same stamp (for the log: the
@@ -239,14 +314,14 @@ class ExperimentStage:
         truth = interpolate_poses(rows[:, 0], rows[:, 1:], np.array([est[0]]))[0]
         x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est[1:])
         return "%.2f m / %.0f deg from the truth" % (math.hypot(x - truth[0], y - truth[1]),
-                                                     abs(math.degrees(math.remainder(yaw - truth[2], 2 * math.pi))))
+                                                     abs(math.degrees(wrap_angle(yaw - truth[2]))))
 
     def localize(self) -> None:
         """Global localisation by the auto_localizer node: its ``localize`` service turns, searches
         the map, drives legs while the place is ambiguous and hands the place to amcl as
         ``initialpose``, or refuses; this stage only calls it (``~localize_attempts`` times at most,
         each attempt from wherever the last one left the robot) and records what happened."""
-        attempts = int(rospy.get_param("~localize_attempts", 2))
+        attempts = self.config.localize_attempts
         rospy.wait_for_service("localize", 120.0)
         # amcl must hold the map before it can take the initial pose: wait for its first cloud
         self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
@@ -281,35 +356,11 @@ class ExperimentStage:
         if self.latest_cloud is not None:
             self.clouds.append(self.latest_cloud)
 
-    def run_navigation(self) -> None:
-        map_in_world = [float(v) for v in rospy.get_param("~map_in_world", [0.0, 0.0, 0.0])]
-        self.result["map_in_world"] = map_in_world
-        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
-        client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
-        if not client.wait_for_server(rospy.Duration(120.0)):
-            rospy.logerr("experiment: no move_base action server")
-            self.result["notes"].append("move_base never came up")
-            return
-        if rospy.get_param("~localize", "auto") == "auto":
-            self.localize()
-        else:          # "initial_pose": amcl starts from its initial_pose_* (the robot's true start)
-            rospy.loginfo("experiment: starting from amcl's initial pose (no global localisation)")
-        goals = []
-        for goal in rospy.get_param("~goals", []):
-            goals.append(self.run_goal(client, goal, map_in_world))
-        obstacle_goal = rospy.get_param("~obstacle_goal", {})
-        if obstacle_goal:
-            goals.append(self.run_obstacle(client, obstacle_goal, map_in_world))
-        self.result["goals"] = goals
-
     def run_obstacle(self, client, goal: dict, map_in_world) -> dict:
         """Experiment 3: a person steps onto the plan ~1.2 m ahead of the moving robot (once it has
         driven ``~obstacle_after`` m towards the goal, at a point within ``~obstacle_bearing``
         degrees of its heading: in front of it, as the thesis's person did)."""
-        ahead = float(rospy.get_param("~obstacle_ahead", 1.2))
-        radius = float(rospy.get_param("~obstacle_radius", 0.2))
-        min_driven = float(rospy.get_param("~obstacle_after", 0.3))
-        max_bearing = math.radians(float(rospy.get_param("~obstacle_bearing", 20.0)))
+        cfg = self.config
         pub = rospy.Publisher("sim/obstacle", Marker, queue_size=1, latch=True)
         placed = {}
 
@@ -317,72 +368,65 @@ class ExperimentStage:
             start_index = len(self.truth)
 
         def place():
-            if placed or self.latest_plan is None or len(self.latest_plan) < 2:
+            plan = self.latest_plan
+            if placed or plan is None or len(plan) < 2:
                 return None
-            with self.lock:
-                driven = path_length(np.array(self.truth[start_index:]).reshape(-1, 4)[:, 1:])
-            if driven < min_driven:
+            if path_length(self.truth_since(start_index)[:, 1:]) < cfg.obstacle_after:
                 return None               # the person steps in front of a robot under way
-            plan = compose(map_in_world, np.column_stack([self.latest_plan, np.zeros(len(self.latest_plan))]))
-            truth = self.truth_now()
-            start = int(np.argmin(np.hypot(plan[:, 0] - truth[0], plan[:, 1] - truth[1])))
-            seg = np.hypot(np.diff(plan[start:, 0]), np.diff(plan[start:, 1]))
-            along = np.concatenate([[0.0], np.cumsum(seg)])
-            if along[-1] < ahead + 0.8:
-                return None               # too close to the goal for the experiment: wait for more plan
-            i = start + int(np.searchsorted(along, ahead))
-            x, y = float(plan[i, 0]), float(plan[i, 1])
-            bearing = math.atan2(y - truth[1], x - truth[0]) - truth[2]
-            if abs(math.atan2(math.sin(bearing), math.cos(bearing))) > max_bearing:
-                return None               # in front of the robot, where its Kinect looks
-            m = Marker()
-            m.header.frame_id = "map"
-            m.header.stamp = rospy.Time.now()
-            m.ns, m.id, m.type, m.action = "person", 0, Marker.CYLINDER, Marker.ADD
-            m.pose.position.x, m.pose.position.y = x, y
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = 2 * radius
-            m.scale.z = 1.7
-            pub.publish(m)
-            placed.update(x=x, y=y, t=rospy.get_time())
+            spot = obstacle_spot(transform_points(plan, map_in_world), self.truth_now(),
+                                 cfg.obstacle_ahead, math.radians(cfg.obstacle_bearing))
+            if spot is None:
+                return None
+            self.publish_person(pub, *spot)
+            placed.update(x=spot[0], y=spot[1], t=rospy.get_time())
             rospy.loginfo("experiment: a person steps onto the path at (%.2f, %.2f), %.1f m ahead of the robot",
-                          x, y, ahead)
-            return {"obstacle": [x, y, radius]}
+                          spot[0], spot[1], cfg.obstacle_ahead)
+            return {"obstacle": [spot[0], spot[1], cfg.obstacle_radius]}
 
         outcome = self.run_goal(client, goal, map_in_world, during=place)
         if placed:
-            with self.lock:
-                rows = np.array(self.truth).reshape(-1, 4)
             # from when the person stood there: earlier goals may have driven through that spot
-            after = rows[rows[:, 0] >= placed["t"]]
-            rows = after if len(after) else rows
-            clearance = float(np.hypot(rows[:, 1] - placed["x"], rows[:, 2] - placed["y"]).min()) - radius
+            clearance = closest_approach(self.truth_since(0), placed["x"], placed["y"],
+                                         cfg.obstacle_radius, placed["t"])
             outcome["note"] = f"obstacle placed; closest approach {clearance:.2f} m from its edge"
             outcome["obstacle_clearance"] = clearance
         else:
             outcome["note"] = "no plan seen: obstacle not placed"
         return outcome
 
-    def run_soak(self) -> None:
-        """Random goals in free space for ~duration [s] of simulated time (the soak benchmark)."""
+    def publish_person(self, pub: rospy.Publisher, x: float, y: float) -> None:
+        """The person, for the simulator: a 1.7 m cylinder at (x, y) in the map."""
+        m = Marker()
+        m.header.frame_id = "map"
+        m.header.stamp = rospy.Time.now()
+        m.ns, m.id, m.type, m.action = "person", 0, Marker.CYLINDER, Marker.ADD
+        m.pose.position.x, m.pose.position.y = x, y
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 2 * self.config.obstacle_radius
+        m.scale.z = 1.7
+        pub.publish(m)
+
+
+class SoakStage(GoalStage):
+    """Random goals in free space for ~duration [s] of simulated time (the soak benchmark)."""
+
+    def run(self) -> None:
         from ..grid import distance_field
         from ..mapio import load_map
-        world = load_map(rospy.get_param("~world_map"))
-        duration = float(rospy.get_param("~duration", 1800.0))
-        rng = np.random.default_rng(int(rospy.get_param("~seed", 1)))
+        cfg = self.config
+        world = load_map(cfg.world_map)
+        rng = np.random.default_rng(cfg.seed)
         clearance = distance_field(world.occupied | world.unknown, world.info.resolution)
-        rows, cols = np.nonzero(clearance >= float(rospy.get_param("~goal_clearance", 0.45)))
-        self.wait_for("the ground truth", lambda: self.truth_now() is not None, 60.0)
-        client = actionlib.SimpleActionClient("move_base", MoveBaseAction)
-        if not client.wait_for_server(rospy.Duration(120.0)):
-            self.result["notes"].append("move_base never came up")
+        rows, cols = np.nonzero(clearance >= cfg.goal_clearance)
+        client = self.move_base()
+        if client is None:
             return
         rospy.sleep(5.0)
         self.result["stats_start"] = node_stats()
         t0 = rospy.get_time()
         goals = []
         samples = self.result["stats_samples"] = [(0.0, self.result["stats_start"])]
-        while not rospy.is_shutdown() and rospy.get_time() - t0 < duration:
+        while not rospy.is_shutdown() and rospy.get_time() - t0 < cfg.duration:
             i = rng.integers(len(rows))
             x, y = world.info.cell_to_world(cols[i], rows[i])
             goal = {"name": f"random {len(goals) + 1}", "x": float(x), "y": float(y),
@@ -390,36 +434,34 @@ class ExperimentStage:
             goals.append(self.run_goal(client, goal, (0.0, 0.0, 0.0)))
             samples.append((rospy.get_time() - t0, node_stats()))   # memory over time
             rospy.loginfo("experiment: soak: %.0f of %.0f s, %d goals, %d reached, %d collisions",
-                          rospy.get_time() - t0, duration, len(goals),
+                          rospy.get_time() - t0, cfg.duration, len(goals),
                           sum(g["status"] == "reached" for g in goals), self.collisions)
         self.result["goals"] = goals
         self.result["stats_end"] = node_stats()
         self.result["duration"] = rospy.get_time() - t0
 
-    def finish(self) -> None:
-        stats = node_stats()
-        with self.lock:
-            self.result.update(truth=self.truth, odom=self.odom, estimate=self.estimate, collisions=self.collisions,
-                               clouds=[(t, c.tolist()) for t, c in self.clouds],
-                               cpu={k: (v[0], time.time() - self.wall_start) for k, v in stats.items()})
-        os.makedirs(os.path.dirname(os.path.abspath(self.output)), exist_ok=True)
-        with open(self.output, "w") as f:
-            json.dump(self.result, f)
-        rospy.loginfo("experiment: %s stage recorded in %s", self.stage, self.output)
+    run_soak = run           # the name tests/check_e2e_experiment.py calls
+
+
+STAGE_CLASSES: Dict[str, Type[Stage]] = {"mapping": MappingStage, "navigation": NavigationStage,
+                                         "soak": SoakStage}
+
+
+def make_stage(config: Optional[StageConfig] = None) -> Stage:
+    """The stage ``~stage`` names, with the private parameters (loaded here when not given)."""
+    if config is None:
+        config = load_config(StageConfig, "experiment_stage")
+    return STAGE_CLASSES[config.stage](config)
+
+
+ExperimentStage = make_stage    # the name tests/check_e2e_experiment.py imports
 
 
 def main() -> None:
     rospy.init_node("experiment_stage")
-    stage = ExperimentStage()
+    stage = make_stage()
     try:
-        if stage.stage == "mapping":
-            stage.run_mapping()
-        elif stage.stage == "navigation":
-            stage.run_navigation()
-        elif stage.stage == "soak":
-            stage.run_soak()
-        else:
-            rospy.logerr("experiment_stage: unknown ~stage '%s'", stage.stage)
+        stage.run()
     except rospy.ROSInterruptException:
         pass
     finally:
