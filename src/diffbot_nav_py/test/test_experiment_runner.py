@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from diffbot_nav_py.evaluation import compose, invert
+from diffbot_base.geometry import compose, inverse
 from diffbot_nav_py.experiments.runner import anchor, load_mapping, to_world
 from diffbot_nav_py.grid import GridInfo
 from diffbot_nav_py.mapio import OccupancyMap, save_map
@@ -20,7 +20,7 @@ def test_anchor_recovers_the_frame_of_a_track():
     truth = circle_truth()
     start = (0.7, -0.2, 0.4)                            # where the track's frame sits in the world
     local = truth.copy()
-    local[:, 1:] = compose(invert(start), truth[:, 1:])
+    local[:, 1:] = compose(inverse(start), truth[:, 1:])
     frame = anchor(truth, local)
     assert_allclose(frame, start, atol=1e-9)
     assert_allclose(to_world(frame, local)[:, 1:3], truth[:, 1:3], atol=1e-9)

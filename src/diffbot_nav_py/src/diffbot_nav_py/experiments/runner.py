@@ -26,7 +26,9 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 import yaml
 
-from ..evaluation import compose, interpolate_poses, invert
+from diffbot_base.geometry import compose, inverse
+
+from ..evaluation import interpolate_poses
 from ..mapio import MapLoadError, load_map
 from .report import GoalOutcome, MappingRun, NavigationRun, Track, write_report
 
@@ -42,7 +44,7 @@ def anchor(truth: np.ndarray, track: np.ndarray) -> Tuple[float, float, float]:
     the inverse of that sample (odometry and a SLAM map both start where the robot stood)."""
     t0 = track[0, 0]
     start = interpolate_poses(truth[:, 0], truth[:, 1:], np.array([t0]))[0]
-    return tuple(compose(start, invert(track[0, 1:])))
+    return tuple(compose(start, inverse(track[0, 1:])))
 
 
 def to_world(frame_in_world, track: np.ndarray) -> np.ndarray:
