@@ -17,17 +17,23 @@ import rostest
 from diffbot_nav_py.evaluation import rmse, trajectory_errors
 from diffbot_nav_py.experiments.report import MappingRun, Track
 from diffbot_nav_py.mapio import load_map
-from diffbot_nav_py.ros.experiment_stage_node import ExperimentStage
+from diffbot_base.ros import load_config
+from diffbot_nav_py.experiments.stage import StageConfig
+from diffbot_nav_py.ros.experiment_stage_node import make_stage
+
+# the test's own bounds, beside the stage's parameters in its private namespace
+BOUNDS = ("world_yaml", "min_precision", "min_recall", "max_rmse", "max_final_error", "min_clearance")
 
 
 class ExperimentEndToEnd(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("e2e_experiment_test")
-        stage = ExperimentStage()
-        getattr(stage, "run_" + stage.stage)()
+        config = load_config(StageConfig, "e2e_experiment_test", ignore=BOUNDS)
+        stage = make_stage(config)
+        stage.run()
         stage.finish()
-        cls.stage = stage.stage
+        cls.stage = config.stage
         cls.result = json.load(open(rospy.get_param("~output")))
         cls.world = load_map(rospy.get_param("~world_yaml"))
 

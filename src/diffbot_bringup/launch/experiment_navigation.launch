@@ -16,6 +16,5 @@
   <node if="$(arg stage)" pkg="diffbot_nav_py" type="experiment_stage" name="experiment_stage" output="screen" required="true">
     <rosparam command="load" file="$(arg stage_params)"/>
     <!-- the turn for global localisation goes through the safety layer like move_base's commands -->
-    <param name="cmd_vel_topic" value="cmd_vel_nav"/>
   </node>
 </launch>

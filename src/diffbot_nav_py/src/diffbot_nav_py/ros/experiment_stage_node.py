@@ -213,8 +213,6 @@ class MappingStage(Stage):
         self.result["map_yaml"] = name + ".yaml"
         self.result["duration"] = rospy.get_time() - t0
 
-    run_mapping = run        # the name tests/check_e2e_experiment.py calls
-
 
 class GoalStage(Stage):
     """A stage that sends move_base goals given in the world and records how each went."""
@@ -301,7 +299,6 @@ class NavigationStage(GoalStage):
             goals.append(self.run_obstacle(client, self.config.obstacle_goal, map_in_world))
         self.result["goals"] = goals
 
-    run_navigation = run     # the name tests/check_e2e_experiment.py calls
 
     def estimate_error(self) -> str:
         """The latest map -> base_link against the ground truth at the same stamp (for the log: the
@@ -440,8 +437,6 @@ class SoakStage(GoalStage):
         self.result["stats_end"] = node_stats()
         self.result["duration"] = rospy.get_time() - t0
 
-    run_soak = run           # the name tests/check_e2e_experiment.py calls
-
 
 STAGE_CLASSES: Dict[str, Type[Stage]] = {"mapping": MappingStage, "navigation": NavigationStage,
                                          "soak": SoakStage}
@@ -452,9 +447,6 @@ def make_stage(config: Optional[StageConfig] = None) -> Stage:
     if config is None:
         config = load_config(StageConfig, "experiment_stage")
     return STAGE_CLASSES[config.stage](config)
-
-
-ExperimentStage = make_stage    # the name tests/check_e2e_experiment.py imports
 
 
 def main() -> None:
