@@ -19,36 +19,32 @@ import random
 from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
+from .params import check_ranges, ranged
+
 
 @dataclass(frozen=True)
 class FirmwareConfig:
     """Private parameters of ``firmware_sim`` (units in brackets)."""
 
-    wheel_diameter: float = 0.1        # [m] > 0
-    track_width: float = 0.23          # [m] > 0
-    gear_ratio: float = 64.0           # motor turns per wheel turn, > 0
-    encoder_ppr: float = 12.0          # counted pulses per motor turn, > 0
-    max_rpm: float = 120.0             # set-point limit [wheel rpm] > 0 (both scaled together)
-    motor_no_load_rpm: float = 8100.0  # motor speed at full duty, no load [rpm] > 0
-    motor_time_constant: float = 0.05  # mechanical time constant incl. the robot's inertia [s] > 0
-    kp: float = 1.46                   # thesis PID gains (PWM counts per rpm of error)
-    ki: float = 0.05
-    kd: float = 0.02
-    integral_limit: float = 40.0       # bound of the integral term [PWM counts] >= 0
-    loop_time: float = 0.1             # LOOPTIME [s] > 0
-    cmd_vel_timeout: float = 0.5       # watchdog [s] > 0
-    motor_noise: float = 0.0           # std of a per-loop relative gain error of each motor (>= 0)
-    encoder_noise: float = 0.0         # std of extra counts per loop on each encoder (>= 0)
-    seed: int = 0                      # RNG seed of the noise
+    wheel_diameter: float = ranged(0.1, gt=0)       # [m]
+    track_width: float = ranged(0.23, gt=0)         # [m]
+    gear_ratio: float = ranged(64.0, gt=0)          # motor turns per wheel turn
+    encoder_ppr: float = ranged(12.0, gt=0)         # counted pulses per motor turn
+    max_rpm: float = ranged(120.0, gt=0)            # set-point limit [wheel rpm] (both scaled together)
+    motor_no_load_rpm: float = ranged(8100.0, gt=0)  # motor speed at full duty, no load [rpm]
+    motor_time_constant: float = ranged(0.05, gt=0)  # mechanical time constant incl. the robot's inertia [s]
+    kp: float = ranged(1.46, ge=0)                  # thesis PID gains (PWM counts per rpm of error)
+    ki: float = ranged(0.05, ge=0)
+    kd: float = ranged(0.02, ge=0)
+    integral_limit: float = ranged(40.0, ge=0)      # bound of the integral term [PWM counts]
+    loop_time: float = ranged(0.1, gt=0)            # LOOPTIME [s]
+    cmd_vel_timeout: float = ranged(0.5, gt=0)      # watchdog [s]
+    motor_noise: float = ranged(0.0, ge=0)          # std of a per-loop relative gain error of each motor
+    encoder_noise: float = ranged(0.0, ge=0)        # std of extra counts per loop on each encoder
+    seed: int = 0                                   # RNG seed of the noise
 
     def __post_init__(self) -> None:
-        for name in ("wheel_diameter", "track_width", "gear_ratio", "encoder_ppr", "max_rpm",
-                     "motor_no_load_rpm", "motor_time_constant", "loop_time", "cmd_vel_timeout"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        for name in ("integral_limit", "motor_noise", "encoder_noise", "kp", "ki", "kd"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"parameter '{name}' must be >= 0, got {getattr(self, name)!r}")
+        check_ranges(self)
 
     @property
     def counts_per_wheel_turn(self) -> float:

@@ -39,6 +39,7 @@ from geometry_msgs.msg import Twist, Vector3, Vector3Stamped
 from std_srvs.srv import Empty, EmptyResponse, SetBool, SetBoolResponse
 
 from .firmware_model import FirmwareConfig, FirmwareModel
+from .params import check_ranges, param_error, ranged
 from .pty_link import PtyDevice
 from .ros import load_config
 from .rosserial_device import DeviceLink, Endpoint
@@ -47,14 +48,12 @@ from .rosserial_device import DeviceLink, Endpoint
 @dataclass(frozen=True)
 class FirmwareSimConfig:
     port: str = "/tmp/diffbot_firmware_sim"   # symlink created for serial_node to open
-    wheel_rpm_rate: float = 50.0              # sim/wheel_rpm rate [Hz] > 0
+    wheel_rpm_rate: float = ranged(50.0, gt=0)  # sim/wheel_rpm rate [Hz]
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         if not self.port:
-            raise ValueError("parameter 'port' must be a path")
-        if not self.wheel_rpm_rate > 0:
-            raise ValueError(f"parameter 'wheel_rpm_rate' must be > 0, "
-                             f"got {self.wheel_rpm_rate!r}")
+            raise param_error("port", "a path", self.port)
 
 
 def _f32(x: float) -> float:

@@ -17,6 +17,7 @@ from typing import Tuple
 import numpy as np
 
 from .geometry import wrap_angle
+from .params import check_ranges, ranged
 
 @dataclass(frozen=True)
 class DiffDriveGeometry:
@@ -29,17 +30,14 @@ class DiffDriveGeometry:
     max_rpm: wheel speed limit [rpm] (> 0).
     """
 
-    wheel_diameter: float = 0.1
-    track_width: float = 0.23
-    gear_ratio: float = 64.0
-    encoder_ppr: float = 12.0
-    max_rpm: float = 120.0
+    wheel_diameter: float = ranged(0.1, gt=0, finite=True)
+    track_width: float = ranged(0.23, gt=0, finite=True)
+    gear_ratio: float = ranged(64.0, gt=0, finite=True)
+    encoder_ppr: float = ranged(12.0, gt=0, finite=True)
+    max_rpm: float = ranged(120.0, gt=0, finite=True)
 
     def __post_init__(self) -> None:
-        for name in ("wheel_diameter", "track_width", "gear_ratio", "encoder_ppr", "max_rpm"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        check_ranges(self)
 
     @property
     def counts_per_wheel_turn(self) -> float:

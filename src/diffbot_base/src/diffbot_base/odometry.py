@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Optional, Tuple
 
 from .kinematics import DiffDriveGeometry, integrate_arc, rpm_to_speed
+from .params import check_ranges, frame_field, ranged
 
 # Diagonals (x, y, z, roll, pitch, yaw) of the pose and twist covariances, thesis values.
 COVARIANCE_AT_REST = (1e-9, 1e-3, 1e6, 1e6, 1e6, 1e-9)
@@ -34,49 +35,30 @@ COVARIANCE_MOVING = (1e-3, 1e-3, 1e6, 1e6, 1e6, 1e3)
 class OdometryConfig:
     """Private parameters of ``base_controller`` (names of the thesis program and INTERFACES.md)."""
 
-    publish_rate: float = 10.0            # odom / tf publication rate [Hz], > 0
+    publish_rate: float = ranged(10.0, gt=0)             # odom / tf publication rate [Hz]
     publish_tf: bool = True               # broadcast odom -> base_frame
-    linear_scale_positive: float = 1.0    # factor on forward travel, > 0
-    linear_scale_negative: float = 1.0    # factor on backward travel, > 0
-    angular_scale_positive: float = 1.0   # factor on counter-clockwise turns, > 0
-    angular_scale_negative: float = 1.0   # factor on clockwise turns, > 0
+    linear_scale_positive: float = ranged(1.0, gt=0)     # factor on forward travel
+    linear_scale_negative: float = ranged(1.0, gt=0)     # factor on backward travel
+    angular_scale_positive: float = ranged(1.0, gt=0)    # factor on counter-clockwise turns
+    angular_scale_negative: float = ranged(1.0, gt=0)    # factor on clockwise turns
     angular_scale_accel: float = 1.0      # declared by the thesis but never used there; accepted, no effect
-    alpha: float = 0.0                    # weight of the wheel heading vs the gyro heading [0, 1] (use_imu)
+    alpha: float = ranged(0.0, ge=0, le=1)  # weight of the wheel heading vs the gyro heading (use_imu)
     use_imu: bool = False                 # blend the gyro's yaw rate into the heading
-    odom_frame: str = "odom"
-    base_frame: str = "base_link"
-    wheel_diameter: float = 0.1           # [m], > 0
-    track_width: float = 0.23             # [m], > 0
-    max_rpm: float = 120.0                # wheel speed limit [rpm]; inputs beyond 2x are rejected
-    rpm_timeout: float = 0.5              # no rpm for this long [s] -> zero twist and a warning
-    max_dt: float = 1.0                   # an rpm message's dt must lie in (0, max_dt] [s]
-    gyro_timeout: float = 0.5             # use_imu: no gyro for this long -> heading from the wheels [s]
-    gyro_bias_gain: float = 0.02          # use_imu: low-pass gain of the gyro bias estimate at rest [0, 1]
-    slip_threshold: float = 0.3           # use_imu: |wheel yaw rate - gyro yaw rate| beyond this is slip [rad/s]
-    slip_covariance_scale: float = 1000.0  # factor on the x/y covariance while slipping (>= 1)
+    # tf2 frame ids carry no leading slash (old launch files and the thesis write '/odom')
+    odom_frame: str = frame_field("odom")
+    base_frame: str = frame_field("base_link")
+    wheel_diameter: float = ranged(0.1, gt=0)            # [m]
+    track_width: float = ranged(0.23, gt=0)              # [m]
+    max_rpm: float = ranged(120.0, gt=0)  # wheel speed limit [rpm]; inputs beyond 2x are rejected
+    rpm_timeout: float = ranged(0.5, gt=0)  # no rpm for this long [s] -> zero twist and a warning
+    max_dt: float = ranged(1.0, gt=0)     # an rpm message's dt must lie in (0, max_dt] [s]
+    gyro_timeout: float = ranged(0.5, gt=0)  # use_imu: no gyro for this long -> heading from the wheels [s]
+    gyro_bias_gain: float = ranged(0.02, ge=0, le=1)  # use_imu: low-pass gain of the gyro bias estimate at rest
+    slip_threshold: float = ranged(0.3, gt=0)  # use_imu: |wheel yaw rate - gyro yaw rate| beyond this is slip [rad/s]
+    slip_covariance_scale: float = ranged(1000.0, ge=1)  # factor on the x/y covariance while slipping
 
     def __post_init__(self) -> None:
-        positive = ("publish_rate", "linear_scale_positive", "linear_scale_negative",
-                    "angular_scale_positive", "angular_scale_negative", "wheel_diameter",
-                    "track_width", "max_rpm", "rpm_timeout", "max_dt")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 <= self.alpha <= 1.0:
-            raise ValueError(f"parameter 'alpha' must lie in [0, 1], got {self.alpha!r}")
-        if not 0.0 <= self.gyro_bias_gain <= 1.0:
-            raise ValueError(f"parameter 'gyro_bias_gain' must lie in [0, 1], got {self.gyro_bias_gain!r}")
-        for name in ("gyro_timeout", "slip_threshold"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not self.slip_covariance_scale >= 1.0:
-            raise ValueError(f"parameter 'slip_covariance_scale' must be >= 1, got {self.slip_covariance_scale!r}")
-        for name in ("odom_frame", "base_frame"):
-            if not getattr(self, name).strip("/"):
-                raise ValueError(f"parameter '{name}' must be a frame id, got {getattr(self, name)!r}")
-        # tf2 frame ids carry no leading slash (old launch files and the thesis write '/odom')
-        object.__setattr__(self, "odom_frame", self.odom_frame.strip("/"))
-        object.__setattr__(self, "base_frame", self.base_frame.strip("/"))
+        check_ranges(self)
 
     @property
     def geometry(self) -> DiffDriveGeometry:

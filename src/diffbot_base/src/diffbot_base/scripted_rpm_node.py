@@ -8,6 +8,8 @@ wheel-speed input. Private parameters: ``~segments`` (list of [left rpm, right r
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import List
 
 import rospy
 from geometry_msgs.msg import Vector3Stamped
@@ -15,6 +17,8 @@ from nav_msgs.msg import Odometry
 
 from .conversions import quaternion_to_yaw
 from .kinematics import DiffDriveGeometry, integrate_wheels, rpm_to_speed, speed_to_rpm
+from .params import check_ranges, param_error, ranged
+from .ros import load_config
 
 _GEOMETRY = DiffDriveGeometry()
 _SIDE_RPM = speed_to_rpm(0.2)                                  # 0.2 m/s forward
@@ -23,11 +27,28 @@ _SPIN_RPM = speed_to_rpm(0.5 * 0.5 * _GEOMETRY.track_width)    # 0.5 rad/s in pl
 DEFAULT_SEGMENTS = [[_SIDE_RPM, _SIDE_RPM, 5.0], [-_SPIN_RPM, _SPIN_RPM, math.pi]] * 4
 
 
+@dataclass(frozen=True)
+class ScriptedRpmConfig:
+    """Private parameters of scripted_rpm."""
+
+    segments: List[List[float]] = field(default_factory=lambda: [list(s) for s in DEFAULT_SEGMENTS])
+    rate: float = ranged(10.0, gt=0)    # message rate [Hz]
+    start_delay: float = 1.0            # [s] before the first message (<= 0: none)
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+        if not (isinstance(self.segments, (list, tuple)) and all(
+                isinstance(s, (list, tuple)) and len(s) == 3 and
+                all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in s)
+                for s in self.segments)):
+            raise param_error("segments", "a list of [left rpm, right rpm, seconds]", self.segments)
+
+
 def main() -> None:
     rospy.init_node("scripted_rpm")
-    segments = rospy.get_param("~segments", DEFAULT_SEGMENTS)
-    rate = float(rospy.get_param("~rate", 10.0))
-    rospy.sleep(float(rospy.get_param("~start_delay", 1.0)))
+    config = load_config(ScriptedRpmConfig, "scripted_rpm")
+    segments, rate = config.segments, config.rate
+    rospy.sleep(config.start_delay)
     pub = rospy.Publisher("rpm", Vector3Stamped, queue_size=50)
     latest = {}
     rospy.Subscriber("odom", Odometry, lambda m: latest.update(odom=m), queue_size=1)
