@@ -14,25 +14,27 @@ from typing import Tuple
 import numpy as np
 from scipy import ndimage
 
+from diffbot_base.params import check_ranges, param_error, ranged
+
 
 @dataclass(frozen=True)
 class GridInfo:
     """Placement of a grid in the world (nav_msgs/MapMetaData without the load time)."""
 
-    resolution: float        # cell edge [m], > 0
-    width: int               # cells along x
-    height: int              # cells along y
+    resolution: float = ranged(gt=0, finite=True)  # cell edge [m]
+    width: int = ranged(ge=0)                      # cells along x
+    height: int = ranged(ge=0)                     # cells along y
     origin_x: float = 0.0    # world x of the lower-left corner of cell (0, 0) [m]
     origin_y: float = 0.0    # world y of that corner [m]
     origin_yaw: float = 0.0  # carried, not used for indexing [rad]
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.resolution) and self.resolution > 0):
-            raise ValueError(f"grid resolution must be > 0, got {self.resolution!r}")
-        if int(self.width) != self.width or int(self.height) != self.height or self.width < 0 or self.height < 0:
-            raise ValueError(f"grid size must be non-negative integers, got {self.width!r} x {self.height!r}")
-        object.__setattr__(self, "width", int(self.width))
-        object.__setattr__(self, "height", int(self.height))
+        check_ranges(self)
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if int(value) != value:
+                raise param_error(name, "an integer (the grid size in cells)", value)
+            object.__setattr__(self, name, int(value))
 
     @property
     def shape(self) -> Tuple[int, int]:

@@ -13,7 +13,6 @@ import threading
 import numpy as np
 import rospy
 import tf2_ros
-import yaml
 from geometry_msgs.msg import Point32, PolygonStamped, Twist
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
@@ -27,13 +26,6 @@ from ..safety.collision_monitor import BLIND_REVERSE, NO_DATA, STOP, CollisionMo
 
 class CollisionMonitorNode:
     def __init__(self) -> None:
-        footprint = rospy.get_param("~footprint", None)
-        if isinstance(footprint, str):      # costmap_2d's string form "[[x, y], ...]"
-            try:
-                rospy.set_param("~footprint", yaml.safe_load(footprint))
-            except yaml.YAMLError as err:
-                rospy.logfatal("collision_monitor: parameter 'footprint' does not parse: %s", err)
-                raise SystemExit(2)
         self.config = config = load_config(CollisionMonitorConfig, "collision_monitor")
         self.monitor = CollisionMonitor(config)
         self.lock = threading.Lock()

@@ -44,13 +44,12 @@ SIM_KEYS = tuple(SimWorldConfig.__dataclass_fields__)
 
 class SimWorldNode:
     def __init__(self) -> None:
-        params = rospy.get_param("~", {})
-        self.config = load_config(SimWorldConfig, "sim_world", ignore=ROBOT_KEYS + ("obstacles",))
-        robot_config = load_config(RobotConfig, "sim_world", ignore=SIM_KEYS + ("obstacles",))
+        self.config = load_config(SimWorldConfig, "sim_world", ignore=ROBOT_KEYS)
+        robot_config = load_config(RobotConfig, "sim_world", ignore=SIM_KEYS)
         try:
             world = World.load(self.config.world, self.config.wall_height,
                                self.config.unknown_is_wall)
-            for i, spec in enumerate(params.get("obstacles", []) or []):
+            for i, spec in enumerate(self.config.obstacles or []):
                 spec = dict(spec)
                 world.add(Obstacle(str(spec.pop("id", f"obstacle/{i}")), **spec))
         except (ValueError, TypeError, MapLoadError) as err:

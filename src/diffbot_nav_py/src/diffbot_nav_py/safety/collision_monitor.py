@@ -46,8 +46,10 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
+import yaml
 
 from diffbot_base.kinematics import integrate_arc
+from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 
 from ..costmap.costmap2d import shift_grid
 from ..costmap.footprint import outline_points, place, polygon_cells
@@ -92,48 +94,38 @@ def distance_to_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CollisionMonitorConfig:
-    footprint: List[List[float]] = field(default_factory=lambda: [list(p) for p in THESIS_FOOTPRINT])  # [m]
-    stop_margin: float = 0.05             # stop zone = footprint padded by this [m]
-    slowdown_margin: float = 0.25         # slowdown zone = footprint padded by this [m]
-    slowdown_ratio: float = 0.4           # speed factor in the slowdown zone (0, 1]
-    time_before_collision: float = 1.5    # approach horizon [s]; 0 disables the approach check
-    simulation_time_step: float = 0.1     # approach simulation step [s]
-    min_points: int = 2                   # points needed in a zone to act (noise rejection)
-    source_timeout: float = 0.5           # scan older than this -> stop [s]
-    cmd_vel_timeout: float = 0.5          # a command older than this is not re-checked on new scans [s]
-    base_frame_id: str = "base_link"
+    # [m]; also costmap_2d's string form "[[x, y], ...]"
+    footprint: List[List[float]] = field(default_factory=lambda: [list(p) for p in THESIS_FOOTPRINT])
+    stop_margin: float = ranged(0.05, ge=0)       # stop zone = footprint padded by this [m]
+    slowdown_margin: float = ranged(0.25, ge=0)   # slowdown zone = footprint padded by this [m]
+    slowdown_ratio: float = ranged(0.4, gt=0, le=1)  # speed factor in the slowdown zone
+    time_before_collision: float = ranged(1.5, ge=0)  # approach horizon [s]; 0 disables the approach check
+    simulation_time_step: float = ranged(0.1, gt=0)   # approach simulation step [s]
+    min_points: int = ranged(2, ge=1)             # points needed in a zone to act (noise rejection)
+    source_timeout: float = ranged(0.5, gt=0)     # scan older than this -> stop [s]
+    cmd_vel_timeout: float = ranged(0.5, gt=0)    # a command older than this is not re-checked on new scans [s]
+    base_frame_id: str = frame_field("base_link", required=False)
     transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
-    max_nan_fraction: float = 0.9         # scans with more NaN beams than this are blind (1: off)
-    near_memory_range: float = 1.0        # remember unseen points this close to the base [m] (0: off)
-    near_memory_time: float = 2.0         # ... and out of view for at most this long [s]
-    odom_frame_id: str = "odom"           # frame the near memory is kept in (odometry, no map)
+    max_nan_fraction: float = ranged(0.9, ge=0, le=1)  # scans with more NaN beams than this are blind (1: off)
+    near_memory_range: float = ranged(1.0, ge=0)  # remember unseen points this close to the base [m] (0: off)
+    near_memory_time: float = ranged(2.0, ge=0)   # ... and out of view for at most this long [s]
+    odom_frame_id: str = frame_field("odom", required=False)  # frame the near memory is kept in (odometry, no map)
     blind_reverse: bool = True            # False: back up only onto floor seen free (seen floor)
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         fp = self.footprint
+        if isinstance(fp, str):
+            try:
+                fp = yaml.safe_load(fp)
+            except yaml.YAMLError:
+                pass                      # rejected below, with the string in the message
         if not (isinstance(fp, (list, tuple)) and len(fp) >= 3 and
                 all(isinstance(p, (list, tuple)) and len(p) == 2 for p in fp)):
-            raise ValueError(f"parameter 'footprint' must be a list of >= 3 [x, y] points, got {fp!r}")
-        for name in ("stop_margin", "slowdown_margin", "time_before_collision"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"parameter '{name}' must be >= 0")
-        if self.slowdown_margin < self.stop_margin:
-            raise ValueError("parameter 'slowdown_margin' must be >= 'stop_margin'")
-        if not 0 < self.slowdown_ratio <= 1:
-            raise ValueError("parameter 'slowdown_ratio' must lie in (0, 1]")
-        for name in ("simulation_time_step", "source_timeout", "cmd_vel_timeout"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0")
-        if self.min_points < 1:
-            raise ValueError("parameter 'min_points' must be >= 1")
-        if not 0 <= self.max_nan_fraction <= 1:
-            raise ValueError("parameter 'max_nan_fraction' must lie in [0, 1]")
-        if self.near_memory_range < 0:
-            raise ValueError("parameter 'near_memory_range' must be >= 0")
-        if self.near_memory_time < 0:
-            raise ValueError("parameter 'near_memory_time' must be >= 0")
-        object.__setattr__(self, "base_frame_id", self.base_frame_id.lstrip("/"))
-        object.__setattr__(self, "odom_frame_id", self.odom_frame_id.lstrip("/"))
+            raise param_error("footprint", "a list of >= 3 [x, y] points", self.footprint)
+        object.__setattr__(self, "footprint", fp)
+        if not self.slowdown_margin >= self.stop_margin:
+            raise param_error("slowdown_margin", ">= 'stop_margin'", self.slowdown_margin)
 
 
 @dataclass

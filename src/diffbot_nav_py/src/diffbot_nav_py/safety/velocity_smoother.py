@@ -13,38 +13,33 @@ Thesis limits: 0.5 m/s and 1 m/s² (SPEC §1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, param_error, ranged
+
 
 @dataclass(frozen=True)
 class VelocitySmootherConfig:
-    smoothing_frequency: float = 20.0                                   # output rate [Hz]
-    max_velocity: List[float] = field(default_factory=lambda: [0.5, 2.0])    # [m/s, rad/s]
-    min_velocity: List[float] = field(default_factory=lambda: [-0.5, -2.0])  # [m/s, rad/s]
-    max_accel: List[float] = field(default_factory=lambda: [1.0, 3.0])       # speeding up [m/s², rad/s²]
-    max_decel: List[float] = field(default_factory=lambda: [-1.0, -3.0])     # slowing down (negative)
-    max_jerk: List[float] = field(default_factory=lambda: [5.0, 15.0])       # [m/s³, rad/s³]; 0 = no limit
-    deadband_velocity: List[float] = field(default_factory=lambda: [0.0, 0.0])  # |target| below -> 0
-    velocity_timeout: float = 1.0                                       # no input for this long -> stop [s]
+    # per axis [linear, angular]
+    smoothing_frequency: float = ranged(20.0, gt=0)                       # output rate [Hz]
+    max_velocity: List[float] = ranged(default_factory=lambda: [0.5, 2.0], ge=0)    # [m/s, rad/s]
+    min_velocity: List[float] = ranged(default_factory=lambda: [-0.5, -2.0], le=0)  # [m/s, rad/s]
+    max_accel: List[float] = ranged(default_factory=lambda: [1.0, 3.0], gt=0)  # speeding up [m/s², rad/s²]
+    max_decel: List[float] = ranged(default_factory=lambda: [-1.0, -3.0], lt=0)  # slowing down
+    max_jerk: List[float] = ranged(default_factory=lambda: [5.0, 15.0], ge=0)  # [m/s³, rad/s³]; 0 = no limit
+    deadband_velocity: List[float] = ranged(default_factory=lambda: [0.0, 0.0], ge=0)  # |target| below -> 0
+    velocity_timeout: float = ranged(1.0, gt=0)                           # no input for this long -> stop [s]
 
     def __post_init__(self) -> None:
         for name in ("max_velocity", "min_velocity", "max_accel", "max_decel", "max_jerk", "deadband_velocity"):
             value = getattr(self, name)
             if not (isinstance(value, (list, tuple)) and len(value) == 2 and
                     all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)):
-                raise ValueError(f"parameter '{name}' must be [linear, angular], got {value!r}")
-        for i in range(2):
-            if not self.min_velocity[i] <= 0 <= self.max_velocity[i]:
-                raise ValueError("parameters 'min_velocity' <= 0 <= 'max_velocity' are required per axis")
-            if not self.max_accel[i] > 0 or not self.max_decel[i] < 0:
-                raise ValueError("parameters 'max_accel' must be > 0 and 'max_decel' < 0 per axis")
-            if self.max_jerk[i] < 0 or self.deadband_velocity[i] < 0:
-                raise ValueError("parameters 'max_jerk' and 'deadband_velocity' must be >= 0")
-        if not self.smoothing_frequency > 0 or not self.velocity_timeout > 0:
-            raise ValueError("parameters 'smoothing_frequency' and 'velocity_timeout' must be > 0")
+                raise param_error(name, "[linear, angular]", value)
+        check_ranges(self)
 
 
 class VelocitySmoother:

@@ -36,6 +36,7 @@ import numpy as np
 from diffbot_base.geometry import quaternion_to_matrix, rpy_to_quaternion
 from diffbot_base.firmware_model import FirmwareConfig, FirmwareModel
 from diffbot_base.odometry import OdometryConfig, WheelOdometry
+from diffbot_base.params import check_ranges, ranged
 
 from ..depth_to_scan import DepthToScanConfig, depth_to_metres, depth_to_scan
 from ..teleop import OperatorConfig, WaypointTour
@@ -124,12 +125,12 @@ class Scenario:
     urdf: str                                 # the robot's URDF (sensor mount, /tf_static)
     waypoints: Sequence[Sequence[float]] = ()  # the operator's tour [[x, y], ...] (world frame)
     start: Pose = (0.0, 0.0, 0.0)             # initial pose in the world
-    sensor: str = "kinect"                    # kinect | lidar | none
-    scan_rate: float = 5.0                    # scans per simulated second [Hz]
+    sensor: str = ranged("kinect", choices=SENSORS)
+    scan_rate: float = ranged(5.0, gt=0)      # scans per simulated second [Hz]
     spin: float = 0.0                         # turn on the spot by this angle first [rad]
-    lead_in: float = 1.0                      # stand still before driving [s]
-    lead_out: float = 1.0                     # stand still after the tour [s]
-    max_duration: float = 600.0               # stop here even if the tour is not done [s]
+    lead_in: float = ranged(1.0, ge=0)        # stand still before driving [s]
+    lead_out: float = ranged(1.0, ge=0)       # stand still after the tour [s]
+    max_duration: float = ranged(600.0, gt=0)  # stop here even if the tour is not done [s]
     teleports: Sequence[Teleport] = ()
     obstacles: Sequence[ObstacleChange] = ()
     operator: OperatorConfig = field(default_factory=lambda: OperatorConfig(waypoints=[[0.0, 0.0]]))
@@ -142,22 +143,15 @@ class Scenario:
     camera_frame: str = "camera_depth_optical_frame"
     lidar_frame: str = "laser"
     base_frame: str = "base_link"
-    update_rate: float = 100.0                # sim_world steps per second [Hz]
-    ground_truth_rate: float = 10.0           # base_pose_ground_truth [Hz]
-    gyro_rate: float = 10.0                   # gyro readings per second [Hz] (10: with the firmware loop)
-    gyro_noise: float = 0.0                   # std of the gyro's yaw rate [rad/s]
+    update_rate: float = ranged(100.0, gt=0)  # sim_world steps per second [Hz]
+    ground_truth_rate: float = ranged(10.0, gt=0)  # base_pose_ground_truth [Hz]
+    gyro_rate: float = ranged(10.0, gt=0)     # gyro readings per second [Hz] (10: with the firmware loop)
+    gyro_noise: float = ranged(0.0, ge=0)     # std of the gyro's yaw rate [rad/s]
     wall_height: float = 2.5
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.sensor not in SENSORS:
-            raise ValueError(f"sensor must be one of {SENSORS}, got {self.sensor!r}")
-        for name in ("scan_rate", "update_rate", "ground_truth_rate", "gyro_rate", "max_duration"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("lead_in", "lead_out", "gyro_noise"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        check_ranges(self)
         if self.waypoints:
             # replace(), not __dict__: OperatorConfig also holds derived attributes (looks)
             object.__setattr__(self, "operator",

@@ -22,6 +22,8 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, param_error, ranged
+
 from ..grid import raycast_from
 from .world import World
 
@@ -107,28 +109,20 @@ def _hit_obstacle(ob, o: np.ndarray, d: np.ndarray) -> np.ndarray:
 class DepthCameraConfig:
     """The simulated Kinect (SPEC §1). Private parameters of ``kinect_sim``."""
 
-    width: int = 160                 # image columns [px] (Kinect 640; down-sampled by default)
-    height: int = 120                # image rows [px] (Kinect 480)
-    hfov: float = math.radians(57.0)   # horizontal field of view [rad]
-    vfov: float = math.radians(43.5)   # vertical field of view [rad]
-    min_range: float = 0.45          # nearest valid depth [m] (0.8 m datasheet, ~0.45 m freenect)
-    max_range: float = 5.0           # farthest valid depth [m] (useful to about 5 m)
-    noise_a: float = 0.0012          # depth noise sigma at 0.4 m [m] >= 0
-    noise_b: float = 0.0019          # quadratic growth of the sigma [1/m] >= 0
-    dropout: float = 0.0             # probability of a random invalid pixel [0, 1)
+    width: int = ranged(160, ge=2, le=4096)  # image columns [px] (Kinect 640; down-sampled by default)
+    height: int = ranged(120, ge=2, le=4096)  # image rows [px] (Kinect 480)
+    hfov: float = ranged(math.radians(57.0), gt=0, lt=math.pi)  # horizontal field of view [rad]
+    vfov: float = ranged(math.radians(43.5), gt=0, lt=math.pi)  # vertical field of view [rad]
+    min_range: float = ranged(0.45, ge=0)  # nearest valid depth [m] (0.8 m datasheet, ~0.45 m freenect)
+    max_range: float = 5.0           # farthest valid depth [m] (useful to about 5 m), > min_range
+    noise_a: float = ranged(0.0012, ge=0)  # depth noise sigma at 0.4 m [m]
+    noise_b: float = ranged(0.0019, ge=0)  # quadratic growth of the sigma [1/m]
+    dropout: float = ranged(0.0, ge=0, lt=1)  # probability of a random invalid pixel
 
     def __post_init__(self) -> None:
-        if not (2 <= self.width <= 4096 and 2 <= self.height <= 4096):
-            raise ValueError(f"image size must be 2..4096 px, got {self.width}x{self.height}")
-        for name in ("hfov", "vfov"):
-            if not 0 < getattr(self, name) < math.pi:
-                raise ValueError(f"parameter '{name}' must lie in (0, pi), got {getattr(self, name)!r}")
-        if not 0 <= self.min_range < self.max_range:
-            raise ValueError(f"need 0 <= min_range < max_range, got {self.min_range}, {self.max_range}")
-        if self.noise_a < 0 or self.noise_b < 0:
-            raise ValueError("noise_a and noise_b must be >= 0")
-        if not 0 <= self.dropout < 1:
-            raise ValueError(f"parameter 'dropout' must lie in [0, 1), got {self.dropout!r}")
+        check_ranges(self)
+        if not self.max_range > self.min_range:
+            raise param_error("max_range", "> 'min_range'", self.max_range)
 
     @property
     def intrinsics(self) -> Tuple[float, float, float, float]:
@@ -185,18 +179,15 @@ class LidarConfig:
     """The optional 360° laser (the thesis's future-work sensor). Private params of kinect_sim
     with ``sensor: lidar``."""
 
-    beams: int = 360                     # beams over the full turn
-    range_min: float = 0.12              # [m]
-    range_max: float = 8.0               # [m]
-    noise: float = 0.01                  # range sigma [m]
+    beams: int = ranged(360, ge=2)       # beams over the full turn
+    range_min: float = ranged(0.12, ge=0)  # [m]
+    range_max: float = 8.0               # [m], > range_min
+    noise: float = ranged(0.01, ge=0)    # range sigma [m]
 
     def __post_init__(self) -> None:
-        if self.beams < 2:
-            raise ValueError(f"parameter 'beams' must be >= 2, got {self.beams!r}")
-        if not 0 <= self.range_min < self.range_max:
-            raise ValueError("need 0 <= range_min < range_max")
-        if self.noise < 0:
-            raise ValueError("parameter 'noise' must be >= 0")
+        check_ranges(self)
+        if not self.range_max > self.range_min:
+            raise param_error("range_max", "> 'range_min'", self.range_max)
 
     @property
     def angles(self) -> np.ndarray:

@@ -21,6 +21,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from diffbot_base.kinematics import integrate_arc, rpm_to_speed, wrap_angle, DiffDriveGeometry
+from diffbot_base.params import check_ranges, param_error, ranged
 
 from .world import World
 
@@ -31,28 +32,21 @@ THESIS_FOOTPRINT = ((-0.15, -0.125), (-0.15, 0.125), (0.15, 0.125), (0.15, -0.12
 class RobotConfig:
     """Body of the simulated robot (SPEC §1 defaults)."""
 
-    wheel_diameter: float = 0.1        # [m] > 0
-    track_width: float = 0.23          # [m] > 0
-    max_accel: float = 1.0             # traction limit of each wheel's ground speed [m/s²] > 0
-    slip: bool = False                 # random longitudinal wheel slip on/off
-    slip_mean: float = 0.03            # mean slip fraction of the rim speed lost [0, 1)
-    slip_std: float = 0.03             # stationary spread of the slip fraction >= 0
-    slip_time: float = 2.0             # correlation time of the slip [s] > 0
+    wheel_diameter: float = ranged(0.1, gt=0)    # [m]
+    track_width: float = ranged(0.23, gt=0)      # [m]
+    max_accel: float = ranged(1.0, gt=0)         # traction limit of each wheel's ground speed [m/s²]
+    slip: bool = False                           # random longitudinal wheel slip on/off
+    slip_mean: float = ranged(0.03, ge=0, lt=1)  # mean slip fraction of the rim speed lost
+    slip_std: float = ranged(0.03, ge=0)         # stationary spread of the slip fraction
+    slip_time: float = ranged(2.0, gt=0)         # correlation time of the slip [s]
     footprint: Sequence[Sequence[float]] = THESIS_FOOTPRINT  # polygon [m], base frame, x forward
-    collision_spacing: float = 0.02    # footprint sample spacing [m] > 0
+    collision_spacing: float = ranged(0.02, gt=0)  # footprint sample spacing [m]
 
     def __post_init__(self) -> None:
-        for name in ("wheel_diameter", "track_width", "max_accel", "slip_time", "collision_spacing"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 <= self.slip_mean < 1.0:
-            raise ValueError(f"parameter 'slip_mean' must lie in [0, 1), got {self.slip_mean!r}")
-        if not self.slip_std >= 0.0:
-            raise ValueError(f"parameter 'slip_std' must be >= 0, got {self.slip_std!r}")
+        check_ranges(self)
         polygon = np.asarray(self.footprint, dtype=float)
         if polygon.ndim != 2 or polygon.shape[1] != 2 or polygon.shape[0] < 3:
-            raise ValueError(f"parameter 'footprint' must be a list of >= 3 [x, y] points, "
-                             f"got {self.footprint!r}")
+            raise param_error("footprint", "a list of >= 3 [x, y] points", self.footprint)
 
     @property
     def geometry(self) -> DiffDriveGeometry:

@@ -17,10 +17,12 @@ firmware simulator stopped or gone: the clock then runs on, and the stale rule a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional, Tuple
 
 import numpy as np
+
+from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 
 from .robot import RobotConfig, RobotState, SimulatedRobot
 from .world import World
@@ -31,43 +33,29 @@ class SimWorldConfig:
     """Private parameters of ``sim_world`` (besides the robot's, see RobotConfig)."""
 
     world: str = ""                    # map_server yaml of the world (required)
-    wall_height: float = 2.5           # [m] > 0
+    wall_height: float = ranged(2.5, gt=0)          # [m]
     unknown_is_wall: bool = True       # unknown map cells are walls
     initial_pose_x: float = 0.0        # start pose in the world frame [m, m, rad]
     initial_pose_y: float = 0.0
     initial_pose_a: float = 0.0
-    update_rate: float = 100.0         # simulation steps per simulated second [Hz] > 0
-    real_time_factor: float = 1.0      # simulated seconds per wall second > 0
-    ground_truth_rate: float = 50.0    # base_pose_ground_truth rate [Hz] > 0
-    wheel_rpm_timeout: float = 0.5     # wheel speeds older than this count as zero [s] > 0
-    wheel_sync: float = 0.1            # hold the clock while the wheel speeds are older [s] (0: off)
-    wheel_sync_timeout: float = 1.0    # ... for at most this long [wall s] > 0
-    start_time: float = 0.0            # simulated time of the first tick [s] >= 0
-    global_frame: str = "map"          # frame of the ground truth (the world)
-    base_frame: str = "base_link"      # child frame of the ground truth
+    update_rate: float = ranged(100.0, gt=0)        # simulation steps per simulated second [Hz]
+    real_time_factor: float = ranged(1.0, gt=0)     # simulated seconds per wall second
+    ground_truth_rate: float = ranged(50.0, gt=0)   # base_pose_ground_truth rate [Hz]
+    wheel_rpm_timeout: float = ranged(0.5, gt=0)    # wheel speeds older than this count as zero [s]
+    wheel_sync: float = ranged(0.1, ge=0)  # hold the clock while the wheel speeds are older [s] (0: off)
+    wheel_sync_timeout: float = ranged(1.0, gt=0)   # ... for at most this long [wall s]
+    start_time: float = ranged(0.0, ge=0)           # simulated time of the first tick [s]
+    global_frame: str = frame_field("map")          # frame of the ground truth (the world)
+    base_frame: str = frame_field("base_link")      # child frame of the ground truth
     seed: int = 0                      # random seed of the slip (and of the gyro noise)
-    gyro_bias: float = 0.01            # simulated gyro: constant yaw-rate bias [rad/s]
-    gyro_noise: float = 0.005          # simulated gyro: white noise std [rad/s] >= 0
+    gyro_bias: float = ranged(0.01, finite=True)    # simulated gyro: constant yaw-rate bias [rad/s]
+    gyro_noise: float = ranged(0.005, ge=0)         # simulated gyro: white noise std [rad/s]
+    obstacles: list = field(default_factory=list)   # placed at start: [{id, shape, x, y, ...}] (Obstacle)
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         if not self.world:
-            raise ValueError("parameter 'world' (path of the world's map yaml) is required")
-        for name in ("wall_height", "update_rate", "real_time_factor", "ground_truth_rate",
-                     "wheel_rpm_timeout", "wheel_sync_timeout"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not (self.gyro_noise >= 0 and math.isfinite(self.gyro_bias)):
-            raise ValueError(f"parameters 'gyro_noise' must be >= 0 and 'gyro_bias' finite, got "
-                             f"{self.gyro_noise!r}, {self.gyro_bias!r}")
-        if not self.wheel_sync >= 0:
-            raise ValueError(f"parameter 'wheel_sync' must be >= 0, got {self.wheel_sync!r}")
-        if not self.start_time >= 0:
-            raise ValueError(f"parameter 'start_time' must be >= 0, got {self.start_time!r}")
-        for name in ("global_frame", "base_frame"):
-            frame = getattr(self, name).strip("/")
-            if not frame:
-                raise ValueError(f"parameter '{name}' must be a frame id")
-            object.__setattr__(self, name, frame)
+            raise param_error("world", "the path of the world's map yaml (required)", self.world)
 
 
 class Simulator:

@@ -14,6 +14,8 @@ from typing import Dict, Iterable, Optional
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, ranged
+
 from ..grid import GridInfo
 from ..mapio import OccupancyMap, load_map
 
@@ -26,23 +28,16 @@ class Obstacle:
     cylinder's diameter (size_x); ``yaw``: box orientation; ``height`` above the floor."""
 
     id: str
-    shape: str = "cylinder"
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-    size_x: float = 0.4
-    size_y: float = 0.4
-    height: float = 1.7
+    shape: str = ranged("cylinder", choices=SHAPES)
+    x: float = ranged(0.0, finite=True)
+    y: float = ranged(0.0, finite=True)
+    yaw: float = ranged(0.0, finite=True)
+    size_x: float = ranged(0.4, gt=0, finite=True)
+    size_y: float = ranged(0.4, gt=0, finite=True)
+    height: float = ranged(1.7, gt=0, finite=True)
 
     def __post_init__(self) -> None:
-        if self.shape not in SHAPES:
-            raise ValueError(f"obstacle shape must be one of {SHAPES}, got {self.shape!r}")
-        for name in ("x", "y", "yaw", "size_x", "size_y", "height"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"obstacle {name} must be finite, got {getattr(self, name)!r}")
-        for name in ("size_x", "size_y", "height"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"obstacle {name} must be > 0, got {getattr(self, name)!r}")
+        check_ranges(self)
         if self.shape == "cylinder":
             object.__setattr__(self, "size_y", self.size_x)
 
