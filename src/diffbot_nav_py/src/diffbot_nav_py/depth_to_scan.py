@@ -34,6 +34,8 @@ from typing import Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, frame_field, param_error, ranged
+
 ENCODINGS = ("16UC1", "32FC1")
 
 
@@ -45,27 +47,17 @@ class DepthToScanError(ValueError):
 class DepthToScanConfig:
     """Private parameters of ``depthimage_to_laserscan`` (upstream names and defaults)."""
 
-    scan_height: int = 1                          # image rows used [px], 1..500
-    scan_time: float = 0.033                      # time between scans [s] (copied into the scan)
-    range_min: float = 0.45                       # [m], >= 0
+    scan_height: int = ranged(1, ge=1, le=500)    # image rows used [px]
+    scan_time: float = ranged(0.033, ge=0)        # time between scans [s] (copied into the scan)
+    range_min: float = ranged(0.45, ge=0)         # [m]
     range_max: float = 10.0                       # [m], > range_min
-    output_frame_id: str = "camera_depth_frame"   # frame of the scan (x forward, z up)
+    output_frame_id: str = frame_field("camera_depth_frame")  # frame of the scan (x forward, z up)
     use_inf: bool = False                         # extra: out-of-range -> ±Inf instead of NaN
 
     def __post_init__(self) -> None:
-        if not 1 <= self.scan_height <= 500:
-            raise ValueError(f"parameter 'scan_height' must lie in [1, 500], got {self.scan_height!r}")
-        if not self.scan_time >= 0.0:
-            raise ValueError(f"parameter 'scan_time' must be >= 0, got {self.scan_time!r}")
-        if not self.range_min >= 0.0:
-            raise ValueError(f"parameter 'range_min' must be >= 0, got {self.range_min!r}")
+        check_ranges(self)
         if not self.range_max > self.range_min:
-            raise ValueError(f"parameter 'range_max' must be > range_min, got {self.range_max!r}")
-        frame = self.output_frame_id.strip("/")
-        if not frame:
-            raise ValueError(f"parameter 'output_frame_id' must be a frame id, "
-                             f"got {self.output_frame_id!r}")
-        object.__setattr__(self, "output_frame_id", frame)
+            raise param_error("range_max", "> 'range_min'", self.range_max)
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,8 @@ import numpy as np
 import yaml
 from PIL import Image
 
+from diffbot_base.params import must_be, param_error
+
 from .grid import GridInfo
 
 MODES = ("trinary", "scale", "raw")
@@ -61,10 +63,14 @@ class OccupancyMap:
         return self.data < 0
 
 
+def _bad_field(path: str, key: str, what: str, value: Any) -> MapLoadError:
+    return MapLoadError(f"{path}: {must_be(key, what, value, kind='field')}")
+
+
 def _number(doc: Dict[str, Any], key: str, path: str) -> float:
     value = doc[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise MapLoadError(f"{path}: field '{key}' must be a finite number, got {value!r}")
+        raise _bad_field(path, key, "a finite number", value)
     return float(value)
 
 
@@ -84,22 +90,22 @@ def read_map_yaml(yaml_path: str) -> Dict[str, Any]:
             raise MapLoadError(f"{yaml_path}: the map yaml has no '{key}' field")
     image = doc["image"]
     if not isinstance(image, str) or not image:
-        raise MapLoadError(f"{yaml_path}: field 'image' must be a non-empty file name")
+        raise _bad_field(yaml_path, "image", "a non-empty file name", image)
     origin = doc["origin"]
     if not (isinstance(origin, (list, tuple)) and len(origin) == 3 and
             all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin)):
-        raise MapLoadError(f"{yaml_path}: field 'origin' must be [x, y, yaw], got {origin!r}")
+        raise _bad_field(yaml_path, "origin", "[x, y, yaw]", origin)
     resolution = _number(doc, "resolution", yaml_path)
-    if resolution <= 0:
-        raise MapLoadError(f"{yaml_path}: field 'resolution' must be > 0, got {resolution!r}")
+    if not resolution > 0:
+        raise _bad_field(yaml_path, "resolution", "> 0", resolution)
     negate = doc["negate"]
     if negate not in (0, 1, True, False):
-        raise MapLoadError(f"{yaml_path}: field 'negate' must be 0 or 1, got {negate!r}")
+        raise _bad_field(yaml_path, "negate", "0 or 1", negate)
     occ = _number(doc, "occupied_thresh", yaml_path)
     free = _number(doc, "free_thresh", yaml_path)
     mode = doc.get("mode", "trinary")
     if mode not in MODES:
-        raise MapLoadError(f"{yaml_path}: field 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
+        raise _bad_field(yaml_path, "mode", "one of " + ", ".join(MODES), mode)
     if not os.path.isabs(image):
         image = os.path.join(os.path.dirname(os.path.abspath(yaml_path)), image)
     return {"image": image, "resolution": resolution, "origin": [float(v) for v in origin],
@@ -196,8 +202,10 @@ def save_map(occupancy_map: OccupancyMap, basename: str, occupied_thresh: float 
     thresholds used — clamped (free < 0.196, occupied < 1) so that 254/205/0 read back as
     free/unknown/occupied and load → save → load is the identity on trinary maps.
     """
-    if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
-        raise ValueError(f"need 0 <= free_thresh < occupied_thresh <= 1, got {free_thresh}, {occupied_thresh}")
+    if not 0.0 <= free_thresh < occupied_thresh:
+        raise param_error("free_thresh", "in [0, 'occupied_thresh')", free_thresh)
+    if not occupied_thresh <= 1.0:
+        raise param_error("occupied_thresh", "<= 1", occupied_thresh)
     info = occupancy_map.info
     pixels = grid_to_pgm_pixels(occupancy_map.data, occupied_thresh, free_thresh)
     pgm_path, yaml_path = basename + ".pgm", basename + ".yaml"

@@ -11,6 +11,8 @@ import struct
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from diffbot_base.params import check_ranges, param_error, ranged
+
 Twist4 = Tuple[float, float, float, float]
 ZERO: Twist4 = (0.0, 0.0, 0.0, 0.0)
 
@@ -45,22 +47,17 @@ CTRL-C to quit
 class KeyboardConfig:
     """Private parameters of teleop_twist_keyboard (upstream names and defaults)."""
 
-    speed: float = 0.5             # linear speed [m/s]
-    turn: float = 1.0              # angular speed [rad/s]
-    speed_limit: float = 1000.0    # cap on speed when raised with q/w
-    turn_limit: float = 1000.0     # cap on turn when raised with q/e
-    repeat_rate: float = 0.0       # republish the last command at this rate [Hz] (0: on change)
-    key_timeout: float = 0.0       # no key for this long -> stop [s] (0: never, upstream default)
+    speed: float = ranged(0.5, gt=0)           # linear speed [m/s]
+    turn: float = ranged(1.0, gt=0)            # angular speed [rad/s]
+    speed_limit: float = ranged(1000.0, gt=0)  # cap on speed when raised with q/w
+    turn_limit: float = ranged(1000.0, gt=0)   # cap on turn when raised with q/e
+    repeat_rate: float = ranged(0.0, ge=0)     # republish the last command at this rate [Hz] (0: on change)
+    key_timeout: float = ranged(0.0, ge=0)     # no key for this long -> stop [s] (0: never, upstream default)
     stamped: bool = False          # publish geometry_msgs/TwistStamped
     frame_id: str = ""             # TwistStamped frame
 
     def __post_init__(self) -> None:
-        for name in ("speed", "turn", "speed_limit", "turn_limit"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        for name in ("repeat_rate", "key_timeout"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"parameter '{name}' must be >= 0, got {getattr(self, name)!r}")
+        check_ranges(self)
 
 
 class KeyboardTeleop:
@@ -103,15 +100,12 @@ class JoyConfig:
     """Private parameters of joy_node (upstream names and defaults)."""
 
     dev: str = "/dev/input/js0"     # joystick device
-    deadzone: float = 0.05          # fraction of the axis range around 0 that reads 0, [0, 0.9]
-    autorepeat_rate: float = 0.0    # republish the state at this rate while idle [Hz] (0: off)
-    coalesce_interval: float = 0.001  # merge events closer than this [s]
+    deadzone: float = ranged(0.05, ge=0, le=0.9)   # fraction of the axis range around 0 that reads 0
+    autorepeat_rate: float = ranged(0.0, ge=0)     # republish the state at this rate while idle [Hz] (0: off)
+    coalesce_interval: float = ranged(0.001, ge=0)  # merge events closer than this [s]
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.deadzone <= 0.9:
-            raise ValueError(f"parameter 'deadzone' must lie in [0, 0.9], got {self.deadzone!r}")
-        if self.autorepeat_rate < 0 or self.coalesce_interval < 0:
-            raise ValueError("parameters 'autorepeat_rate' and 'coalesce_interval' must be >= 0")
+        check_ranges(self)
 
 
 class JoystickState:
@@ -166,9 +160,10 @@ class JoyTeleopConfig:
     axis_angular: object = field(default_factory=lambda: {"yaw": 0})
     scale_angular: object = field(default_factory=lambda: {"yaw": 0.5})
     scale_angular_turbo: object = field(default_factory=lambda: {"yaw": 1.0})
-    joy_timeout: float = 0.0             # extra: no joy for this long while driving -> zero (0: off)
+    joy_timeout: float = ranged(0.0, ge=0)  # extra: no joy for this long while driving -> zero (0: off)
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         for name, key in (("axis_linear", "x"), ("scale_linear", "x"), ("scale_linear_turbo", "x"),
                           ("axis_angular", "yaw"), ("scale_angular", "yaw"),
                           ("scale_angular_turbo", "yaw")):
@@ -176,10 +171,8 @@ class JoyTeleopConfig:
             if isinstance(value, (int, float)) and not isinstance(value, bool):
                 value = {key: value}
             if not isinstance(value, dict):
-                raise ValueError(f"parameter '{name}' must be a map like {{{key}: ...}} or a number")
+                raise param_error(name, f"a map like {{{key}: ...}} or a number", value)
             object.__setattr__(self, name, dict(value))
-        if self.joy_timeout < 0:
-            raise ValueError("parameter 'joy_timeout' must be >= 0")
 
 
 def _axis(axes: Sequence[float], index) -> float:
@@ -219,18 +212,19 @@ class OperatorConfig:
     #   (no reversal of the turn: pick the sign of the turn towards the next waypoint)
     tour_file: str = ""               # or: a yaml like config/experiments.yaml (mapping.WORLD.tour)
     tour_world: str = ""              # the WORLD whose tour is read from tour_file
-    max_speed: float = 0.15           # [m/s] (the thesis planner's max_vel_x)
-    max_turn: float = 0.5             # [rad/s]
-    goal_tolerance: float = 0.15      # reached within this distance [m]
-    heading_tolerance: float = 0.5    # turn in place above this heading error [rad]
-    gain_turn: float = 1.5            # yaw rate per rad of heading error [1/s]
-    rate: float = 10.0                # cmd_vel rate [Hz]
-    pose_timeout: float = 1.0         # no pose for this long -> stop [s]
+    max_speed: float = ranged(0.15, gt=0)         # [m/s] (the thesis planner's max_vel_x)
+    max_turn: float = ranged(0.5, gt=0)           # [rad/s]
+    goal_tolerance: float = ranged(0.15, gt=0)    # reached within this distance [m]
+    heading_tolerance: float = ranged(0.5, gt=0)  # turn in place above this heading error [rad]
+    gain_turn: float = ranged(1.5, gt=0)          # yaw rate per rad of heading error [1/s]
+    rate: float = ranged(10.0, gt=0)              # cmd_vel rate [Hz]
+    pose_timeout: float = ranged(1.0, gt=0)       # no pose for this long -> stop [s]
     loop: bool = False                # start the tour again at the end
     look_around: float = 0.0          # [rad] turned in place at every waypoint without its own look
     exit_when_done: bool = True       # shut the node down after the tour
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         waypoints = self.waypoints
         if not waypoints and self.tour_file:
             waypoints = tour_from_file(self.tour_file, self.tour_world)
@@ -238,19 +232,14 @@ class OperatorConfig:
             points = [tuple(float(v) for v in p[:2]) for p in waypoints]
             looks = [float(p[2]) if len(p) > 2 else float(self.look_around) for p in waypoints]
         except (TypeError, ValueError) as err:
-            raise ValueError(f"parameter 'waypoints' must be a list of [x, y] or [x, y, look]: "
-                             f"{err}") from err
+            raise param_error("waypoints", "a list of [x, y] or [x, y, look]", waypoints) from err
         if not points:
-            raise ValueError("parameter 'waypoints' must hold at least one [x, y]")
+            raise param_error("waypoints", "a list of at least one [x, y]", waypoints)
         if not all(math.isfinite(v) for p in points for v in p) or \
                 not all(math.isfinite(v) for v in looks):
-            raise ValueError("parameter 'waypoints' must be finite (positions and look angles)")
+            raise param_error("waypoints", "finite (positions and look angles)", waypoints)
         object.__setattr__(self, "waypoints", points)
         object.__setattr__(self, "looks", looks)
-        for name in ("max_speed", "max_turn", "goal_tolerance", "heading_tolerance", "gain_turn",
-                     "rate", "pose_timeout"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
 
 
 def tour_from_file(path: str, world: str) -> list:

@@ -19,6 +19,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, config_from_params, frame_field, ranged
+
 from ..grid import GridInfo
 from .costmap2d import FREE_SPACE, NO_INFORMATION, Costmap2D
 from .footprint import (footprint_from_radius, footprint_radii, pad_footprint, parse_footprint,
@@ -31,35 +33,26 @@ from .layers import (InflationLayer, InflationLayerConfig, ObservationSourceConf
 class CostmapConfig:
     """Costmap2DROS parameters (runtime defaults of costmap_2d)."""
 
-    global_frame: str = "map"
-    robot_base_frame: str = "base_link"
-    update_frequency: float = 5.0          # Hz, map update loop
-    publish_frequency: float = 0.0         # Hz, costmap topic (0: never)
+    global_frame: str = frame_field("map", required=False)
+    robot_base_frame: str = frame_field("base_link", required=False)
+    update_frequency: float = ranged(5.0, ge=0)   # Hz, map update loop
+    publish_frequency: float = ranged(0.0, ge=0)  # Hz, costmap topic (0: never)
     transform_tolerance: float = 0.3       # s, maximum age of the robot pose
     rolling_window: bool = False
-    width: float = 10.0                    # m
-    height: float = 10.0                   # m
-    resolution: float = 0.05               # m/cell
+    width: float = ranged(10.0, gt=0)      # m
+    height: float = ranged(10.0, gt=0)     # m
+    resolution: float = ranged(0.05, gt=0)  # m/cell
     origin_x: float = 0.0                  # m
     origin_y: float = 0.0                  # m
     track_unknown_space: bool = False
-    robot_radius: float = 0.46             # m, used without a footprint
+    robot_radius: float = ranged(0.46, gt=0)  # m, used without a footprint
     footprint_padding: float = 0.01        # m
     always_send_full_costmap: bool = False
     footprint_topic: str = "footprint"
     published_footprint_topic: str = "footprint"
 
     def __post_init__(self) -> None:
-        for name in ("global_frame", "robot_base_frame"):
-            object.__setattr__(self, name, getattr(self, name).lstrip("/"))
-        if self.resolution <= 0:
-            raise ValueError(f"resolution must be > 0, got {self.resolution}")
-        if self.width <= 0 or self.height <= 0:
-            raise ValueError(f"width and height must be > 0, got {self.width} x {self.height}")
-        if self.update_frequency < 0 or self.publish_frequency < 0:
-            raise ValueError("update_frequency and publish_frequency must be >= 0")
-        if self.robot_radius <= 0:
-            raise ValueError(f"robot_radius must be > 0, got {self.robot_radius}")
+        check_ranges(self)
 
 
 KNOWN_TYPES = {
@@ -72,7 +65,6 @@ FLAT_KEYS = {"static_map", "map_type", "plugins", "footprint", "origin_z", "z_re
 
 
 def _pick(cls, params: Dict[str, Any], **overrides) -> Any:
-    from diffbot_base.params import config_from_params
     names = {f.name for f in fields(cls)}
     chosen = {k: v for k, v in params.items() if k in names}
     chosen.update(overrides)
@@ -101,7 +93,10 @@ def _obstacle_config(layer_params: Dict[str, Any], parent: Dict[str, Any],
         known = {f.name for f in fields(ObservationSourceConfig)}
         for key in sorted(set(sp) - known):
             warnings.append(f"observation source '{name}': unknown parameter '{key}' ignored")
-        sources.append(_pick(ObservationSourceConfig, sp, name=name))
+        try:
+            sources.append(_pick(ObservationSourceConfig, sp, name=name))
+        except ValueError as err:
+            raise ValueError(f"observation source '{name}': {err}") from None
     cfg = _pick(ObstacleLayerConfig, {k: v for k, v in p.items() if k != "sources"},
                 sources=tuple(sources))
     return cfg, warnings

@@ -12,6 +12,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, ranged
+
 from .. import grid
 from ..grid import GridInfo
 from .costmap2d import (FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION,
@@ -123,7 +125,7 @@ class ObservationSourceConfig:
     sensor_frame: str = ""                 # default: the message's frame
     observation_persistence: float = 0.0   # s an observation is kept (0: only the latest)
     expected_update_rate: float = 0.0      # s between messages before the source is stale (0: off)
-    data_type: str = "PointCloud"          # PointCloud | PointCloud2 | LaserScan
+    data_type: str = ranged("PointCloud", choices=("PointCloud", "PointCloud2", "LaserScan"))
     min_obstacle_height: float = 0.0       # m, in the global frame
     max_obstacle_height: float = 2.0       # m
     inf_is_valid: bool = False             # +Inf ranges clear (LaserScan)
@@ -133,9 +135,7 @@ class ObservationSourceConfig:
     raytrace_range: float = 3.0            # m: rays are cut here
 
     def __post_init__(self) -> None:
-        if self.data_type not in ("PointCloud", "PointCloud2", "LaserScan"):
-            raise ValueError(f"observation source '{self.name}': data_type must be PointCloud, "
-                             f"PointCloud2 or LaserScan, got {self.data_type!r}")
+        check_ranges(self)
         if not self.topic:
             object.__setattr__(self, "topic", self.name)
 
@@ -145,7 +145,7 @@ class ObstacleLayerConfig:
     enabled: bool = True
     footprint_clearing_enabled: bool = True
     max_obstacle_height: float = 2.0       # m
-    combination_method: int = 1            # 0 overwrite, 1 maximum, 99 nothing
+    combination_method: int = ranged(1, choices=(0, 1, 99))  # 0 overwrite, 1 maximum, 99 nothing
     track_unknown_space: bool = False      # unobserved cells stay 255
     observation_sources: str = ""          # space-separated source names
     obstacle_range: float = 2.5            # m, default for the sources
@@ -153,8 +153,7 @@ class ObstacleLayerConfig:
     sources: Tuple[ObservationSourceConfig, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        if self.combination_method not in (0, 1, 99):
-            raise ValueError(f"combination_method must be 0, 1 or 99, got {self.combination_method}")
+        check_ranges(self)
 
 
 @dataclass
@@ -356,15 +355,12 @@ class ObstacleLayer:
 @dataclass(frozen=True)
 class InflationLayerConfig:
     enabled: bool = True
-    inflation_radius: float = 0.55         # m
-    cost_scaling_factor: float = 10.0      # 1/m
+    inflation_radius: float = ranged(0.55, ge=0)     # m
+    cost_scaling_factor: float = ranged(10.0, ge=0)  # 1/m
     inflate_unknown: bool = False
 
     def __post_init__(self) -> None:
-        if self.inflation_radius < 0:
-            raise ValueError(f"inflation_radius must be >= 0, got {self.inflation_radius}")
-        if self.cost_scaling_factor < 0:
-            raise ValueError(f"cost_scaling_factor must be >= 0, got {self.cost_scaling_factor}")
+        check_ranges(self)
 
 
 def inflation_cost(distance: np.ndarray, inscribed_radius: float, cost_scaling_factor: float) -> np.ndarray:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
 
+from diffbot_base.params import check_ranges, frame_field, ranged
 from diffbot_base.ros import load_config
 
 from ..freenect import (DEFAULT_CX, DEFAULT_CY, DEFAULT_FX, DEFAULT_FY, DEPTH_FORMATS, HEIGHT,
@@ -23,26 +24,19 @@ from .depth_image import array_to_image, camera_info
 class KinectConfig:
     """Private parameters of kinect_freenect."""
 
-    device_index: int = 0                          # libfreenect device index
-    depth_format: str = "mm"                       # mm (device-side conversion) or 11bit
-    frame_id: str = "camera_depth_optical_frame"
+    device_index: int = ranged(0, ge=0)            # libfreenect device index
+    depth_format: str = ranged("mm", choices=tuple(sorted(DEPTH_FORMATS)))  # mm (device-side) or 11bit
+    frame_id: str = frame_field("camera_depth_optical_frame", required=False)
     fx: float = DEFAULT_FX                          # depth camera intrinsics [px]
     fy: float = DEFAULT_FY
     cx: float = DEFAULT_CX
     cy: float = DEFAULT_CY
-    retry_period: float = 2.0                      # [s] between attempts to open the device
+    retry_period: float = ranged(2.0, gt=0)        # [s] between attempts to open the device
     preload: str = ""                              # library loaded first (fakenect replay)
     fakenect_path: str = ""                        # FAKENECT_PATH for a fakenect recording
 
     def __post_init__(self) -> None:
-        if self.depth_format not in DEPTH_FORMATS:
-            raise ValueError(f"parameter 'depth_format' must be one of {sorted(DEPTH_FORMATS)}, "
-                             f"got {self.depth_format!r}")
-        if not self.retry_period > 0:
-            raise ValueError("parameter 'retry_period' must be > 0")
-        if self.device_index < 0:
-            raise ValueError("parameter 'device_index' must be >= 0")
-        object.__setattr__(self, "frame_id", self.frame_id.strip("/"))
+        check_ranges(self)
 
 
 class KinectFreenectNode:

@@ -26,6 +26,7 @@ from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw
 from diffbot_base.geometry import quaternion_to_matrix
+from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError
@@ -42,21 +43,17 @@ class SensorNodeConfig:
     world: str = ""                     # the world's map yaml (as sim_world's)
     wall_height: float = 2.5            # [m]
     unknown_is_wall: bool = True
-    rate: float = 30.0                  # frames per simulated second [Hz] > 0
-    frame_id: str = ""                  # sensor frame ('' = camera_depth_optical_frame / laser)
-    base_frame: str = "base_link"       # the frame base_pose_ground_truth's pose is of
-    encoding: str = "16UC1"             # kinect_sim: 16UC1 (mm) or 32FC1 (m)
+    rate: float = ranged(30.0, gt=0)    # frames per simulated second [Hz]
+    # sensor frame ('' = camera_depth_optical_frame / laser)
+    frame_id: str = frame_field("", required=False)
+    base_frame: str = frame_field("base_link", required=False)  # base_pose_ground_truth's frame
+    encoding: str = ranged("16UC1", choices=("16UC1", "32FC1"))  # kinect_sim: mm or m
     seed: int = 1                       # random seed of the noise
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         if not self.world:
-            raise ValueError("parameter 'world' (path of the world's map yaml) is required")
-        if not self.rate > 0:
-            raise ValueError(f"parameter 'rate' must be > 0, got {self.rate!r}")
-        if self.encoding not in ("16UC1", "32FC1"):
-            raise ValueError(f"parameter 'encoding' must be 16UC1 or 32FC1, got {self.encoding!r}")
-        object.__setattr__(self, "frame_id", self.frame_id.strip("/"))
-        object.__setattr__(self, "base_frame", self.base_frame.strip("/"))
+            raise param_error("world", "the path of the world's map yaml (required)", self.world)
 
 
 class SensorNode:

@@ -10,22 +10,40 @@ from __future__ import annotations
 
 import sys
 import threading
-from typing import Optional
+from dataclasses import dataclass
+from typing import Optional, Union
 
 import rospy
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse, LoadMap, LoadMapResponse
 
-from ..conversions import occupancy_map_to_msg, strip_frame
+from diffbot_base.params import check_ranges, frame_field, ranged
+from diffbot_base.ros import load_config
+
+from ..conversions import occupancy_map_to_msg
 from ..mapio import MapLoadError, OccupancyMap, load_image_map, load_map
 
 USAGE = ("usage: map_server <map.yaml>\n"
          "       map_server <map image> <resolution>   (deprecated)")
 
 
+@dataclass(frozen=True)
+class MapServerConfig:
+    """Private parameters of map_server; the thresholds serve the deprecated image form only."""
+
+    frame_id: str = frame_field("map", required=False)
+    negate: Union[bool, int] = ranged(0, choices=(0, 1))  # 0/1 (upstream's int) or false/true
+    occupied_thresh: float = 0.65
+    free_thresh: float = 0.196
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+
+
 class MapServerNode:
     def __init__(self, args) -> None:
-        self.frame_id = strip_frame(rospy.get_param("~frame_id", "map"))
+        self.config = load_config(MapServerConfig, "map_server")
+        self.frame_id = self.config.frame_id
         self.lock = threading.Lock()
         self.map_msg: Optional[OccupancyGrid] = None
         self.load_error = ""
@@ -57,10 +75,9 @@ class MapServerNode:
                 raise MapLoadError(f"resolution '{args[1]}' is not a number") from None
             if resolution <= 0:
                 raise MapLoadError(f"resolution must be > 0, got {resolution}")
-            return load_image_map(args[0], resolution, (0.0, 0.0, 0.0),
-                                  bool(rospy.get_param("~negate", 0)),
-                                  float(rospy.get_param("~occupied_thresh", 0.65)),
-                                  float(rospy.get_param("~free_thresh", 0.196)))
+            c = self.config
+            return load_image_map(args[0], resolution, (0.0, 0.0, 0.0), c.negate == 1,
+                                  c.occupied_thresh, c.free_thresh)
         raise MapLoadError("no map given\n" + USAGE)
 
     def publish(self, occupancy_map: OccupancyMap) -> None:
