@@ -125,8 +125,9 @@ def frame_field(default: str, required: bool = True) -> Any:
 
 
 def check_ranges(config: Any) -> None:
-    """Check every field declared with :func:`ranged` or :func:`frame_field` (call it first in
-    ``__post_init__``); frame ids are stored stripped, also on a frozen dataclass."""
+    """Check every field declared with :func:`ranged` or :func:`frame_field` (call it from
+    ``__post_init__``, before the cross-field rules); frame ids are stored stripped, also on a
+    frozen dataclass."""
     for f in dataclasses.fields(config):
         rule = f.metadata.get(_RULE)
         if rule is not None:
