@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from diffbot_base.geometry import compose, inverse, relative
 from diffbot_nav_py.slam.config import GmappingConfig
 from diffbot_nav_py.slam.maps import ParticleMaps
 from diffbot_nav_py.slam.motion import sample_motion
-from diffbot_nav_py.slam.pose import compose, inverse, relative
 from diffbot_nav_py.slam.rbpf import GridSlam, entropy, neff, normalised_weights, systematic_resample
 from diffbot_nav_py.slam.scan import Scan, laser_geometry, prepare_scan
 from diffbot_nav_py.slam.synthetic import room_world, simulate_scans

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .pose import compose, relative
+from diffbot_base.geometry import compose, relative
 
 
 def motion_std(step, srr: float, srt: float, str_: float, stt: float) -> np.ndarray:

@@ -15,9 +15,10 @@ from typing import Callable, Dict, Iterable, Optional, Sequence, Tuple
 
 import numpy as np
 
+from diffbot_base.geometry import compose, relative
+
 from ..mapio import OccupancyMap
 from .carmen import CarmenLaser, front_laser_angles
-from .pose import compose, relative
 from .rbpf import GridSlam
 from .scan import Scan
 

@@ -22,13 +22,14 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.geometry import compose, inverse, relative
+
 from ..grid import GridInfo
 from ..mapio import OccupancyMap
 from .config import GmappingConfig
 from .maps import ParticleMaps
 from .matcher import climb, log_likelihood
 from .motion import sample_motion
-from .pose import compose, inverse, relative
 from .scan import Scan, prepare_scan
 
 log = logging.getLogger(__name__)

@@ -10,8 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from diffbot_base.geometry import compose, relative
+
 from ..grid import GridInfo, raycast
-from .pose import compose, relative
 
 
 @dataclass
