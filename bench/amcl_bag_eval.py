@@ -29,32 +29,19 @@ sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
 sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer, compose  # noqa: E402
+from diffbot_base.geometry import compose, strip_frame  # noqa: E402
+from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
 from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan  # noqa: E402
 from diffbot_nav_py.mapio import load_map  # noqa: E402
 
 CONFIG = os.path.join(HERE, "..", "src", "diffbot_bringup", "config", "amcl.yaml")
 
 
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def _matrix(t) -> np.ndarray:
-    """4x4 homogeneous matrix of a geometry_msgs/Transform."""
-    q, p = t.rotation, t.translation
-    x, y, z, w = q.x, q.y, q.z, q.w
-    m = np.eye(4)
-    m[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-    m[:3, 3] = [p.x, p.y, p.z]
-    return m
-
-
 def read_bag(path: str, base: str = "base_link"):
     """Scans, odometry and its covariance by stamp, ground truth, static tf of a recorded drive."""
     import rosbag  # by-hand tool: ROS's Python API only here
+    from diffbot_base.conversions import quaternion_to_yaw
+    from diffbot_base.ros.tf import transform_to_matrix
     scans, odom, cov, truth, static = [], {}, [], [], {}
     with rosbag.Bag(path) as bag:
         start = bag.get_start_time()
@@ -62,12 +49,12 @@ def read_bag(path: str, base: str = "base_link"):
                                                         "/base_pose_ground_truth"]):
             if topic == "/tf":
                 for t in msg.transforms:
-                    if t.child_frame_id.strip("/") == base:
+                    if strip_frame(t.child_frame_id) == base:
                         tr = t.transform
-                        odom[t.header.stamp.to_nsec()] = (tr.translation.x, tr.translation.y, _yaw(tr.rotation))
+                        odom[t.header.stamp.to_nsec()] = (tr.translation.x, tr.translation.y, quaternion_to_yaw(tr.rotation))
             elif topic == "/tf_static":
                 for t in msg.transforms:
-                    static[t.child_frame_id.strip("/")] = (t.header.frame_id.strip("/"), _matrix(t.transform))
+                    static[strip_frame(t.child_frame_id)] = (strip_frame(t.header.frame_id), transform_to_matrix(t.transform))
             elif topic == "/scan":
                 scans.append(msg)
             elif topic == "/odom":
@@ -75,7 +62,7 @@ def read_bag(path: str, base: str = "base_link"):
                 cov.append((msg.header.stamp.to_nsec(), c[0], c[7]))
             else:
                 p = msg.pose.pose
-                truth.append((msg.header.stamp.to_sec(), p.position.x, p.position.y, _yaw(p.orientation)))
+                truth.append((msg.header.stamp.to_sec(), p.position.x, p.position.y, quaternion_to_yaw(p.orientation)))
     return scans, odom, cov, np.array(truth), static, start
 
 
@@ -103,7 +90,7 @@ def run(bag, world: str, overrides=None, global_loc: bool = False, init=None):
     loc.set_map(load_map(world))
     if global_loc:
         loc.global_localization()
-    laser, rot = laser_in_base(static, scans[0].header.frame_id.strip("/"))
+    laser, rot = laser_in_base(static, strip_frame(scans[0].header.frame_id))
     corrections, cpu, counts = [], [], []
     ci = 0
     for msg in scans:

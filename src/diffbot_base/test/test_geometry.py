@@ -70,6 +70,11 @@ def test_pose_algebra_laws_on_single_poses_and_arrays():
     pts = transform_points(b[:, :2], a[7])
     assert_allclose(pts, compose(a[7], np.column_stack([b[:, :2], np.zeros(50)]))[:, :2], atol=1e-12)
 
+    # a single pose composed with its inverse on either side (amcl's map -> odom correction)
+    a, b = (1.0, 2.0, 0.5), (-0.3, 0.7, 2.9)
+    assert_allclose(compose(a, inverse(a)), (0, 0, 0), atol=1e-12)
+    assert_allclose(compose(compose(a, b), inverse(b)), a, atol=1e-12)
+
 
 def test_strip_frame():
     assert strip_frame("/base_link") == "base_link"

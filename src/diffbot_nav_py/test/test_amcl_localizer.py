@@ -10,8 +10,9 @@ from numpy.testing import assert_allclose
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from amcl_fixtures import room_map, simulate_scan  # noqa: E402
 
+from diffbot_base.geometry import compose  # noqa: E402
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer, compose, inverse  # noqa: E402
+from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
 from diffbot_nav_py.amcl.sensor import prepare_scan  # noqa: E402
 
 ANGLES = np.linspace(-math.pi * 0.75, math.pi * 0.75, 181)
@@ -28,12 +29,6 @@ def make(**kw):
     loc = Localizer(AmclConfig(**kw))
     assert loc.set_map(room_map()) == []
     return loc
-
-
-def test_compose_and_inverse():
-    a, b = (1.0, 2.0, 0.5), (-0.3, 0.7, 2.9)
-    assert_allclose(compose(a, inverse(a)), (0, 0, 0), atol=1e-12)
-    assert_allclose(compose(compose(a, b), inverse(b)), a, atol=1e-12)
 
 
 def test_config_defaults_are_upstreams():

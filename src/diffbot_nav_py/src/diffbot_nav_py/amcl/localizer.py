@@ -25,8 +25,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from diffbot_base.geometry import as_tuple, compose, inverse
 
-from ..evaluation import compose as _compose, invert as _invert
 from ..mapio import OccupancyMap
 from .cluster import Estimate
 from .config import AmclConfig
@@ -35,19 +35,6 @@ from .motion import odometry_delta
 from .sensor import LaserData, MapModel
 
 Pose2D = Tuple[float, float, float]
-
-
-def compose(a: Sequence[float], b: Sequence[float]) -> Pose2D:
-    """a ⊕ b: pose b given in frame a, expressed in a's parent frame (evaluation.compose, as a
-    tuple of floats)."""
-    x, y, yaw = _compose(a, b)
-    return (float(x), float(y), float(yaw))
-
-
-def inverse(a: Sequence[float]) -> Pose2D:
-    """⊖a: the inverse transform of pose a (evaluation.invert, as a tuple of floats)."""
-    x, y, yaw = _invert(a)
-    return (float(x), float(y), float(yaw))
 
 
 @dataclass
@@ -198,7 +185,7 @@ class Localizer:
             est = self.filter.estimate()
             if est.weight > 0.0:
                 self.last_estimate = est
-                self.map_odom = compose(tuple(est.mean), inverse(odom_pose))
+                self.map_odom = as_tuple(compose(est.mean, inverse(odom_pose)))
                 out.publish_pose = True
                 out.estimate = est
         out.map_odom = self.map_odom
@@ -208,4 +195,4 @@ class Localizer:
         """The robot's map pose implied by the latest correction and an odometry pose."""
         if self.map_odom is None:
             return None
-        return compose(self.map_odom, odom_pose)
+        return as_tuple(compose(self.map_odom, odom_pose))

@@ -28,10 +28,11 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import compose, relative
 from diffbot_base.params import config_from_params
 
 from ..amcl.config import AmclConfig
-from ..amcl.localizer import Localizer, compose, inverse
+from ..amcl.localizer import Localizer
 from ..amcl.sensor import beam_bearings, prepare_scan
 from ..conversions import msg_to_occupancy_map, strip_frame
 
@@ -217,7 +218,7 @@ class AmclNode:
             try:
                 then = self.odom_pose(msg.header.stamp, 0.5)
                 now = self.odom_pose(rospy.Time(0), 0.0)
-                pose = compose(pose, compose(inverse(then), now))
+                pose = compose(pose, relative(then, now))
             except TF_ERRORS as err:
                 if self.sent_first_transform:
                     rospy.logwarn("amcl: failed to transform initial pose in time (%s)", err)
