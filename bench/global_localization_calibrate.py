@@ -32,8 +32,8 @@ for lib in sorted(HERE.parent.glob("src/*/src")):
 
 import numpy as np  # noqa: E402
 
-from diffbot_base.kinematics import wrap_angle  # noqa: E402
-from diffbot_nav_py.evaluation import compose, interpolate_poses, invert  # noqa: E402
+from diffbot_base.geometry import compose, inverse, wrap_angle  # noqa: E402
+from diffbot_nav_py.evaluation import interpolate_poses  # noqa: E402
 from diffbot_nav_py.localization.auto_localizer import AutoLocalizer, AutoLocalizerConfig  # noqa: E402
 from diffbot_nav_py.localization.battery import (WRONG_HEADING, WRONG_POSITION, random_starts,  # noqa: E402
                                                  run_start, start_seed, world_path)
@@ -54,7 +54,7 @@ def searches_of(world: str, index: int, start, seed: int, timeout: float) -> lis
             true_base = interpolate_poses(truth[:, 0], truth[:, 1:], np.array([t]))[0]
             odom_t = interpolate_poses(odom[:, 0], odom[:, 1:], np.array([t]))[0]
             # the true pose of the robot at the reference odometry pose of this search
-            true_ref = compose(compose(true_base, invert(odom_t)), h["reference"])
+            true_ref = compose(compose(true_base, inverse(odom_t)), h["reference"])
             cands = h["candidates"]
             rank = next((i for i, c in enumerate(cands) if close(c, true_ref)), None)
             best = cands[0][3] if cands else 0.0

@@ -25,8 +25,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
 sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_base.params import config_from_params  # noqa: E402
-from diffbot_nav_py.evaluation import (compose, interpolate_poses, invert,  # noqa: E402
-                                       map_precision_recall, rmse, trajectory_errors)
+from diffbot_base.geometry import compose, inverse  # noqa: E402
+from diffbot_nav_py.evaluation import interpolate_poses, map_precision_recall, rmse, trajectory_errors  # noqa: E402
 from diffbot_nav_py.mapio import load_map, save_map  # noqa: E402
 from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
 from diffbot_nav_py.slam.maps import ParticleMaps  # noqa: E402
@@ -105,7 +105,7 @@ def run_filter(cfg, scans, odom, range_min, range_max, truth):
     for s, o in zip(scans, odom):
         slam.process(s, o, range_min, range_max)
     st, poses = slam.trajectory()
-    map_in_world = compose(interpolate_poses(truth[:, 0], truth[:, 1:], st[:1])[0], invert(poses[0]))
+    map_in_world = compose(interpolate_poses(truth[:, 0], truth[:, 1:], st[:1])[0], inverse(poses[0]))
     s_err, s_yaw = trajectory_errors(st, compose(map_in_world, poses), truth[:, 0], truth[:, 1:])
     return slam, s_err, s_yaw, map_in_world, slam.occupancy_map(), poses
 
@@ -150,7 +150,7 @@ def main():
     true_at = interpolate_poses(truth[:, 0], truth[:, 1:], d["stamps"])
     odom = true_at if args.odom_truth else d["odom"]
     # odometry frame in the world: anchored at the first scan, as experiments/runner.py anchors
-    odom_in_world = compose(true_at[0], invert(odom[0]))
+    odom_in_world = compose(true_at[0], inverse(odom[0]))
     ox = compose(odom_in_world, odom)
     o_err, o_yaw = trajectory_errors(d["stamps"], ox, truth[:, 0], truth[:, 1:])
     scans = [Scan(d["angles"], r, float(d["laser"][0]), float(d["laser"][1]), float(t))

@@ -67,13 +67,13 @@ def test_interpolation_across_pi_and_errors():
 
 def test_map_in_another_frame():
     """A SLAM map anchored at the robot's start pose (1.0, 0.5, 90 deg) in the world."""
-    from diffbot_nav_py.evaluation import compose, invert
+    from diffbot_base.geometry import compose, inverse
     world_info = GridInfo(0.05, 40, 40)
     start = (1.0, 0.5, math.pi / 2)
     # build the map in the start frame: rotate the world's walls into it
     tr, tc = np.nonzero(room())
     wx, wy = world_info.cell_to_world(tc, tr)
-    local = compose(invert(start), np.stack([wx, wy, np.zeros_like(wx)], 1))
+    local = compose(inverse(start), np.stack([wx, wy, np.zeros_like(wx)], 1))
     map_info = GridInfo(0.05, 60, 60, -1.5, -1.5)
     c, r = map_info.world_to_cell(local[:, 0], local[:, 1])
     m = np.zeros((60, 60), dtype=bool)
@@ -82,4 +82,4 @@ def test_map_in_another_frame():
     assert s.precision == 1.0 and s.recall == 1.0
     s = map_precision_recall(m, map_info, room(), world_info)          # frames ignored: poor
     assert s.precision < 0.5
-    assert_allclose(compose(start, compose(invert(start), [0.3, -0.2, 1.0])), [0.3, -0.2, 1.0], atol=1e-12)
+    assert_allclose(compose(start, compose(inverse(start), [0.3, -0.2, 1.0])), [0.3, -0.2, 1.0], atol=1e-12)

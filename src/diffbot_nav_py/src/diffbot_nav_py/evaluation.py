@@ -11,8 +11,12 @@ from typing import Tuple
 import numpy as np
 from scipy import ndimage
 
+from diffbot_base.geometry import inverse, transform_points, wrap_angle
+# re-exported for the callers that still import them from here (localization, experiments);
+# the pose algebra is diffbot_base.geometry's
+from diffbot_base.geometry import compose, inverse as invert  # noqa: F401
+
 from .grid import GridInfo
-from .slam import pose as _pose
 
 
 @dataclass(frozen=True)
@@ -21,17 +25,6 @@ class MapScore:
     recall: float      # share of the true occupied cells within `tolerance` of a map occupied cell
     map_cells: int     # occupied cells in the map
     truth_cells: int   # occupied cells in the ground truth (inside the compared area)
-
-
-def _transform(x, y, pose):
-    """Points (x, y) of a frame placed at ``pose`` = (x, y, yaw) in the parent frame -> parent frame."""
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    return pose[0] + c * x - s * y, pose[1] + s * x + c * y
-
-
-def _inverse(pose):
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    return (-(c * pose[0] + s * pose[1]), s * pose[0] - c * pose[1], -pose[2])
 
 
 def distance_lookup(occupied: np.ndarray, info: GridInfo, x, y) -> np.ndarray:
@@ -61,11 +54,11 @@ def map_precision_recall(map_occupied: np.ndarray, map_info: GridInfo, truth_occ
     tol = tolerance_cells * map_info.resolution
     mr, mc = np.nonzero(map_occupied)
     mx, my = map_info.cell_to_world(mc, mr)
-    tx_of_map, ty_of_map = _transform(mx, my, map_in_truth)
+    tx_of_map, ty_of_map = transform_points(np.column_stack([mx, my]), map_in_truth).T
     to_truth = distance_lookup(truth_occupied, truth_info, tx_of_map, ty_of_map)
     tr, tc = np.nonzero(truth_occupied)
     tx, ty = truth_info.cell_to_world(tc, tr)
-    mx_of_truth, my_of_truth = _transform(tx, ty, _inverse(map_in_truth))
+    mx_of_truth, my_of_truth = transform_points(np.column_stack([tx, ty]), inverse(map_in_truth)).T
     c, r = map_info.world_to_cell(mx_of_truth, my_of_truth)
     considered = map_info.in_bounds(c, r)
     if observed is not None:
@@ -78,17 +71,6 @@ def map_precision_recall(map_occupied: np.ndarray, map_info: GridInfo, truth_occ
     return MapScore(precision, recall, n_map, n_truth)
 
 
-def compose(a, b):
-    """Pose b (x, y, yaw), given in frame a, expressed in a's parent frame; arrays of poses (N, 3) too
-    (the one 2-D pose algebra of the package: :func:`diffbot_nav_py.slam.pose.compose`)."""
-    return _pose.compose(a, b)
-
-
-def invert(pose):
-    """Inverse of a 2-D pose (x, y, yaw) (:func:`diffbot_nav_py.slam.pose.inverse`)."""
-    return _pose.inverse(pose)
-
-
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, query: np.ndarray) -> np.ndarray:
     """Poses (N, 3) [x, y, yaw] sampled at ``times`` (increasing), interpolated at ``query``;
     yaw is unwrapped first so the interpolation crosses ±pi correctly. Queries outside are clamped."""
@@ -98,7 +80,7 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, query: np.ndarray) -
     out = np.empty((len(query), 3))
     out[:, 0] = np.interp(query, times, poses[:, 0])
     out[:, 1] = np.interp(query, times, poses[:, 1])
-    out[:, 2] = (np.interp(query, times, yaw) + np.pi) % (2 * np.pi) - np.pi
+    out[:, 2] = wrap_angle(np.interp(query, times, yaw))
     return out
 
 
@@ -111,7 +93,7 @@ def trajectory_errors(times: np.ndarray, poses: np.ndarray, truth_times: np.ndar
     est = np.asarray(poses, float)[inside]
     ref = interpolate_poses(truth_times, truth_poses, times[inside])
     pos = np.hypot(est[:, 0] - ref[:, 0], est[:, 1] - ref[:, 1])
-    yaw = np.abs((est[:, 2] - ref[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+    yaw = np.abs(wrap_angle(est[:, 2] - ref[:, 2]))
     return pos, yaw
 
 
