@@ -12,18 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def quaternion_matrix(qx: float, qy: float, qz: float, qw: float) -> np.ndarray:
-    """3x3 rotation matrix of a (normalised here) quaternion."""
-    q = np.array([qx, qy, qz, qw], dtype=float)
-    norm = np.linalg.norm(q)
-    if not np.isfinite(norm) or norm < 1e-9:
-        raise ValueError(f"invalid quaternion {q.tolist()}")
-    x, y, z, w = q / norm
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+from diffbot_base.geometry import quaternion_is_valid, quaternion_to_matrix
 
 
 @dataclass(frozen=True)
@@ -42,7 +31,9 @@ def laser_geometry(translation, quaternion, angle_min: float, angle_increment: f
     """Geometry of a scan of ``count`` beams from base→laser (translation xyz, quaternion xyzw)."""
     if count < 0:
         raise ValueError("negative beam count")
-    rot = quaternion_matrix(*quaternion)
+    if not quaternion_is_valid(*quaternion):
+        raise ValueError(f"invalid quaternion {[float(v) for v in quaternion]}")
+    rot = quaternion_to_matrix(*quaternion)
     a = angle_min + angle_increment * np.arange(count)
     local = np.stack([np.cos(a), np.sin(a), np.zeros(count)])
     in_base = rot @ local
