@@ -16,6 +16,15 @@ def test_yaw_quarter_turn_and_identity():
     assert_allclose(quaternion_to_matrix(0, 0, 0, 2.0), np.eye(3))   # normalised
 
 
+def test_quaternion_to_matrix_yaw_and_roll_pi():
+    half = 0.5 * 0.7
+    r = quaternion_to_matrix(0.0, 0.0, math.sin(half), math.cos(half))
+    assert_allclose(r, [[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]], atol=1e-12)
+    flip = quaternion_to_matrix(1.0, 0.0, 0.0, 0.0)          # roll = pi
+    assert_allclose(flip, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    assert_allclose(quaternion_to_matrix(0, 0, 0, 0), np.eye(3))
+
+
 def test_optical_frame_rotation():
     # camera_depth_frame -> camera_depth_optical_frame, rpy (-pi/2, 0, -pi/2): q = (-0.5, 0.5, -0.5, 0.5)
     r = quaternion_to_matrix(-0.5, 0.5, -0.5, 0.5)

@@ -1,12 +1,10 @@
-"""amcl node message helpers (no master): the packed particle cloud and laser rotations."""
+"""amcl node message helpers (no master): the packed particle cloud."""
 import io
-import math
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseArray, Quaternion
-from numpy.testing import assert_allclose
+from geometry_msgs.msg import Pose, PoseArray
 
-from diffbot_nav_py.ros.amcl_node import PackedPoseArray, quaternion_matrix
+from diffbot_nav_py.ros.amcl_node import PackedPoseArray
 
 
 def test_packed_pose_array_is_byte_identical_to_genpy():
@@ -30,12 +28,3 @@ def test_packed_pose_array_is_byte_identical_to_genpy():
     assert a.getvalue() == b.getvalue()
     back = PoseArray().deserialize(a.getvalue())
     assert len(back.poses) == 7 and back.poses[3].position.y == packed[3, 1]
-
-
-def test_quaternion_matrix():
-    half = 0.5 * 0.7
-    r = quaternion_matrix(Quaternion(0.0, 0.0, math.sin(half), math.cos(half)))
-    assert_allclose(r, [[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]], atol=1e-12)
-    flip = quaternion_matrix(Quaternion(1.0, 0.0, 0.0, 0.0))          # roll = pi
-    assert_allclose(flip, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
-    assert_allclose(quaternion_matrix(Quaternion(0, 0, 0, 0)), np.eye(3))

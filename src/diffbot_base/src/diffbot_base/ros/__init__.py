@@ -2,7 +2,7 @@
 and conversions.py that import rospy)."""
 from __future__ import annotations
 
-from typing import Tuple, Type, TypeVar
+from typing import Any, Mapping, Optional, Tuple, Type, TypeVar
 
 import rospy
 
@@ -11,14 +11,17 @@ from ..params import config_from_params
 T = TypeVar("T")
 
 
-def load_config(cls: Type[T], node: str, ignore: Tuple[str, ...] = ()) -> T:
-    """Read the node's private parameters once into ``cls`` (a config dataclass).
+def load_config(cls: Type[T], node: str, ignore: Tuple[str, ...] = (),
+                params: Optional[Mapping[str, Any]] = None) -> T:
+    """Read the node's private parameters once into ``cls`` (a config dataclass); ``params``
+    replaces them when the node has already read (and filtered) them itself.
 
     Unknown keys get a warning each (typos), the effective config is logged at start-up, and a
     bad value is fatal with a message naming the parameter — the one thing a node may die of.
     """
     try:
-        config, unknown = config_from_params(cls, rospy.get_param("~", {}), ignore)
+        config, unknown = config_from_params(
+            cls, rospy.get_param("~", {}) if params is None else params, ignore)
     except ValueError as err:
         rospy.logfatal("%s: %s", node, err)
         raise SystemExit(2)

@@ -28,28 +28,16 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
-from diffbot_base.geometry import compose, relative
-from diffbot_base.params import config_from_params
+from diffbot_base.geometry import compose, quaternion_to_matrix, relative, strip_frame
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
+from diffbot_base.ros import load_config
 
 from ..amcl.config import AmclConfig
 from ..amcl.localizer import Localizer
 from ..amcl.sensor import beam_bearings, prepare_scan
-from ..conversions import msg_to_occupancy_map, strip_frame
+from ..conversions import msg_to_occupancy_map
 
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException)
 NO_SCAN_WARNING = 15.0  # [s] as upstream's check_laser_timer
-
-
-def quaternion_matrix(q) -> np.ndarray:
-    """3x3 rotation matrix of a geometry_msgs/Quaternion."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    n = x * x + y * y + z * z + w * w
-    if n < 1e-12:
-        return np.eye(3)
-    s = 2.0 / n
-    return np.array([[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-                     [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-                     [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]])
 
 
 class PackedPoseArray(PoseArray):
@@ -73,7 +61,8 @@ class PackedPoseArray(PoseArray):
 
 
 def read_config() -> AmclConfig:
-    """~ parameters -> AmclConfig; NaN initial poses are dropped with a warning (as upstream)."""
+    """~ parameters -> AmclConfig (diffbot_base.ros.load_config); NaN initial poses are dropped with a
+    warning first (as upstream)."""
     params = dict(rospy.get_param("~", {}) or {})
     for key in ("initial_pose_x", "initial_pose_y", "initial_pose_a",
                 "initial_cov_xx", "initial_cov_yy", "initial_cov_aa"):
@@ -81,14 +70,7 @@ def read_config() -> AmclConfig:
         if isinstance(value, float) and not math.isfinite(value):
             rospy.logwarn("amcl: ignoring NaN/inf in ~%s", key)
             params.pop(key)
-    try:
-        config, unknown = config_from_params(AmclConfig, params)
-    except ValueError as err:
-        rospy.logfatal("amcl: %s", err)
-        raise SystemExit(2)
-    for key in unknown:
-        rospy.logwarn("amcl: unknown parameter '~%s' ignored", key)
-    return config
+    return load_config(AmclConfig, "amcl", params=params)
 
 
 class AmclNode:
@@ -116,7 +98,6 @@ class AmclNode:
         rospy.Service("request_nomotion_update", Empty, self.on_nomotion_update)
         rospy.Service("set_map", SetMap, self.on_set_map)
         rospy.Subscriber("initialpose", PoseWithCovarianceStamped, self.on_initial_pose, queue_size=2)
-        rospy.loginfo("amcl: %s", cfg)
         if cfg.use_map_topic:
             rospy.Subscriber("map", OccupancyGrid, self.on_map, queue_size=1)
             rospy.loginfo("amcl: subscribed to map topic")
@@ -199,9 +180,7 @@ class AmclNode:
 
     def odom_pose(self, stamp: rospy.Time, timeout: float) -> Optional[Tuple[float, float, float]]:
         """odom -> base at ``stamp`` (latest when zero) as (x, y, yaw), None on a tf error."""
-        t = self.tf_buffer.lookup_transform(self.config.odom_frame_id, self.config.base_frame_id,
-                                            stamp, rospy.Duration(timeout)).transform
-        return (t.translation.x, t.translation.y, quaternion_to_yaw(t.rotation))
+        return lookup_pose2d(self.tf_buffer, self.config.odom_frame_id, self.config.base_frame_id, stamp, timeout)
 
     def on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
         frame = strip_frame(msg.header.frame_id)
@@ -257,7 +236,8 @@ class AmclNode:
         try:
             t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
                                                 rospy.Duration(0.0 if frame in self.laser_poses else 0.5)).transform
-            rot = quaternion_matrix(t.rotation)
+            q = t.rotation
+            rot = quaternion_to_matrix(q.x, q.y, q.z, q.w)
             pose = (t.translation.x, t.translation.y, math.atan2(rot[1, 0], rot[0, 0]))
             self.laser_poses[frame] = (pose, rot)
         except TF_ERRORS as err:
