@@ -20,26 +20,13 @@ from geometry_msgs.msg import Point32, Polygon, PolygonStamped
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import LaserScan, PointCloud, PointCloud2
 
-from diffbot_base.conversions import quaternion_to_yaw
+from diffbot_base.geometry import strip_frame
+from diffbot_base.ros.tf import TF_ERRORS, transform_to_matrix, transform_to_pose2d
 
-from ..conversions import grid_info_to_metadata, msg_to_occupancy_map, strip_frame
+from ..conversions import grid_info_to_metadata, msg_to_occupancy_map
 from ..costmap.costmap2d import to_occupancy_values
 from ..costmap.layered import LayeredCostmap, build_costmap
 from ..costmap.layers import scan_points
-
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException)
-
-
-def rotation_matrix(q) -> np.ndarray:
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def transform_to_pose2d(t) -> Tuple[float, float, float]:
-    return t.transform.translation.x, t.transform.translation.y, quaternion_to_yaw(t.transform.rotation)
-
 
 class Costmap2DROS:
     def __init__(self, name: str, tf_buffer: tf2_ros.Buffer) -> None:
@@ -145,9 +132,9 @@ class Costmap2DROS:
             rospy.logwarn_throttle(5.0, "move_base: %s: no transform %s <- %s for %s: %s", self.name,
                                    self.config.global_frame, frame, src.name, err)
             return
-        r = rotation_matrix(t.transform.rotation)
-        origin = np.array([t.transform.translation.x, t.transform.translation.y, t.transform.translation.z])
-        world = pts @ r.T + origin
+        m = transform_to_matrix(t)
+        origin = m[:3, 3]
+        world = pts @ m[:3, :3].T + origin
         with self.lock:
             layer.add_observation(src.name, origin, world, msg.header.stamp.to_sec(), rospy.Time.now().to_sec())
 
