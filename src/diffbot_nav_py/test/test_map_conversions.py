@@ -28,16 +28,3 @@ def test_size_mismatch_is_an_error():
     msg.data = msg.data[:3]
     with pytest.raises(ValueError, match="3 cells"):
         msg_to_occupancy_map(msg)
-
-
-def test_transform_to_matrix_upside_down_laser():
-    from geometry_msgs.msg import Transform
-    from diffbot_nav_py.conversions import transform_to_matrix
-    t = Transform()
-    t.translation.x, t.translation.z = 0.1, 0.3
-    t.rotation.x, t.rotation.w = 1.0, 0.0        # roll pi: the laser is mounted upside down
-    m = transform_to_matrix(t)
-    # a point 1 m to the laser's left (+y) is 1 m to the robot's right (-y)
-    np.testing.assert_allclose(m @ [0.0, 1.0, 0.0, 1.0], [0.1, -1.0, 0.3, 1.0], atol=1e-12)
-    t.rotation.x, t.rotation.z, t.rotation.w = 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)  # yaw 90 deg
-    np.testing.assert_allclose(transform_to_matrix(t) @ [1.0, 0.0, 0.0, 1.0], [0.1, 1.0, 0.3, 1.0], atol=1e-12)

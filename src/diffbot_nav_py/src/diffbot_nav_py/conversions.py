@@ -6,14 +6,10 @@ from geometry_msgs.msg import Pose
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import strip_frame  # also imported from here by move_base, auto_localizer
 
 from .grid import GridInfo
 from .mapio import OccupancyMap
-
-
-def strip_frame(frame_id: str) -> str:
-    """tf2 frame id without the leading slash that old bags and drivers carry."""
-    return frame_id.lstrip("/")
 
 
 def grid_info_to_metadata(info: GridInfo, map_load_time=None) -> MapMetaData:
@@ -53,15 +49,10 @@ def msg_to_occupancy_map(msg: OccupancyGrid) -> OccupancyMap:
     return OccupancyMap(data.reshape(info.shape), info)
 
 
-def transform_to_matrix(transform) -> np.ndarray:
-    """4x4 homogeneous matrix of a geometry_msgs/Transform (full 3-D: handles upside-down lasers)."""
-    q = transform.rotation
-    x, y, z, w = q.x, q.y, q.z, q.w
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n if n > 0 else 0.0
-    m = np.eye(4)
-    m[:3, :3] = [[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-                 [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-                 [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]]
-    m[:3, 3] = [transform.translation.x, transform.translation.y, transform.translation.z]
-    return m
+def __getattr__(name: str):
+    # transitional: ros/auto_localizer_node.py still imports transform_to_matrix from here; it is
+    # diffbot_base.ros.tf's (imported on demand so that this module stays free of rospy)
+    if name == "transform_to_matrix":
+        from diffbot_base.ros.tf import transform_to_matrix
+        return transform_to_matrix
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

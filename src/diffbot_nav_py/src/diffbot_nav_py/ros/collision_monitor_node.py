@@ -18,10 +18,10 @@ from geometry_msgs.msg import Point32, PolygonStamped, Twist
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 
-from diffbot_base.conversions import quaternion_to_yaw
+from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d, transform_to_matrix, transform_to_pose2d
 
-from ..conversions import strip_frame, transform_to_matrix
 from ..safety.collision_monitor import BLIND_REVERSE, NO_DATA, STOP, CollisionMonitor, CollisionMonitorConfig
 
 
@@ -59,7 +59,7 @@ class CollisionMonitorNode:
         try:
             t = self.tf_buffer.lookup_transform(cfg.base_frame_id, frame, rospy.Time(0),
                                                 rospy.Duration(cfg.transform_tolerance))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+        except TF_ERRORS as err:
             rospy.logwarn_throttle(2.0, "collision_monitor: no transform %s -> %s (%s); scan ignored",
                                    frame, cfg.base_frame_id, err)
             return
@@ -67,7 +67,7 @@ class CollisionMonitorNode:
         now = rospy.Time.now().to_sec()
         with self.lock:
             result = self.monitor.update_scan(np.asarray(scan.ranges), scan.angle_min, scan.angle_increment,
-                                              scan.range_min, scan.range_max, transform_to_matrix(t.transform),
+                                              scan.range_min, scan.range_max, transform_to_matrix(t),
                                               base_in_odom, now)
             if not result.accepted:
                 rospy.logwarn_throttle(2.0, "collision_monitor: blind scan: %d of %d beams are NaN (more than "
@@ -90,26 +90,17 @@ class CollisionMonitorNode:
         come within 0.05 s: odometry may come at only 10 Hz), None without that transform (the
         near memory is then dropped). Never waits when there is no odometry frame at all."""
         cfg = self.config
-
-        def pose(t):
-            return (t.transform.translation.x, t.transform.translation.y, quaternion_to_yaw(t.transform.rotation))
-
         try:
             latest = self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, rospy.Time(0))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+        except TF_ERRORS as err:
             rospy.logwarn_throttle(5.0, "collision_monitor: no transform %s -> %s (%s); near memory off",
                                    cfg.odom_frame_id, cfg.base_frame_id, err)
             return None
-        if latest.header.stamp >= stamp:
-            try:
-                return pose(self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, stamp))
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
-                return pose(latest)
+        wait = 0.0 if latest.header.stamp >= stamp else 0.05
         try:
-            return pose(self.tf_buffer.lookup_transform(cfg.odom_frame_id, cfg.base_frame_id, stamp,
-                                                        rospy.Duration(0.05)))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
-            return pose(latest)
+            return lookup_pose2d(self.tf_buffer, cfg.odom_frame_id, cfg.base_frame_id, stamp, wait)
+        except TF_ERRORS:
+            return transform_to_pose2d(latest)
 
     def on_cmd(self, cmd: Twist) -> None:
         now = rospy.Time.now().to_sec()

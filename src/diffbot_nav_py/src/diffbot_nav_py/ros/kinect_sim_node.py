@@ -26,6 +26,7 @@ from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw
 from diffbot_base.geometry import quaternion_to_matrix
+from diffbot_base.ros.tf import TF_ERRORS
 from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError
@@ -118,8 +119,7 @@ class SensorNode:
         try:
             t = self.tf_buffer.lookup_transform(self.config.base_frame, self.frame_id,
                                                 rospy.Time(0), rospy.Duration(0.05))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-                tf2_ros.ExtrapolationException) as err:
+        except TF_ERRORS as err:
             rospy.logwarn_throttle(5.0, "%s: waiting for tf %s -> %s (robot_state_publisher with "
                                    "the URDF): %s", self.name, self.config.base_frame,
                                    self.frame_id, err)

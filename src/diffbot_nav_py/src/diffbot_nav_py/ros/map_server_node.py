@@ -16,7 +16,9 @@ import rospy
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse, LoadMap, LoadMapResponse
 
-from ..conversions import occupancy_map_to_msg, strip_frame
+from diffbot_base.geometry import strip_frame
+
+from ..conversions import occupancy_map_to_msg
 from ..mapio import MapLoadError, OccupancyMap, load_image_map, load_map
 
 USAGE = ("usage: map_server <map.yaml>\n"

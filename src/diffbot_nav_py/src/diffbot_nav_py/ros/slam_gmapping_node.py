@@ -27,10 +27,12 @@ from nav_msgs.srv import GetMap, GetMapResponse
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Float64
 
-from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.conversions import yaw_to_quaternion
+from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
-from ..conversions import occupancy_map_to_msg, strip_frame
+from ..conversions import occupancy_map_to_msg
 from ..slam.config import GmappingConfig
 from ..slam.rbpf import GridSlam
 from ..slam.scan import LaserGeometry, Scan, laser_geometry
@@ -38,8 +40,7 @@ from ..slam.scan import LaserGeometry, Scan, laser_geometry
 NODE = "slam_gmapping"
 TF_WAIT = 0.5          # s a scan waits for its odometry transform (upstream: tf MessageFilter)
 TILT_WARN = 0.05       # rad of laser tilt above which the scan plane is reported as not level
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
-             tf2_ros.TransformException)
+LOOKUP_ERRORS = TF_ERRORS + (tf2_ros.TransformException,)
 
 
 class SlamGmappingNode:
@@ -76,7 +77,7 @@ class SlamGmappingNode:
         base = self.config.base_frame
         try:
             t = self.tf_buffer.lookup_transform(base, frame, stamp, rospy.Duration(TF_WAIT))
-        except TF_ERRORS:
+        except LOOKUP_ERRORS:
             t = self.tf_buffer.lookup_transform(base, frame, rospy.Time(0))   # latest; raises if none
         tr, q = t.transform.translation, t.transform.rotation
         pose = ((tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w))
@@ -103,10 +104,8 @@ class SlamGmappingNode:
         return geometry
 
     def _odom_pose(self, stamp: rospy.Time) -> np.ndarray:
-        t = self.tf_buffer.lookup_transform(self.config.odom_frame, self.config.base_frame, stamp,
-                                            rospy.Duration(TF_WAIT))
-        tr = t.transform.translation
-        return np.array([tr.x, tr.y, quaternion_to_yaw(t.transform.rotation)])
+        return np.array(lookup_pose2d(self.tf_buffer, self.config.odom_frame, self.config.base_frame,
+                                      stamp, TF_WAIT))
 
     # scans ---------------------------------------------------------------------------------
     def _reset(self) -> None:
@@ -145,7 +144,7 @@ class SlamGmappingNode:
         try:
             geometry = self._geometry(msg, frame)
             odom = self._odom_pose(stamp)
-        except TF_ERRORS as err:
+        except LOOKUP_ERRORS as err:
             rospy.logwarn_throttle(5.0, "%s: no transform for the scan at %.3f, dropped: %s",
                                    NODE, stamp.to_sec(), err)
             return
