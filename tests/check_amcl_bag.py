@@ -39,12 +39,8 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 from diffbot_base.conversions import quaternion_to_yaw as yaw_of
-
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException)
-
-
-def strip(frame):
-    return frame.lstrip("/")
+from diffbot_base.geometry import strip_frame
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
 
 def as_transform_stamped(t):
@@ -96,7 +92,7 @@ class AmclBagTest(unittest.TestCase):
     # ------------------------------------------------------------------ callbacks
     def on_tf(self, msg):
         for t in msg.transforms:
-            if strip(t.header.frame_id) == "map" and strip(t.child_frame_id) == "odom":
+            if strip_frame(t.header.frame_id) == "map" and strip_frame(t.child_frame_id) == "odom":
                 self.buffer.set_transform(t, "amcl")
                 with self.cond:
                     stamp = t.header.stamp.to_sec()
@@ -167,7 +163,7 @@ class AmclBagTest(unittest.TestCase):
                 self.pubs[topic].publish(msg)
                 if topic == "/tf":
                     for tr in msg.transforms:
-                        if strip(tr.child_frame_id) == "base_link":
+                        if strip_frame(tr.child_frame_id) == "base_link":
                             self.buffer.set_transform(as_transform_stamped(tr), "bag")
                             last_odom_stamp = max(last_odom_stamp, tr.header.stamp.to_sec())
             # a scan goes out once the odometry at its stamp is out (amcl looks it up)
@@ -226,12 +222,12 @@ class AmclBagTest(unittest.TestCase):
             if not start <= stamp.to_sec() - self.bag_start <= end:
                 continue
             try:
-                t = self.buffer.lookup_transform("map", "base_link", stamp).transform
+                x, y, yaw = lookup_pose2d(self.buffer, "map", "base_link", stamp)
             except TF_ERRORS:
                 misses += 1
                 continue
-            d = math.hypot(t.translation.x - p.position.x, t.translation.y - p.position.y)
-            a = abs(math.remainder(yaw_of(t.rotation) - yaw_of(p.orientation), 2 * math.pi))
+            d = math.hypot(x - p.position.x, y - p.position.y)
+            a = abs(math.remainder(yaw - yaw_of(p.orientation), 2 * math.pi))
             errors.append((stamp.to_sec() - self.bag_start, d, a))
         self.assertTrue(errors, f"no map -> base_link in [{start}, {end}] s")
         every = max(1, len(errors) // 20)

@@ -57,8 +57,10 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import compose, inverse, strip_frame, transform_points
+from diffbot_base.ros.tf import transform_to_matrix
 from diffbot_nav_py import grid
-from diffbot_nav_py.conversions import msg_to_occupancy_map, transform_to_matrix
+from diffbot_nav_py.conversions import msg_to_occupancy_map
 from diffbot_nav_py.evaluation import map_precision_recall
 from diffbot_nav_py.grid import GridInfo
 from diffbot_nav_py.mapio import load_map
@@ -66,17 +68,6 @@ from diffbot_nav_py.ros.sim_markers import array_to_obstacles
 
 FINE = 0.01                      # resolution of the ground-truth rasters [m]
 LOCAL, GLOBAL = "local_costmap", "global_costmap"
-
-
-# -- poses (x, y, yaw) ----------------------------------------------------------------------------
-def compose(a, b):
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
-
-
-def inverse(a):
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (-(c * a[0] + s * a[1]), s * a[0] - c * a[1], -a[2])
 
 
 def pose_of(p):
@@ -131,8 +122,8 @@ def cells_world(info, frame_in_world):
     """World (x, y) of every cell centre of a grid whose frame sits at ``frame_in_world``."""
     cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
     xx, yy = np.meshgrid(cx, cy)
-    c, s = math.cos(frame_in_world[2]), math.sin(frame_in_world[2])
-    return frame_in_world[0] + c * xx - s * yy, frame_in_world[1] + s * xx + c * yy
+    world = transform_points(np.column_stack([xx.ravel(), yy.ravel()]), frame_in_world)
+    return world[:, 0].reshape(xx.shape), world[:, 1].reshape(xx.shape)
 
 
 def lookup(dist, info, x, y, outside=np.inf):
@@ -314,12 +305,12 @@ class CostmapBagTest(unittest.TestCase):
 
     @staticmethod
     def sensor_mount(transforms, base, frame):
-        parent = {t.child_frame_id.lstrip("/"): t for t in transforms}
+        parent = {strip_frame(t.child_frame_id): t for t in transforms}
         m = np.eye(4)
         while frame != base:
             t = parent[frame]
-            m = transform_to_matrix(t.transform) @ m
-            frame = t.header.frame_id.lstrip("/")
+            m = transform_to_matrix(t) @ m
+            frame = strip_frame(t.header.frame_id)
         return m
 
     # -- truth at a snapshot -------------------------------------------------------------------
@@ -362,10 +353,8 @@ class CostmapBagTest(unittest.TestCase):
             standing = {o.id for o in cls.obstacles_at(ts)}
             blocked = walls | np.isin(labels, [ids.index(o) + 1 for o in standing])
             base = cls.pose_at(cls.replay.truth, ts)
-            c, s = math.cos(base[2]), math.sin(base[2])
-            x = base[0] + c * cls.mount[0, 3] - s * cls.mount[1, 3]
-            y = base[1] + s * cls.mount[0, 3] + c * cls.mount[1, 3]
-            yaw = base[2] + math.atan2(cls.mount[1, 0], cls.mount[0, 0])
+            mount = (cls.mount[0, 3], cls.mount[1, 3], math.atan2(cls.mount[1, 0], cls.mount[0, 0]))
+            x, y, yaw = compose(base, mount)
             n = len(scan.ranges)
             # the beams for the free floor; 4 rays per beam for what of the obstacles is visible
             # (a beam's hit lies anywhere in its pixel column's width)
@@ -413,10 +402,9 @@ class CostmapBagTest(unittest.TestCase):
         """Bool grid of the costmap's cells the truth rays crossed (the end cells excluded),
         farther than 1.5 cells from the obstacles standing (``footprints``, fine raster)."""
         inv = inverse(frame_in_world)
-        c, s = math.cos(inv[2]), math.sin(inv[2])
         x0, y0, x1, y1 = free
-        fx0, fy0 = inv[0] + c * x0 - s * y0, inv[1] + s * x0 + c * y0
-        fx1, fy1 = inv[0] + c * x1 - s * y1, inv[1] + s * x1 + c * y1
+        fx0, fy0 = transform_points(np.column_stack([x0, y0]), inv).T
+        fx1, fy1 = transform_points(np.column_stack([x1, y1]), inv).T
         cols, rows, _ = grid.trace_rays(cm_info, fx0, fy0, fx1, fy1)
         mask = np.zeros(cm_info.shape, dtype=bool)
         mask[rows, cols] = True

@@ -23,6 +23,7 @@ from diffbot_nav_py.conversions import msg_to_occupancy_map
 from diffbot_nav_py.evaluation import map_precision_recall, rmse
 from diffbot_nav_py.mapio import load_map
 from diffbot_base.conversions import quaternion_to_yaw as yaw_of
+from diffbot_base.ros.tf import TF_ERRORS
 
 
 class SlamBagTest(unittest.TestCase):
@@ -54,7 +55,7 @@ class SlamBagTest(unittest.TestCase):
         for stamp, x, y, yaw in self.truth[5:]:
             try:
                 t = self.tf_buffer.lookup_transform("map", "base_link", stamp)
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException):
+            except TF_ERRORS:
                 failures += 1
                 continue
             errors.append(math.hypot(t.transform.translation.x - x, t.transform.translation.y - y))
