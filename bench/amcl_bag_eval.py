@@ -41,7 +41,7 @@ def read_bag(path: str, base: str = "base_link"):
     """Scans, odometry and its covariance by stamp, ground truth, static tf of a recorded drive."""
     import rosbag  # by-hand tool: ROS's Python API only here
     from diffbot_base.conversions import quaternion_to_yaw
-    from diffbot_base.ros.tf import transform_to_matrix
+    from diffbot_base.ros.tf import transform_to_matrix, transform_to_pose2d
     scans, odom, cov, truth, static = [], {}, [], [], {}
     with rosbag.Bag(path) as bag:
         start = bag.get_start_time()
@@ -50,11 +50,10 @@ def read_bag(path: str, base: str = "base_link"):
             if topic == "/tf":
                 for t in msg.transforms:
                     if strip_frame(t.child_frame_id) == base:
-                        tr = t.transform
-                        odom[t.header.stamp.to_nsec()] = (tr.translation.x, tr.translation.y, quaternion_to_yaw(tr.rotation))
+                        odom[t.header.stamp.to_nsec()] = transform_to_pose2d(t)
             elif topic == "/tf_static":
                 for t in msg.transforms:
-                    static[strip_frame(t.child_frame_id)] = (strip_frame(t.header.frame_id), transform_to_matrix(t.transform))
+                    static[strip_frame(t.child_frame_id)] = (strip_frame(t.header.frame_id), transform_to_matrix(t))
             elif topic == "/scan":
                 scans.append(msg)
             elif topic == "/odom":
