@@ -63,6 +63,8 @@ def test_yaw_round_trip_and_homogeneous_matrix():
 
 def test_wrap_angle_interval():
     assert_allclose(wrap_angle(math.pi), -math.pi)
+    assert_allclose(wrap_angle(-math.pi), -math.pi)
+    assert_allclose(wrap_angle(3 * math.pi / 2), -math.pi / 2)
     assert_allclose(wrap_angle(np.array([0.0, 2 * math.pi + 0.1, -7.0])), [0.0, 0.1, -7.0 + 2 * math.pi], atol=1e-12)
 
 

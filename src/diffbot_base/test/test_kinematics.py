@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 
 from diffbot_base.kinematics import (DiffDriveGeometry, counts_to_distance, distance_to_counts,
                                      integrate_arc, integrate_wheels, rpm_to_speed, speed_to_rpm,
-                                     twist_to_wheel_rpm, wheel_rpm_to_twist, wrap_angle)
+                                     twist_to_wheel_rpm, wheel_rpm_to_twist)
 
 L = 0.23
 
@@ -110,12 +110,7 @@ def test_tiny_rotation_limit_is_smooth():
 
 
 def test_yaw_wrapping():
-    assert_allclose(wrap_angle(math.pi), -math.pi)
-    assert_allclose(wrap_angle(-math.pi), -math.pi)
-    assert_allclose(wrap_angle(3 * math.pi / 2), -math.pi / 2)
-    assert_allclose(wrap_angle(-7.0), -7.0 + 2 * math.pi)
-    assert_allclose(wrap_angle(np.array([0.0, 2 * math.pi + 0.1])), [0.0, 0.1], atol=1e-12)
-    # integrating across +pi wraps to the negative side
+    # integrating across +pi wraps to the negative side (wrap_angle itself: test_geometry)
     _, _, yaw = integrate_arc(0.0, 0.0, 3.0, 0.0, 0.5)
     assert_allclose(yaw, 3.5 - 2 * math.pi)
     assert -math.pi <= yaw < math.pi

@@ -21,7 +21,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.kinematics import wrap_angle
+from diffbot_base.geometry import wrap_angle
 
 from .cluster import Bins, Estimate, estimate
 from .motion import sample_motion

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from diffbot_base.kinematics import wrap_angle
+from diffbot_base.geometry import wrap_angle
 
 MIN_TRANSLATION_FOR_BEARING = 0.01  # [m] below this rot1 = 0 (in-place rotation)
 

@@ -20,7 +20,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.kinematics import integrate_arc, rpm_to_speed, wrap_angle, DiffDriveGeometry
+from diffbot_base.geometry import wrap_angle
+from diffbot_base.kinematics import DiffDriveGeometry, integrate_arc, rpm_to_speed
 
 from .world import World
 
