@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
 sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
 from diffbot_base.params import config_from_params  # noqa: E402
-from diffbot_base.geometry import compose, inverse  # noqa: E402
+from diffbot_base.geometry import compose, inverse, wrap_angle  # noqa: E402
 from diffbot_nav_py.evaluation import interpolate_poses, map_precision_recall, rmse, trajectory_errors  # noqa: E402
 from diffbot_nav_py.mapio import load_map, save_map  # noqa: E402
 from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
@@ -164,7 +164,7 @@ def main():
         last = None
         for s, pose in zip(scans, true_at):
             if last is not None and np.hypot(*(pose[:2] - last[:2])) < cfg.linearUpdate \
-                    and abs((pose[2] - last[2] + np.pi) % (2 * np.pi) - np.pi) < cfg.angularUpdate:
+                    and abs(wrap_angle(pose[2] - last[2])) < cfg.angularUpdate:
                 continue
             maps.register(pose[None], prepare_scan(s, range_min, max_range, max_urange))
             last = pose

@@ -20,6 +20,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "src"))
 sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_base", "src"))
 
+from diffbot_base.geometry import wrap_angle  # noqa: E402
 from diffbot_nav_py.evaluation import map_precision_recall, rmse  # noqa: E402
 from diffbot_nav_py.mapio import load_map  # noqa: E402
 from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
@@ -32,14 +33,14 @@ def tour_poses(waypoints, step=0.03, turn_step=0.05):
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         seg = b - a
         new_yaw = np.arctan2(seg[1], seg[0])
-        turn = (new_yaw - yaw + np.pi) % (2 * np.pi) - np.pi
+        turn = wrap_angle(new_yaw - yaw)
         n_turn = int(np.ceil(abs(turn) / turn_step))
         poses += [[a[0], a[1], yaw + turn * k / n_turn] for k in range(1, n_turn)]
         yaw = new_yaw
         n = max(int(np.hypot(*seg) / step), 1)
         poses += [[*(a + seg * k / n), yaw] for k in range(n)]
     poses = np.array(poses)
-    poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    poses[:, 2] = wrap_angle(poses[:, 2])
     return poses
 
 

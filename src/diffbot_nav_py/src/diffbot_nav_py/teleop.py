@@ -11,6 +11,8 @@ import struct
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from diffbot_base.geometry import wrap_angle
+
 Twist4 = Tuple[float, float, float, float]
 ZERO: Twist4 = (0.0, 0.0, 0.0, 0.0)
 
@@ -290,7 +292,7 @@ class WaypointTour:
         cfg = self.config
         if self.looking > 0.0:
             # turning in place to look around: count the turn made since the last call
-            turned = (yaw - self.last_yaw + math.pi) % (2.0 * math.pi) - math.pi
+            turned = wrap_angle(yaw - self.last_yaw)
             self.looking -= max(self.look_sign * turned, 0.0)
             self.last_yaw = yaw
             if self.looking > 0.0:
@@ -320,7 +322,7 @@ class WaypointTour:
         if self.done:
             return 0.0, 0.0
         error = math.atan2(ty - y, tx - x) - yaw
-        error = (error + math.pi) % (2.0 * math.pi) - math.pi
+        error = wrap_angle(error)
         omega = max(-cfg.max_turn, min(cfg.max_turn, cfg.gain_turn * error))
         if abs(error) > cfg.heading_tolerance:
             return 0.0, omega

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from diffbot_base.geometry import wrap_angle
+
 from .maps import ParticleMaps
 
 NULL_LIKELIHOOD = -0.5
@@ -156,7 +158,7 @@ def _prior_cost(cand: np.ndarray, start: np.ndarray, prior) -> np.ndarray:
     """0.5·weight·(|Δxy|²/σ_xy² + Δyaw²/σ_yaw²) of candidate poses against their start poses."""
     weight, sigma_xy, sigma_yaw = prior
     d = cand - start
-    dyaw = (d[..., 2] + np.pi) % (2 * np.pi) - np.pi
+    dyaw = wrap_angle(d[..., 2])
     return 0.5 * weight * ((d[..., 0] ** 2 + d[..., 1] ** 2) / sigma_xy ** 2 + dyaw ** 2 / sigma_yaw ** 2)
 
 
@@ -205,7 +207,7 @@ def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: flo
         poses[moved] = cand[better, k[better]]
         current[moved] = s_best[better]
         active[idx] = (current[idx] > best[idx]) | (refinement[idx] < iterations)
-    poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    poses[:, 2] = wrap_angle(poses[:, 2])
     if prior is not None:
         current = score(fields, poses, points)
     return poses, current

@@ -22,7 +22,7 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from diffbot_base.geometry import compose, inverse, relative
+from diffbot_base.geometry import compose, inverse, relative, wrap_angle
 
 from ..grid import GridInfo
 from ..mapio import OccupancyMap
@@ -153,7 +153,7 @@ class GridSlam:
             if prior is not None and cfg.priorGate > 0:
                 # a correction beyond priorGate motion-noise stds is a slide, not a fix: keep odometry
                 d = matched - predicted
-                dyaw = (d[:, 2] + np.pi) % (2 * np.pi) - np.pi
+                dyaw = wrap_angle(d[:, 2])
                 good &= ((np.hypot(d[:, 0], d[:, 1]) <= cfg.priorGate * sigma_xy)
                          & (np.abs(dyaw) <= cfg.priorGate * sigma_yaw))
             if not good.all():

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from diffbot_base.geometry import compose, relative
+from diffbot_base.geometry import compose, relative, wrap_angle
 
 from ..grid import GridInfo, raycast
 
@@ -55,7 +55,7 @@ def loop_trajectory(step: float = 0.05, turn_step: float = 0.1) -> np.ndarray:
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         seg = b - a
         new_yaw = np.arctan2(seg[1], seg[0])
-        turn = (new_yaw - yaw + np.pi) % (2 * np.pi) - np.pi
+        turn = wrap_angle(new_yaw - yaw)
         for k in range(1, int(np.ceil(abs(turn) / turn_step))):
             poses.append([a[0], a[1], yaw + turn * k / np.ceil(abs(turn) / turn_step)])
         yaw = new_yaw
@@ -65,7 +65,7 @@ def loop_trajectory(step: float = 0.05, turn_step: float = 0.1) -> np.ndarray:
             poses.append([p[0], p[1], yaw])
     poses.append([waypoints[-1][0], waypoints[-1][1], yaw])
     poses = np.array(poses)
-    poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    poses[:, 2] = wrap_angle(poses[:, 2])
     return poses
 
 
