@@ -15,6 +15,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3, Vector3Stamped
 from nav_msgs.msg import Odometry
 
+from diffbot_base.conversions import quaternion_to_yaw as yaw_of
+from diffbot_base.geometry import as_tuple, compose, wrap_angle
+from diffbot_base.ros.tf import transform_to_pose2d
+
 PKG = "diffbot_base"
 D, L = 0.1, 0.23
 DT = 0.1
@@ -25,24 +29,14 @@ def rpm_for(speed):
     return speed * 60.0 / (math.pi * D)
 
 
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def angle_diff(a, b):
-    return (a - b + math.pi) % (2 * math.pi) - math.pi
-
-
 def after_arc(pose, ds, dyaw):
     """Pose after a constant-curvature move of length ds turning by dyaw, from pose (x, y, yaw)."""
-    x, y, yaw = pose
     if dyaw == 0.0:
         lx, ly = ds, 0.0
     else:
         r = ds / dyaw
         lx, ly = r * math.sin(dyaw), r * (1.0 - math.cos(dyaw))
-    return (x + lx * math.cos(yaw) - ly * math.sin(yaw),
-            y + lx * math.sin(yaw) + ly * math.cos(yaw), yaw + dyaw)
+    return as_tuple(compose(pose, (lx, ly, dyaw)))
 
 
 class BaseControllerTest(unittest.TestCase):
@@ -89,7 +83,7 @@ class BaseControllerTest(unittest.TestCase):
         return p.position.x, p.position.y, yaw_of(p.orientation)
 
     def close(self, a, b, tol=TOL):
-        return abs(a[0] - b[0]) < tol and abs(a[1] - b[1]) < tol and abs(angle_diff(a[2], b[2])) < tol
+        return abs(a[0] - b[0]) < tol and abs(a[1] - b[1]) < tol and abs(wrap_angle(a[2] - b[2])) < tol
 
     def send(self, rpm_left, rpm_right, n, dt=DT):
         for _ in range(n):
@@ -125,7 +119,7 @@ class BaseControllerTest(unittest.TestCase):
         self.assertEqual(match.twist.covariance[35], 1e3)
         # tf carries the same pose as odom
         t = self.tf_buffer.lookup_transform("odom", "base_link", match.header.stamp, rospy.Duration(1.0))
-        tf_pose = (t.transform.translation.x, t.transform.translation.y, yaw_of(t.transform.rotation))
+        tf_pose = transform_to_pose2d(t)
         self.assertTrue(self.close(tf_pose, self.pose_of(match), 1e-9), "tf %s != odom %s" % (tf_pose, expected))
         return self.pose_of(match)
 

@@ -20,12 +20,11 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
+from diffbot_base.conversions import quaternion_to_yaw
+from diffbot_base.geometry import relative
+
 PKG = "diffbot_base"
 V, OMEGA, DURATION = 0.1, 0.2, 5.0
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class HardwareLinkTest(unittest.TestCase):
@@ -103,7 +102,7 @@ class HardwareLinkTest(unittest.TestCase):
     def run_arc(self):
         with self.lock:
             start = self.odom.pose.pose
-        x0, y0, yaw0 = start.position.x, start.position.y, yaw_of(start.orientation)
+        start = (start.position.x, start.position.y, quaternion_to_yaw(start.orientation))
         began = rospy.get_time()
         self.command(V, OMEGA, DURATION)
         ended = rospy.get_time()
@@ -115,11 +114,7 @@ class HardwareLinkTest(unittest.TestCase):
         with self.lock:
             pose = self.odom.pose.pose
         # pose relative to the start, in the start frame
-        dx, dy = pose.position.x - x0, pose.position.y - y0
-        c, s = math.cos(-yaw0), math.sin(-yaw0)
-        rx, ry = c * dx - s * dy, s * dx + c * dy
-        dyaw = math.atan2(math.sin(yaw_of(pose.orientation) - yaw0),
-                          math.cos(yaw_of(pose.orientation) - yaw0))
+        rx, ry, dyaw = relative(start, (pose.position.x, pose.position.y, quaternion_to_yaw(pose.orientation)))
         arc_len, turn = V * DURATION, OMEGA * DURATION
         radius = V / OMEGA
         ex, ey = radius * math.sin(turn), radius * (1.0 - math.cos(turn))

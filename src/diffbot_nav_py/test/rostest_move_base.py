@@ -19,6 +19,9 @@ from nav_msgs.msg import Odometry, Path
 from nav_msgs.srv import GetPlan
 from std_msgs.msg import Int32
 
+from diffbot_base.conversions import quaternion_to_yaw as yaw_of, yaw_to_quaternion
+from diffbot_base.geometry import wrap_angle
+
 PKG = "diffbot_nav_py"
 
 
@@ -27,12 +30,8 @@ def goal(x, y, yaw):
     g.target_pose.header.frame_id = "map"
     g.target_pose.header.stamp = rospy.Time.now()
     g.target_pose.pose.position.x, g.target_pose.pose.position.y = x, y
-    g.target_pose.pose.orientation.z, g.target_pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    g.target_pose.pose.orientation = yaw_to_quaternion(yaw)
     return g
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class MoveBaseTest(unittest.TestCase):
@@ -90,7 +89,7 @@ class MoveBaseTest(unittest.TestCase):
         with self.lock:
             tx, ty, tyaw = self.truth
         self.assertLessEqual(math.hypot(tx - x, ty - y), tol_xy, f"robot at ({tx:.2f}, {ty:.2f})")
-        self.assertLessEqual(abs((tyaw - yaw + math.pi) % (2 * math.pi) - math.pi), tol_yaw)
+        self.assertLessEqual(abs(wrap_angle(tyaw - yaw)), tol_yaw)
 
     def last_cmd_is_zero_after(self, seconds):
         rospy.sleep(seconds)

@@ -20,15 +20,13 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Empty
 from visualization_msgs.msg import Marker, MarkerArray
 
+from diffbot_base.conversions import quaternion_to_yaw as yaw_of
+
 D = 0.1
 
 
 def rpm_for(speed):
     return speed * 60.0 / (math.pi * D)
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class SimTest(unittest.TestCase):
