@@ -30,6 +30,7 @@ from geometry_msgs.msg import Pose2D, Vector3, Vector3Stamped
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
+from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
 
 from ..mapio import MapLoadError
@@ -134,7 +135,7 @@ class SimWorldNode:
             rospy.logwarn("sim_world: forced wheel slip left %.2f, right %.2f", msg.x, msg.y)
 
     def on_obstacle(self, marker: Marker) -> None:
-        frame = marker.header.frame_id.strip("/")
+        frame = strip_frame(marker.header.frame_id)
         with self.lock:
             if marker.action == Marker.DELETEALL:
                 self.sim.world.clear()

@@ -24,6 +24,7 @@ from typing import Iterator, List, Optional
 import numpy as np
 import yaml
 
+from diffbot_base.geometry import strip_frame
 from diffbot_base.params import config_from_params
 
 from ..mapio import save_map
@@ -87,7 +88,7 @@ def open_bag(path: str, scan_topic: str, config: GmappingConfig, stats: dict):
     import rosbag
     import rospy
     import tf2_ros
-    from diffbot_base.conversions import quaternion_to_yaw
+    from diffbot_base.ros.tf import transform_to_pose2d
 
     bag = rosbag.Bag(path)
     duration = max(bag.get_end_time() - bag.get_start_time(), 1.0)
@@ -98,8 +99,8 @@ def open_bag(path: str, scan_topic: str, config: GmappingConfig, stats: dict):
         for topic, msg, _ in bag.read_messages(topics=["/tf", "tf", "/tf_static", "tf_static"]):
             static = topic.endswith("tf_static")
             for t in msg.transforms:
-                t.header.frame_id = t.header.frame_id.lstrip("/")
-                t.child_frame_id = t.child_frame_id.lstrip("/")
+                t.header.frame_id = strip_frame(t.header.frame_id)
+                t.child_frame_id = strip_frame(t.child_frame_id)
                 try:
                     if static:
                         buffer.set_transform_static(t, "bag")
@@ -114,7 +115,7 @@ def open_bag(path: str, scan_topic: str, config: GmappingConfig, stats: dict):
     def frames() -> Iterator[offline.Frame]:
         geometries = {}
         for _, msg, _ in bag.read_messages(topics=topics):
-            frame = msg.header.frame_id.lstrip("/")
+            frame = strip_frame(msg.header.frame_id)
             stamp = msg.header.stamp
             try:
                 key = (frame, msg.angle_min, msg.angle_increment, len(msg.ranges))
@@ -131,8 +132,7 @@ def open_bag(path: str, scan_topic: str, config: GmappingConfig, stats: dict):
                 stats["no_tf"] = stats.get("no_tf", 0) + 1
                 log.debug("scan at %.3f skipped: %s", stamp.to_sec(), err)
                 continue
-            odom = np.array([t.transform.translation.x, t.transform.translation.y,
-                             quaternion_to_yaw(t.transform.rotation)])
+            odom = np.array(transform_to_pose2d(t))
             scan = Scan.from_geometry(geometries[key], np.asarray(msg.ranges, float), stamp.to_sec())
             yield offline.Frame(scan, odom, float(msg.range_min), float(msg.range_max))
         bag.close()
