@@ -20,7 +20,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.geometry import wrap_angle
+from diffbot_base.geometry import transform_points, wrap_angle
 from diffbot_base.kinematics import DiffDriveGeometry, integrate_arc, rpm_to_speed
 
 from .world import World
@@ -135,9 +135,8 @@ class SimulatedRobot:
         s.in_collision = self.contact_at(s.x, s.y, s.yaw) is not None
 
     def footprint_world(self, x: float, y: float, yaw: float) -> Tuple[np.ndarray, np.ndarray]:
-        c, s = math.cos(yaw), math.sin(yaw)
-        px, py = self.samples[:, 0], self.samples[:, 1]
-        return x + c * px - s * py, y + s * px + c * py
+        world = transform_points(self.samples, (x, y, yaw))
+        return world[:, 0], world[:, 1]
 
     def contact_at(self, x: float, y: float, yaw: float) -> Optional[str]:
         """'wall', an obstacle id, or None: what the footprint at this pose overlaps."""
