@@ -40,7 +40,7 @@ from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 from diffbot_base.conversions import quaternion_to_yaw as yaw_of
 from diffbot_base.geometry import strip_frame
-from diffbot_base.ros.tf import TF_ERRORS
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
 
 def as_transform_stamped(t):
@@ -222,12 +222,12 @@ class AmclBagTest(unittest.TestCase):
             if not start <= stamp.to_sec() - self.bag_start <= end:
                 continue
             try:
-                t = self.buffer.lookup_transform("map", "base_link", stamp).transform
+                x, y, yaw = lookup_pose2d(self.buffer, "map", "base_link", stamp)
             except TF_ERRORS:
                 misses += 1
                 continue
-            d = math.hypot(t.translation.x - p.position.x, t.translation.y - p.position.y)
-            a = abs(math.remainder(yaw_of(t.rotation) - yaw_of(p.orientation), 2 * math.pi))
+            d = math.hypot(x - p.position.x, y - p.position.y)
+            a = abs(math.remainder(yaw - yaw_of(p.orientation), 2 * math.pi))
             errors.append((stamp.to_sec() - self.bag_start, d, a))
         self.assertTrue(errors, f"no map -> base_link in [{start}, {end}] s")
         every = max(1, len(errors) // 20)

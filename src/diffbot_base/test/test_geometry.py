@@ -16,6 +16,15 @@ def test_yaw_quarter_turn_and_identity():
     assert_allclose(quaternion_to_matrix(0, 0, 0, 2.0), np.eye(3))   # normalised
 
 
+def test_quaternion_to_matrix_yaw_and_roll_pi():
+    half = 0.5 * 0.7
+    r = quaternion_to_matrix(0.0, 0.0, math.sin(half), math.cos(half))
+    assert_allclose(r, [[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]], atol=1e-12)
+    flip = quaternion_to_matrix(1.0, 0.0, 0.0, 0.0)          # roll = pi
+    assert_allclose(flip, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    assert_allclose(quaternion_to_matrix(0, 0, 0, 0), np.eye(3))
+
+
 def test_optical_frame_rotation():
     # camera_depth_frame -> camera_depth_optical_frame, rpy (-pi/2, 0, -pi/2): q = (-0.5, 0.5, -0.5, 0.5)
     r = quaternion_to_matrix(-0.5, 0.5, -0.5, 0.5)
@@ -54,6 +63,8 @@ def test_yaw_round_trip_and_homogeneous_matrix():
 
 def test_wrap_angle_interval():
     assert_allclose(wrap_angle(math.pi), -math.pi)
+    assert_allclose(wrap_angle(-math.pi), -math.pi)
+    assert_allclose(wrap_angle(3 * math.pi / 2), -math.pi / 2)
     assert_allclose(wrap_angle(np.array([0.0, 2 * math.pi + 0.1, -7.0])), [0.0, 0.1, -7.0 + 2 * math.pi], atol=1e-12)
 
 
@@ -69,6 +80,11 @@ def test_pose_algebra_laws_on_single_poses_and_arrays():
     # points transform as the poses do
     pts = transform_points(b[:, :2], a[7])
     assert_allclose(pts, compose(a[7], np.column_stack([b[:, :2], np.zeros(50)]))[:, :2], atol=1e-12)
+
+    # a single pose composed with its inverse on either side (amcl's map -> odom correction)
+    a, b = (1.0, 2.0, 0.5), (-0.3, 0.7, 2.9)
+    assert_allclose(compose(a, inverse(a)), (0, 0, 0), atol=1e-12)
+    assert_allclose(compose(compose(a, b), inverse(b)), a, atol=1e-12)
 
 
 def test_strip_frame():
