@@ -1,7 +1,7 @@
 """Host-side pieces of the rosserial link that need no ROS master: the node's config, message
 class lookup by type name with the md5 check, and the link's timing rules.
 
-The ROS adapter (:mod:`diffbot_base.serial_node`) use them; pytest tests them.
+The ROS adapter (:mod:`diffbot_base.ros.serial_node`) use them; pytest tests them.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The host side of one rosserial session (protocol rev 1) as a plain object: frames in, actions
 out, the clock injected. No ROS; the host-side mirror of :class:`~.rosserial_device.DeviceLink`.
 
-:mod:`diffbot_base.serial_node` is the adapter around it: it calls :meth:`RosserialSession.connected`
+:mod:`diffbot_base.ros.serial_node` is the adapter around it: it calls :meth:`RosserialSession.connected`
 when the port opens, feeds the bytes it read to :meth:`~RosserialSession.receive`, calls
 :meth:`~RosserialSession.check_link` after every read, and carries out
 :meth:`~RosserialSession.take_actions` in order: frames to write (:class:`Send`), log lines

@@ -1,5 +1,7 @@
-"""ROS-side helpers shared by every diffbot node (the only diffbot_base modules besides *_node.py
-and conversions.py that import rospy)."""
+"""The ROS side of diffbot_base (with conversions.py, the only diffbot_base code that imports rospy
+or messages): the node adapters ``*_node.py``, the tf helpers (:mod:`.tf`) and :func:`load_config`,
+the one way every diffbot node reads its parameters. diffbot_nav_py keeps its adapters the same way,
+in ``diffbot_nav_py/ros/``."""
 from __future__ import annotations
 
 from typing import Any, Mapping, Optional, Tuple, Type, TypeVar

@@ -14,9 +14,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped, Vector3, Vector3Stamped
 from nav_msgs.msg import Odometry
 
-from .conversions import diagonal_covariance, yaw_to_quaternion
-from .odometry import InvalidInput, OdometryConfig, WheelOdometry
-from .ros import load_config
+from ..conversions import diagonal_covariance, yaw_to_quaternion
+from ..odometry import InvalidInput, OdometryConfig, WheelOdometry
+from . import load_config
 
 
 class BaseControllerNode:

@@ -15,10 +15,10 @@ import rospy
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 
-from .conversions import quaternion_to_yaw
-from .kinematics import DiffDriveGeometry, integrate_wheels, rpm_to_speed, speed_to_rpm
-from .params import check_ranges, param_error, ranged
-from .ros import load_config
+from ..conversions import quaternion_to_yaw
+from ..kinematics import DiffDriveGeometry, integrate_wheels, rpm_to_speed, speed_to_rpm
+from ..params import check_ranges, param_error, ranged
+from . import load_config
 
 _GEOMETRY = DiffDriveGeometry()
 _SIDE_RPM = speed_to_rpm(0.2)                                  # 0.2 m/s forward

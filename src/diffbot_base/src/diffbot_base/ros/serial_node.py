@@ -23,10 +23,10 @@ import rospy
 import serial
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from . import protocol as p
-from . import rosserial_session as rs
-from .params import config_from_params
-from .rosserial_host import SerialNodeConfig, receive_limit
+from .. import protocol as p
+from .. import rosserial_session as rs
+from ..params import config_from_params
+from ..rosserial_host import SerialNodeConfig, receive_limit
 
 _LOG_BY_LEVEL = {p.LOG_DEBUG: rospy.logdebug, p.LOG_INFO: rospy.loginfo, p.LOG_WARN: rospy.logwarn,
                  p.LOG_ERROR: rospy.logerr, p.LOG_FATAL: rospy.logfatal}

@@ -38,11 +38,11 @@ import rospy
 from geometry_msgs.msg import Twist, Vector3, Vector3Stamped
 from std_srvs.srv import Empty, EmptyResponse, SetBool, SetBoolResponse
 
-from .firmware_model import FirmwareConfig, FirmwareModel
-from .params import check_ranges, param_error, ranged
-from .pty_link import PtyDevice
-from .ros import load_config
-from .rosserial_device import DeviceLink, Endpoint
+from ..firmware_model import FirmwareConfig, FirmwareModel
+from ..params import check_ranges, param_error, ranged
+from ..pty_link import PtyDevice
+from ..rosserial_device import DeviceLink, Endpoint
+from . import load_config
 
 
 @dataclass(frozen=True)
