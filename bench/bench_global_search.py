@@ -27,7 +27,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "src", "diffbot_nav_py", "test"))
 
 import amcl_fixtures as F  # noqa: E402
 from diffbot_nav_py.grid import GridInfo  # noqa: E402
-from diffbot_nav_py.localization.global_search import GlobalSearch, stitch_scans  # noqa: E402
+from diffbot_nav_py.localization.global_search import GlobalSearch  # noqa: E402
+from diffbot_nav_py.localization.scan_stitching import stitch_scans  # noqa: E402
 from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
 from timing import best_cpu_time  # noqa: E402
 

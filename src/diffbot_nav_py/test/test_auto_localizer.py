@@ -14,7 +14,7 @@ from diffbot_nav_py.evaluation import compose, invert
 from diffbot_nav_py.grid import GridInfo, distance_field, raycast
 from diffbot_nav_py.localization.auto_localizer import (FAILED, LOCALIZED, RUNNING, AutoLocalizer,
                                                         AutoLocalizerConfig, decide, free_leg_lengths)
-from diffbot_nav_py.localization.global_search import Candidate
+from diffbot_nav_py.localization.candidates import Candidate
 from diffbot_nav_py.mapio import OccupancyMap
 
 RES = 0.05

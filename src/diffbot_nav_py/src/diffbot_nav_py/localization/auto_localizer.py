@@ -67,7 +67,9 @@ from diffbot_base.kinematics import wrap_angle
 from ..evaluation import compose, invert
 from ..grid import GridInfo, distance_field, raycast, trace_rays
 from ..mapio import OccupancyMap
-from .global_search import Candidate, GlobalSearch, stitch_scans
+from .candidates import Candidate
+from .global_search import GlobalSearch
+from .scan_stitching import stitch_scans
 
 RUNNING, LOCALIZED, FAILED = "running", "localized", "failed"
 _VIEWS: "OrderedDict" = OrderedDict()        # the maps' predicted views (see AutoLocalizer._map_views)

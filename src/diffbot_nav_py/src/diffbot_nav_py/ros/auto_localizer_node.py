@@ -47,8 +47,9 @@ from diffbot_base.ros import load_config
 from ..conversions import msg_to_occupancy_map, strip_frame, transform_to_matrix
 from ..evaluation import compose
 from ..localization.auto_localizer import FAILED, LOCALIZED, RUNNING, AutoLocalizer, AutoLocalizerConfig
-from ..localization.global_search import GlobalSearch, stitch_scans
+from ..localization.global_search import GlobalSearch
 from ..localization.lost import LostMonitor
+from ..localization.scan_stitching import stitch_scans
 from .costmap_2d_ros import TF_ERRORS, transform_to_pose2d
 
 
