@@ -35,12 +35,11 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_nav_py", "src"))
 sys.path.insert(0, os.path.join(ROOT, "src", "diffbot_base", "src"))
 
-from diffbot_base.kinematics import wrap_angle  # noqa: E402
+from diffbot_base.geometry import compose, wrap_angle  # noqa: E402
 from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
 from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
 from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan  # noqa: E402
 from diffbot_nav_py.depth_to_scan import DepthToScanConfig  # noqa: E402
-from diffbot_nav_py.evaluation import compose  # noqa: E402
 from diffbot_nav_py.mapio import load_map  # noqa: E402
 from diffbot_nav_py.sim.recording import Scenario, fixed_joints, frame_in_base, record  # noqa: E402
 from diffbot_nav_py.teleop import OperatorConfig  # noqa: E402

@@ -32,8 +32,8 @@ for lib in sorted(HERE.parent.glob("src/*/src")):
 
 import numpy as np  # noqa: E402
 
-from diffbot_base.kinematics import wrap_angle  # noqa: E402
-from diffbot_nav_py.evaluation import compose, interpolate_poses, invert  # noqa: E402
+from diffbot_base.geometry import compose, wrap_angle  # noqa: E402
+from diffbot_nav_py.evaluation import interpolate_poses, invert  # noqa: E402
 from diffbot_nav_py.localization.auto_localizer import AutoLocalizer, AutoLocalizerConfig  # noqa: E402
 from diffbot_nav_py.localization.battery import (WRONG_HEADING, WRONG_POSITION, random_starts,  # noqa: E402
                                                  run_start, start_seed, world_path)

@@ -46,10 +46,10 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-from diffbot_base.kinematics import wrap_angle
+from diffbot_base.geometry import compose, wrap_angle
 
 from ..depth_to_scan import DepthToScanConfig
-from ..evaluation import compose, interpolate_poses, path_length
+from ..evaluation import interpolate_poses, path_length
 from ..grid import distance_field
 from ..mapio import OccupancyMap, load_map
 from ..sim.recording import Scenario, fixed_joints, frame_in_base, record

@@ -17,7 +17,7 @@ from typing import Deque, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.kinematics import wrap_angle
+from diffbot_base.geometry import wrap_angle
 
 from ..evaluation import distance_lookup
 from ..mapio import OccupancyMap

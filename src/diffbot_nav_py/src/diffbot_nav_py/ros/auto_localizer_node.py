@@ -41,16 +41,15 @@ from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
-from diffbot_base.kinematics import wrap_angle
+from diffbot_base.geometry import compose, strip_frame, wrap_angle
 from diffbot_base.ros import load_config
+from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d, transform_to_matrix
 
-from ..conversions import msg_to_occupancy_map, strip_frame, transform_to_matrix
-from ..evaluation import compose
+from ..conversions import msg_to_occupancy_map
 from ..localization.auto_localizer import FAILED, LOCALIZED, RUNNING, AutoLocalizer, AutoLocalizerConfig
 from ..localization.global_search import GlobalSearch
 from ..localization.lost import LostMonitor
 from ..localization.scan_stitching import stitch_scans
-from .costmap_2d_ros import TF_ERRORS, transform_to_pose2d
 
 
 @dataclass(frozen=True)
@@ -132,9 +131,8 @@ class AutoLocalizerNode:
         c = msg.pose.covariance
         self.amcl_std = math.sqrt(max(c[0], 0.0) + max(c[7], 0.0))
 
-    def odom_pose(self, stamp=rospy.Time(0), timeout=rospy.Duration(0)):
-        t = self.tf.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp, timeout)
-        return transform_to_pose2d(t)
+    def odom_pose(self, stamp=None, timeout: float = 0.0):
+        return lookup_pose2d(self.tf, self.cfg.odom_frame, self.cfg.base_frame, stamp, timeout)
 
     def on_scan(self, msg: LaserScan) -> None:
         frame = strip_frame(msg.header.frame_id)
@@ -143,8 +141,8 @@ class AutoLocalizerNode:
         # several degrees (16 deg seen in the simulator under load)
         stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time(0)
         try:
-            mount = transform_to_matrix(self.tf.lookup_transform(self.cfg.base_frame, frame, rospy.Time(0)).transform)
-            odom = self.odom_pose(stamp, rospy.Duration(0.2))
+            mount = transform_to_matrix(self.tf.lookup_transform(self.cfg.base_frame, frame, rospy.Time(0)))
+            odom = self.odom_pose(stamp, 0.2)
         except TF_ERRORS as err:
             rospy.logwarn_throttle(10.0, "auto_localizer: scan frame %r or odometry at the scan's stamp not in tf "
                                    "(%s): scan skipped", frame, err)
@@ -168,17 +166,17 @@ class AutoLocalizerNode:
             monitor.reset()              # amcl is still searching (or not there): not a lost robot
             return
         try:
-            t = self.tf.lookup_transform(self.cfg.global_frame, self.cfg.base_frame, stamp, rospy.Duration(0.2))
+            estimate = lookup_pose2d(self.tf, self.cfg.global_frame, self.cfg.base_frame, stamp, 0.2)
         except TF_ERRORS:
             return                       # not localised yet: nothing to check
         with self.lock:
             self.recent.append((now, compose(odom, origin), headings, ranges))
             while self.recent and now - self.recent[0][0] > self.cfg.lost_time:
                 self.recent.pop(0)
-        if monitor.add(now, compose(transform_to_pose2d(t), origin), headings, ranges):
+        if monitor.add(now, compose(estimate, origin), headings, ranges):
             share = monitor.share() or 0.0
             monitor.reset()
-            elsewhere = self.better_place_elsewhere(transform_to_pose2d(t), odom)
+            elsewhere = self.better_place_elsewhere(estimate, odom)
             if elsewhere is None:
                 rospy.loginfo("auto_localizer: the scans fit the map at the estimate poorly (%.0f%% < %.0f%% for %.0f s), "
                               "but no other place fits them clearly better: not lost", 100.0 * share,
