@@ -21,7 +21,8 @@ import numpy as np
 
 import amcl_fixtures as F  # noqa: E402
 from diffbot_nav_py.grid import GridInfo  # noqa: E402
-from diffbot_nav_py.localization.global_search import GlobalSearch, stitch_scans  # noqa: E402
+from diffbot_nav_py.localization.global_search import GlobalSearch  # noqa: E402
+from diffbot_nav_py.localization.scan_stitching import stitch_scans  # noqa: E402
 from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
 from timing import best_cpu_time  # noqa: E402
 
