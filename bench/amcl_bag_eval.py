@@ -25,11 +25,11 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_base.geometry import compose, strip_frame  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
-from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan  # noqa: E402
-from diffbot_nav_py.mapio import load_map  # noqa: E402
+from diffbot_nav_py.amcl.config import AmclConfig
+from diffbot_base.geometry import compose, strip_frame
+from diffbot_nav_py.amcl.localizer import Localizer
+from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan
+from diffbot_nav_py.mapio import load_map
 
 CONFIG = os.path.join(HERE, "..", "src", "diffbot_bringup", "config", "amcl.yaml")
 

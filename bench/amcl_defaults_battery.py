@@ -33,14 +33,14 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-from diffbot_base.geometry import compose, wrap_angle  # noqa: E402
-from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
-from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan  # noqa: E402
-from diffbot_nav_py.depth_to_scan import DepthToScanConfig  # noqa: E402
-from diffbot_nav_py.mapio import load_map  # noqa: E402
-from diffbot_nav_py.sim.recording import Scenario, fixed_joints, frame_in_base, record  # noqa: E402
-from diffbot_nav_py.teleop import OperatorConfig  # noqa: E402
+from diffbot_base.geometry import compose, wrap_angle
+from diffbot_nav_py.amcl.config import AmclConfig
+from diffbot_nav_py.amcl.localizer import Localizer
+from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan
+from diffbot_nav_py.depth_to_scan import DepthToScanConfig
+from diffbot_nav_py.mapio import load_map
+from diffbot_nav_py.sim.recording import Scenario, fixed_joints, frame_in_base, record
+from diffbot_nav_py.teleop import OperatorConfig
 
 URDF = os.path.join(ROOT, "src", "diffbot_bringup", "urdf", "diffbot.urdf")
 CONFIG = os.path.join(ROOT, "src", "diffbot_bringup", "config")

@@ -21,11 +21,11 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-import amcl_bag_eval  # noqa: E402
-import amcl_fixtures as F  # noqa: E402
-from diffbot_nav_py.amcl.filter import ParticleFilter  # noqa: E402
-from diffbot_nav_py.amcl.sensor import LaserModelParams, MapModel, prepare_scan  # noqa: E402
-from timing import best_cpu_time  # noqa: E402
+import amcl_bag_eval
+import amcl_fixtures as F
+from diffbot_nav_py.amcl.filter import ParticleFilter
+from diffbot_nav_py.amcl.sensor import LaserModelParams, MapModel, prepare_scan
+from timing import best_cpu_time
 
 BAG = os.path.join(HERE, "..", "tests", "bags", "amcl_test_room_kinect.bag")
 WORLD = os.path.join(HERE, "..", "maps", "test_room.yaml")

@@ -19,12 +19,12 @@ import math
 
 import numpy as np
 
-import amcl_fixtures as F  # noqa: E402
-from diffbot_nav_py.grid import GridInfo  # noqa: E402
-from diffbot_nav_py.localization.global_search import GlobalSearch  # noqa: E402
-from diffbot_nav_py.localization.scan_stitching import stitch_scans  # noqa: E402
-from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
-from timing import best_cpu_time  # noqa: E402
+import amcl_fixtures as F
+from diffbot_nav_py.grid import GridInfo
+from diffbot_nav_py.localization.global_search import GlobalSearch
+from diffbot_nav_py.localization.scan_stitching import stitch_scans
+from diffbot_nav_py.mapio import OccupancyMap
+from timing import best_cpu_time
 
 TARGET = 1.0          # [s] per search
 RES = 0.05

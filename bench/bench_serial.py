@@ -19,7 +19,7 @@ from diffbot_base import protocol as p
 THESIS_FRAMES_PER_S = 20.0   # 10 Hz rpm + 10 Hz cmd_vel
 
 
-from timing import best_time as _best  # noqa: E402  (bench/ is on sys.path, see run.py)
+from timing import best_time as _best  # bench/ is first on the path: the running script's own directory
 
 
 def _rpm_stream(n: int) -> bytes:

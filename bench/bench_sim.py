@@ -25,7 +25,7 @@ LOOK_X = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 ORIGIN = np.array([1.0, 2.5, 0.375])
 
 
-from timing import best_time as _best  # noqa: E402  (bench/ is on sys.path, see run.py)
+from timing import best_time as _best  # bench/ is first on the path: the running script's own directory
 
 
 def _world() -> World:

@@ -21,13 +21,13 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-from diffbot_base.params import config_from_params  # noqa: E402
-from diffbot_base.geometry import compose, inverse, wrap_angle  # noqa: E402
-from diffbot_nav_py.evaluation import interpolate_poses, map_precision_recall, rmse, trajectory_errors  # noqa: E402
-from diffbot_nav_py.mapio import load_map, save_map  # noqa: E402
-from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
-from diffbot_nav_py.slam.maps import ParticleMaps  # noqa: E402
-from diffbot_nav_py.slam.scan import prepare_scan  # noqa: E402
+from diffbot_base.params import config_from_params
+from diffbot_base.geometry import compose, inverse, wrap_angle
+from diffbot_nav_py.evaluation import interpolate_poses, map_precision_recall, rmse, trajectory_errors
+from diffbot_nav_py.mapio import load_map, save_map
+from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry
+from diffbot_nav_py.slam.maps import ParticleMaps
+from diffbot_nav_py.slam.scan import prepare_scan
 
 
 def read_bag(path):

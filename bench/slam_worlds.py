@@ -17,12 +17,12 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-from diffbot_base.geometry import wrap_angle  # noqa: E402
-from diffbot_nav_py.evaluation import map_precision_recall, rmse  # noqa: E402
-from diffbot_nav_py.mapio import load_map  # noqa: E402
-from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry  # noqa: E402
-from diffbot_nav_py.slam.offline import plot_map  # noqa: E402
-from diffbot_nav_py.slam.synthetic import World, noisy_odometry, simulate_scans  # noqa: E402
+from diffbot_base.geometry import wrap_angle
+from diffbot_nav_py.evaluation import map_precision_recall, rmse
+from diffbot_nav_py.mapio import load_map
+from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry
+from diffbot_nav_py.slam.offline import plot_map
+from diffbot_nav_py.slam.synthetic import World, noisy_odometry, simulate_scans
 
 
 def tour_poses(waypoints, step=0.03, turn_step=0.05):

@@ -1,4 +1,4 @@
-"""Timing helper shared by the bench_*.py modules (bench/run.py puts bench/ on sys.path)."""
+"""Timing helper shared by the bench_*.py modules (found because bench/, the running script's directory, is first on the path)."""
 from __future__ import annotations
 
 import time

@@ -23,8 +23,8 @@ from std_srvs.srv import Empty
 
 from amcl_fixtures import room_map, simulate_scan
 
-from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion  # noqa: E402
-from diffbot_nav_py.conversions import occupancy_map_to_msg  # noqa: E402
+from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_nav_py.conversions import occupancy_map_to_msg
 
 PKG = "diffbot_nav_py"
 TRUE = (2.0, 2.2, 0.3)

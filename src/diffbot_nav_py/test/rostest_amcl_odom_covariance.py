@@ -24,8 +24,8 @@ from sensor_msgs.msg import LaserScan
 
 from amcl_fixtures import room_map
 
-from diffbot_base.conversions import yaw_to_quaternion  # noqa: E402
-from diffbot_nav_py.conversions import occupancy_map_to_msg  # noqa: E402
+from diffbot_base.conversions import yaw_to_quaternion
+from diffbot_nav_py.conversions import occupancy_map_to_msg
 
 PKG = "diffbot_nav_py"
 START = (1.0, 2.0, 0.0)

@@ -6,11 +6,11 @@ from numpy.testing import assert_allclose
 
 from amcl_fixtures import room_map, simulate_scan
 
-from diffbot_nav_py.amcl import cluster  # noqa: E402
-from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, Bins, bin_keys, circular_mean,  # noqa: E402
+from diffbot_nav_py.amcl import cluster
+from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, Bins, bin_keys, circular_mean,
                                          cluster_labels, count_bins, estimate, weighted_stats)
-from diffbot_nav_py.amcl.filter import ParticleFilter, kld_limit, low_variance_indices  # noqa: E402
-from diffbot_nav_py.amcl.sensor import LaserModelParams, MapModel, prepare_scan  # noqa: E402
+from diffbot_nav_py.amcl.filter import ParticleFilter, kld_limit, low_variance_indices
+from diffbot_nav_py.amcl.sensor import LaserModelParams, MapModel, prepare_scan
 
 
 def kld_by_hand(k, err, z):

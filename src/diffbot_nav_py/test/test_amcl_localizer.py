@@ -7,10 +7,10 @@ from numpy.testing import assert_allclose
 
 from amcl_fixtures import room_map, simulate_scan
 
-from diffbot_base.geometry import compose  # noqa: E402
-from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
-from diffbot_nav_py.amcl.sensor import prepare_scan  # noqa: E402
+from diffbot_base.geometry import compose
+from diffbot_nav_py.amcl.config import AmclConfig
+from diffbot_nav_py.amcl.localizer import Localizer
+from diffbot_nav_py.amcl.sensor import prepare_scan
 
 ANGLES = np.linspace(-math.pi * 0.75, math.pi * 0.75, 181)
 

@@ -10,14 +10,14 @@ from numpy.testing import assert_allclose
 
 from amcl_fixtures import room_map
 
-from diffbot_nav_py.amcl.config import AmclConfig  # noqa: E402
-from diffbot_nav_py.amcl.filter import ParticleFilter  # noqa: E402
-from diffbot_nav_py.amcl.localizer import Localizer  # noqa: E402
-from diffbot_nav_py.amcl.sensor import (LaserModelParams, MapModel, beam_bearings,  # noqa: E402
+from diffbot_nav_py.amcl.config import AmclConfig
+from diffbot_nav_py.amcl.filter import ParticleFilter
+from diffbot_nav_py.amcl.localizer import Localizer
+from diffbot_nav_py.amcl.sensor import (LaserModelParams, MapModel, beam_bearings,
                                         beam_model, free_space_sum, likelihood_field,
                                         likelihood_field_prob, prepare_scan, subsample_indices)
-from diffbot_nav_py.grid import GridInfo  # noqa: E402
-from diffbot_nav_py.mapio import OccupancyMap  # noqa: E402
+from diffbot_nav_py.grid import GridInfo
+from diffbot_nav_py.mapio import OccupancyMap
 
 Z_HIT, Z_RAND, SIGMA, RMAX = 0.95, 0.05, 0.2, 4.0
 YAW90 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # laser yawed +90°

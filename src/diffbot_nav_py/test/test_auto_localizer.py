@@ -6,17 +6,14 @@ truth seen from an unknown odom frame. The simulator battery (localization/batte
 same with the simulated Kinect, firmware and wheel odometry.
 """
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from diffbot_nav_py.grid import distance_field  # noqa: E402
-from diffbot_nav_py.localization.auto_localizer import FAILED, LOCALIZED, AutoLocalizerConfig  # noqa: E402
-from localizer_fixtures import RES, asymmetric_room, run, symmetric_room, twin_room_corridor  # noqa: E402
+from diffbot_nav_py.grid import distance_field
+from diffbot_nav_py.localization.auto_localizer import FAILED, LOCALIZED, AutoLocalizerConfig
+from localizer_fixtures import RES, asymmetric_room, run, symmetric_room, twin_room_corridor
 
 
 @pytest.mark.parametrize("start", [(1.5, 1.5, 0.3), (4.5, 3.5, -2.0), (3.5, 1.2, 2.5)])

@@ -1,17 +1,14 @@
 """localization.bounds: every node's bound covers the leaves below it; merged point ranges cover
 their members."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from diffbot_nav_py.localization.bounds import merge_ranges  # noqa: E402
-from search_fixtures import scan_points, searcher, tiny_map  # noqa: E402
+from diffbot_nav_py.localization.bounds import merge_ranges
+from search_fixtures import scan_points, searcher, tiny_map
 
 
 @pytest.mark.parametrize("seed,random_points", [(0, True), (1, True), (2, False)])

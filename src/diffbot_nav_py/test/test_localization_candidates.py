@@ -1,15 +1,12 @@
 """localization.candidates: the candidates' covariance (the width of the score peak) and the API."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from diffbot_nav_py.localization.candidates import Candidate  # noqa: E402
-from search_fixtures import grid_of, heading_error, pairwise_distinct, scan_points, searcher  # noqa: E402
+from diffbot_nav_py.localization.candidates import Candidate
+from search_fixtures import grid_of, heading_error, pairwise_distinct, scan_points, searcher
 
 
 def test_a_featureless_corridor_is_uncertain_along_not_across():

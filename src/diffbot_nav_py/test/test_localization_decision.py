@@ -1,17 +1,14 @@
 """localization.decision: the decision rule (ratio and margin) and the candidates dropped or
 re-ranked before it."""
-import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from diffbot_nav_py.localization.auto_localizer import AutoLocalizer  # noqa: E402
-from diffbot_nav_py.localization.candidates import Candidate  # noqa: E402
-from diffbot_nav_py.localization.decision import decide  # noqa: E402
-from localizer_fixtures import asymmetric_room  # noqa: E402
+from diffbot_nav_py.localization.auto_localizer import AutoLocalizer
+from diffbot_nav_py.localization.candidates import Candidate
+from diffbot_nav_py.localization.decision import decide
+from localizer_fixtures import asymmetric_room
 
 
 def test_decide_accepts_only_a_clear_winner():

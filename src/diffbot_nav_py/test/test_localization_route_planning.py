@@ -1,18 +1,15 @@
 """localization.route_planning: a planned route stays free under every hypothesis and leads to
 where they differ."""
 import math
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from diffbot_base.geometry import compose, inverse  # noqa: E402
-from diffbot_nav_py.grid import distance_field  # noqa: E402
-from diffbot_nav_py.localization.auto_localizer import AutoLocalizer  # noqa: E402
-from diffbot_nav_py.localization.candidates import Candidate  # noqa: E402
-from localizer_fixtures import RES, twin_room_corridor  # noqa: E402
+from diffbot_base.geometry import compose, inverse
+from diffbot_nav_py.grid import distance_field
+from diffbot_nav_py.localization.auto_localizer import AutoLocalizer
+from diffbot_nav_py.localization.candidates import Candidate
+from localizer_fixtures import RES, twin_room_corridor
 
 
 def test_a_planned_route_stays_free_under_every_hypothesis():

@@ -1,7 +1,5 @@
 """planning.local_planner: commands along the plan, goal tolerances, the own footprint, blind reverse, replanning."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -11,8 +9,7 @@ from diffbot_nav_py.costmap.footprint import footprint_radii
 from diffbot_nav_py.planning.local_planner import LocalPlanner, limit_acceleration
 from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from planning_fixtures import FOOTPRINT, THESIS, empty_local  # noqa: E402
+from planning_fixtures import FOOTPRINT, THESIS, empty_local
 
 
 def test_straight_corridor_gives_forward_motion():

@@ -1,7 +1,5 @@
 """planning.simulation: the vectorised rollouts against upstream's step-by-step loop."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -9,8 +7,7 @@ import pytest
 from diffbot_nav_py.planning.simulation import simulate
 from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from planning_fixtures import THESIS  # noqa: E402
+from planning_fixtures import THESIS
 
 
 def loop_simulate(config, pose, vel, samples, steps):

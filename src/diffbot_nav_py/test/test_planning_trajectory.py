@@ -1,7 +1,5 @@
 """planning.trajectory: scoring and choosing among the rollouts (obstacles, limits, blind reverse, oscillation flags)."""
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -13,8 +11,7 @@ from diffbot_nav_py.planning.local_planner import limit_acceleration
 from diffbot_nav_py.planning.trajectory import TrajectoryPlanner
 from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from planning_fixtures import FOOTPRINT, THESIS, empty_local  # noqa: E402
+from planning_fixtures import FOOTPRINT, THESIS, empty_local
 
 
 def test_obstacle_ahead_is_not_driven_into():
