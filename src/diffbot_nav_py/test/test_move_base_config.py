@@ -60,11 +60,11 @@ def test_unknown_keys_are_warned_about_with_their_namespace():
 
 @pytest.mark.parametrize("params, text", [
     ({"controller_frequency": "fast"}, "parameter 'controller_frequency' must be a number"),
-    ({"controller_frequency": 0.0}, "controller_frequency must be > 0"),
+    ({"controller_frequency": 0.0}, "parameter 'controller_frequency' must be > 0"),
     ({"TrajectoryPlannerROS": {"max_vel_x": "fast"}}, "TrajectoryPlannerROS: parameter 'max_vel_x'"),
-    ({"NavfnROS": {"default_tolerance": -1.0}}, "NavfnROS: default_tolerance must be >= 0"),
+    ({"NavfnROS": {"default_tolerance": -1.0}}, "NavfnROS: parameter 'default_tolerance' must be >= 0"),
     ({"local_costmap": {"circumscribed_radius": "big"}}, "local_costmap: parameter 'circumscribed_radius'"),
-    ({"aggressive_reset": {"affected_maps": "none"}}, "aggressive_reset: affected_maps"),
+    ({"aggressive_reset": {"affected_maps": "none"}}, "aggressive_reset: parameter 'affected_maps'"),
 ])
 def test_a_bad_value_names_its_namespace(params, text):
     with pytest.raises(ValueError) as err:

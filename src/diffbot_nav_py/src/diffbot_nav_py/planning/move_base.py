@@ -16,6 +16,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from diffbot_base.geometry import normalize_quaternion, quaternion_is_valid
+from diffbot_base.params import check_ranges, ranged
 
 from ..costmap.collision import footprint_cost
 from ..costmap.costmap2d import FREE_SPACE
@@ -33,6 +34,8 @@ ABORT_TEXT = {
 }
 
 CIRCUMSCRIBED_RADIUS = 0.46    # m, upstream's default of ~local_costmap/circumscribed_radius
+GLOBAL_PLANNERS = ("navfn/NavfnROS", "global_planner/GlobalPlanner")
+LOCAL_PLANNERS = ("base_local_planner/TrajectoryPlannerROS", "dwa_local_planner/DWAPlannerROS")
 
 
 def goal_quaternion_valid(x: float, y: float, z: float, w: float) -> bool:
@@ -48,10 +51,10 @@ def goal_quaternion_valid(x: float, y: float, z: float, w: float) -> bool:
 class MoveBaseConfig:
     """move_base's private parameters (runtime = C++ defaults)."""
 
-    base_global_planner: str = "navfn/NavfnROS"
-    base_local_planner: str = "base_local_planner/TrajectoryPlannerROS"
-    planner_frequency: float = 0.0         # Hz; 0: plan on a new goal or when control fails
-    controller_frequency: float = 20.0     # Hz
+    base_global_planner: str = ranged("navfn/NavfnROS", choices=GLOBAL_PLANNERS)
+    base_local_planner: str = ranged("base_local_planner/TrajectoryPlannerROS", choices=LOCAL_PLANNERS)
+    planner_frequency: float = ranged(0.0, ge=0)   # Hz; 0: plan on a new goal or when control fails
+    controller_frequency: float = ranged(20.0, gt=0)   # Hz
     planner_patience: float = 5.0          # s of failed planning before recoveries
     controller_patience: float = 15.0      # s of failed control before recoveries
     max_planning_retries: int = -1         # -1: unlimited (patience decides)
@@ -68,17 +71,7 @@ class MoveBaseConfig:
     odom_timeout: float = 1.0              # s; extra: older odom stops the robot (0: off)
 
     def __post_init__(self) -> None:
-        if self.controller_frequency <= 0:
-            raise ValueError(f"controller_frequency must be > 0, got {self.controller_frequency}")
-        if self.planner_frequency < 0:
-            raise ValueError(f"planner_frequency must be >= 0, got {self.planner_frequency}")
-        if self.base_global_planner not in ("navfn/NavfnROS", "global_planner/GlobalPlanner"):
-            raise ValueError(f"base_global_planner {self.base_global_planner!r} is not available "
-                             "(navfn/NavfnROS, global_planner/GlobalPlanner)")
-        if self.base_local_planner not in ("base_local_planner/TrajectoryPlannerROS",
-                                           "dwa_local_planner/DWAPlannerROS"):
-            raise ValueError(f"base_local_planner {self.base_local_planner!r} is not available "
-                             "(base_local_planner/TrajectoryPlannerROS)")
+        check_ranges(self)
 
 
 @dataclass

@@ -23,6 +23,8 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, ranged
+
 from ..costmap.costmap2d import Costmap2D
 
 COST_NEUTRAL = 50
@@ -41,7 +43,7 @@ class NavfnConfig:
     """navfn's parameters (``~NavfnROS/``) plus global_planner's ``use_dijkstra``."""
 
     allow_unknown: bool = True             # unknown (255) cells may be planned through
-    default_tolerance: float = 0.0         # m, goal tolerance for move_base's plans
+    default_tolerance: float = ranged(0.0, ge=0)   # m, goal tolerance for move_base's plans
     visualize_potential: bool = False      # publish the potential (PointCloud2)
     planner_window_x: float = 0.0          # m, restrict planning to a window around the robot (0: off)
     planner_window_y: float = 0.0          # m
@@ -49,8 +51,7 @@ class NavfnConfig:
     planner_costmap_publish_frequency: float = 0.0  # accepted for compatibility
 
     def __post_init__(self) -> None:
-        if self.default_tolerance < 0:
-            raise ValueError(f"default_tolerance must be >= 0, got {self.default_tolerance}")
+        check_ranges(self)
 
 
 @dataclass

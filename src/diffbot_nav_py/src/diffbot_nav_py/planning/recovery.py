@@ -11,6 +11,8 @@ from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
+from diffbot_base.params import check_ranges, ranged
+
 CLEAR_TYPE = "clear_costmap_recovery/ClearCostmapRecovery"
 ROTATE_TYPE = "rotate_recovery/RotateRecovery"
 
@@ -20,12 +22,11 @@ class ClearCostmapConfig:
     reset_distance: float = 3.0            # m, side of the square kept around the robot
     invert_area_to_clear: bool = False     # clear inside the square instead
     force_updating: bool = False           # update the costmaps right after clearing
-    affected_maps: str = "both"            # local | global | both
+    affected_maps: str = ranged("both", choices=("local", "global", "both"))
     layer_names: Tuple[str, ...] = ("obstacles",)
 
     def __post_init__(self) -> None:
-        if self.affected_maps not in ("local", "global", "both"):
-            raise ValueError(f"affected_maps must be local, global or both, got {self.affected_maps!r}")
+        check_ranges(self)
         if isinstance(self.layer_names, str):
             object.__setattr__(self, "layer_names", (self.layer_names,))
         else:

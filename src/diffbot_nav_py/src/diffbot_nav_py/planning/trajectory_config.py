@@ -9,14 +9,16 @@ import math
 from dataclasses import dataclass
 from typing import List
 
+from diffbot_base.params import check_ranges, param_error, ranged
+
 
 @dataclass(frozen=True)
 class TrajectoryPlannerConfig:
     """``~TrajectoryPlannerROS/`` parameters, runtime defaults (the .cfg values, applied upstream)."""
 
-    acc_lim_x: float = 2.5                 # m/s²
+    acc_lim_x: float = ranged(2.5, gt=0)   # m/s²
     acc_lim_y: float = 2.5                 # m/s²
-    acc_lim_theta: float = 3.2             # rad/s²
+    acc_lim_theta: float = ranged(3.2, gt=0)   # rad/s²
     max_vel_x: float = 0.55                # m/s
     min_vel_x: float = 0.0                 # m/s
     max_vel_y: float = 0.0                 # accepted (TrajectoryPlanner strafes only via y_vels)
@@ -30,12 +32,12 @@ class TrajectoryPlannerConfig:
     yaw_goal_tolerance: float = 0.05       # rad
     xy_goal_tolerance: float = 0.10        # m
     latch_xy_goal_tolerance: bool = False
-    sim_time: float = 1.7                  # s
-    sim_granularity: float = 0.025         # m between simulated poses
-    angular_sim_granularity: float = 0.025  # rad between simulated poses
-    vx_samples: int = 20
-    vtheta_samples: int = 20
-    controller_frequency: float = 20.0     # Hz (also looked up in move_base's namespace)
+    sim_time: float = ranged(1.7, gt=0)    # s
+    sim_granularity: float = ranged(0.025, gt=0)           # m between simulated poses
+    angular_sim_granularity: float = ranged(0.025, gt=0)   # rad between simulated poses
+    vx_samples: int = ranged(20, ge=1)
+    vtheta_samples: int = ranged(20, ge=1)
+    controller_frequency: float = ranged(20.0, gt=0)   # Hz (also looked up in move_base's namespace)
     meter_scoring: bool = False
     pdist_scale: float = 0.6               # path_distance_bias
     gdist_scale: float = 0.8               # goal_distance_bias
@@ -57,7 +59,7 @@ class TrajectoryPlannerConfig:
     wavefront_global_obstacles: bool = False
     # extra (not upstream): "hops" (upstream's 4-connected distance to the local goal) or "plan"
     # (back to the nearest plan cell, then along the plan)
-    goal_distance_metric: str = "hops"
+    goal_distance_metric: str = ranged("hops", choices=("hops", "plan"))
     # extra (not upstream, default true = upstream): false refuses rollouts that back up (vx < 0,
     # escape included) with the footprint onto cells the local costmap's obstacle layer has never
     # observed. A forward-looking sensor (the Kinect) never sees behind the robot: with thesis's
@@ -66,19 +68,11 @@ class TrajectoryPlannerConfig:
     blind_reverse: bool = True
 
     def __post_init__(self) -> None:
-        if self.vx_samples < 1 or self.vtheta_samples < 1:
-            raise ValueError("vx_samples and vtheta_samples must be >= 1")
-        if self.sim_time <= 0 or self.sim_granularity <= 0 or self.angular_sim_granularity <= 0:
-            raise ValueError("sim_time, sim_granularity and angular_sim_granularity must be > 0")
-        if self.max_vel_x < self.min_vel_x:
-            raise ValueError(f"max_vel_x {self.max_vel_x} < min_vel_x {self.min_vel_x}")
-        if self.max_vel_theta < self.min_vel_theta:
-            raise ValueError(f"max_vel_theta {self.max_vel_theta} < min_vel_theta {self.min_vel_theta}")
-        if self.goal_distance_metric not in ("hops", "plan"):
-            raise ValueError(f"goal_distance_metric must be hops or plan, got {self.goal_distance_metric!r}")
-        for name in ("acc_lim_x", "acc_lim_theta", "controller_frequency"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        check_ranges(self)
+        if not self.max_vel_x >= self.min_vel_x:
+            raise param_error("max_vel_x", ">= 'min_vel_x'", self.max_vel_x)
+        if not self.max_vel_theta >= self.min_vel_theta:
+            raise param_error("max_vel_theta", ">= 'min_vel_theta'", self.max_vel_theta)
 
     @property
     def strafe_samples(self) -> List[float]:
