@@ -49,6 +49,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from diffbot_base.geometry import compose, inverse, wrap_angle
+from diffbot_base.params import check_ranges, param_error, ranged
 
 from ..mapio import OccupancyMap
 from . import leg_safety, route_planning
@@ -66,35 +67,35 @@ TURN, FACE, DRIVE, SEARCH = "turn", "face", "drive", "search"
 class AutoLocalizerConfig:
     """Parameters (the node's private parameters of the same names)."""
 
-    turn_rate: float = 0.4            # [rad/s] the turns on the spot
-    speed: float = 0.15               # [m/s] the legs
-    leg: float = 1.0                  # [m] longest leg
-    min_leg: float = 0.3              # [m] shorter free space than this is no leg
-    min_front: float = 0.6            # [m] a leg ends this far short of the nearest reading ahead
-    half_width: float = 0.225         # [m] half the corridor a leg needs (robot 0.125 + margin)
-    timeout: float = 90.0             # [s] give up after this long
-    max_legs: int = 40                # ... or after this many legs
-    accept_ratio: float = 0.95        # the runner-up must score below this share of the best ...
-    min_margin: float = 20.0          # ... and the best explain this many readings more than it
-    min_score: float = 0.5            # the best must score at least this (mean likelihood 0..1)
-    min_points: int = 50              # fewer stitched readings than this: nothing to search with
-    max_range: float = 4.0            # [m] readings used (the Kinect's useful range)
-    scan_period: float = 0.25         # [s] keep a scan this often
-    voxel: float = 0.05               # [m] thinning of the stitched points
-    sigma: float = 0.1                # [m] likelihood field exp(-d^2 / 2 sigma^2)
-    max_dist: float = 0.5             # [m] ... zero beyond
-    min_separation: float = 1.0       # [m] two candidates closer than this (and than ...)
-    min_angle_separation: float = math.radians(45.0)   # ... this in heading) are one place
-    max_candidates: int = 8
+    turn_rate: float = ranged(0.4, gt=0, finite=True)    # [rad/s] the turns on the spot
+    speed: float = ranged(0.15, gt=0, finite=True)       # [m/s] the legs
+    leg: float = ranged(1.0, gt=0, finite=True)          # [m] longest leg
+    min_leg: float = ranged(0.3, gt=0, finite=True)      # [m] shorter free space than this is no leg
+    min_front: float = ranged(0.6, ge=0)                 # [m] a leg ends this far short of the nearest reading ahead
+    half_width: float = ranged(0.225, gt=0, finite=True)  # [m] half the corridor a leg needs (robot 0.125 + margin)
+    timeout: float = ranged(90.0, gt=0, finite=True)     # [s] give up after this long
+    max_legs: int = ranged(40, ge=0)                     # ... or after this many legs
+    accept_ratio: float = ranged(0.95, gt=0, lt=1)       # the runner-up must score below this share of the best ...
+    min_margin: float = ranged(20.0, gt=0, finite=True)  # ... and the best explain this many readings more than it
+    min_score: float = ranged(0.5, gt=0, finite=True)    # the best must score at least this (mean likelihood 0..1)
+    min_points: int = ranged(50, ge=0)                   # fewer stitched readings than this: nothing to search with
+    max_range: float = ranged(4.0, gt=0, finite=True)    # [m] readings used (the Kinect's useful range)
+    scan_period: float = ranged(0.25, gt=0, finite=True)  # [s] keep a scan this often
+    voxel: float = ranged(0.05, gt=0, finite=True)       # [m] thinning of the stitched points
+    sigma: float = ranged(0.1, gt=0, finite=True)        # [m] likelihood field exp(-d^2 / 2 sigma^2)
+    max_dist: float = ranged(0.5, gt=0, finite=True)     # [m] ... zero beyond
+    min_separation: float = ranged(1.0, gt=0, finite=True)  # [m] two candidates closer than this (and than ...)
+    min_angle_separation: float = ranged(math.radians(45.0), gt=0, finite=True)  # ... this in heading) are one place
+    max_candidates: int = ranged(8, ge=2)
     plausible: float = 0.8            # candidates scoring this share of the best steer the legs
     search_candidates: int = 24       # candidates the search returns for re-scoring
     min_clearance: float = 0.1        # [m] a candidate this near a wall has the robot's body in it
     plan_clearance: float = 0.15      # [m] a candidate this near a wall does not steer the legs
-    free_weight: float = 1.0          # a ray through a wall costs as much as an endpoint on one gains
-    free_spacing: float = 0.3         # [m] samples along each ray for the free-space check ...
-    free_margin: float = 0.3          # [m] ... up to this short of its reading
-    heading_bins: int = 36            # leg headings considered (every 10 deg)
-    view_beams: int = 72              # beams of a predicted 360 deg view
+    free_weight: float = ranged(1.0, ge=0)               # a ray through a wall costs as much as an endpoint on one gains
+    free_spacing: float = ranged(0.3, gt=0)              # [m] samples along each ray for the free-space check ...
+    free_margin: float = ranged(0.3, ge=0)               # [m] ... up to this short of its reading
+    heading_bins: int = ranged(36, ge=4)                 # leg headings considered (every 10 deg)
+    view_beams: int = ranged(72, ge=8)                   # beams of a predicted 360 deg view
     plan_hypotheses: int = 8          # plausible candidates a route must serve (free under all)
     plan_range: float = 10.0          # [m] farthest route (geodesic) considered
     plan_resolution: float = 0.1      # [m] cells of the route planner's grid (robot frame)
@@ -110,24 +111,11 @@ class AutoLocalizerConfig:
                                       # chosen from the turn alone)
 
     def __post_init__(self) -> None:
-        positive = ("turn_rate", "speed", "leg", "min_leg", "half_width", "timeout", "accept_ratio", "min_margin",
-                    "min_score", "max_range", "scan_period", "voxel", "sigma", "max_dist",
-                    "min_separation", "min_angle_separation")
-        for name in positive:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"parameter '{name}' must be > 0, got {value!r}")
-        if not self.accept_ratio < 1.0:
-            raise ValueError(f"parameter 'accept_ratio' must be < 1, got {self.accept_ratio!r}")
-        if not self.min_front >= 0:
-            raise ValueError(f"parameter 'min_front' must be >= 0, got {self.min_front!r}")
+        check_ranges(self)
         for name in ("max_legs", "min_points", "max_candidates", "heading_bins", "view_beams"):
-            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 0:
-                raise ValueError(f"parameter '{name}' must be a whole number >= 0, got {getattr(self, name)!r}")
-        if not (self.free_weight >= 0 and self.free_spacing > 0 and self.free_margin >= 0):
-            raise ValueError("free_weight and free_margin must be >= 0, free_spacing > 0")
-        if self.heading_bins < 4 or self.view_beams < 8 or self.max_candidates < 2:
-            raise ValueError("heading_bins >= 4, view_beams >= 8 and max_candidates >= 2 are needed")
+            value = getattr(self, name)
+            if not float(value).is_integer():
+                raise param_error(name, "a whole number", value)
 
 
 class AutoLocalizer:

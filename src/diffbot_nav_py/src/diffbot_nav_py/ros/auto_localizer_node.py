@@ -42,6 +42,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import yaw_to_quaternion
 from diffbot_base.geometry import compose, strip_frame, wrap_angle
+from diffbot_base.params import check_ranges, frame_field, ranged
 from diffbot_base.ros import load_config
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d, transform_to_matrix
 
@@ -54,28 +55,22 @@ from ..localization.scan_stitching import stitch_scans
 
 @dataclass(frozen=True)
 class NodeConfig:
-    global_frame: str = "map"
-    odom_frame: str = "odom"
-    base_frame: str = "base_link"
-    rate: float = 10.0                # [Hz] command loop
-    input_timeout: float = 1.0        # [s] scan or odometry older than this: stand still
+    global_frame: str = frame_field("map", required=False)
+    odom_frame: str = frame_field("odom", required=False)
+    base_frame: str = frame_field("base_link", required=False)
+    rate: float = ranged(10.0, gt=0)           # [Hz] command loop
+    input_timeout: float = ranged(1.0, gt=0)   # [s] scan or odometry older than this: stand still
     localize_on_start: bool = False
     monitor: bool = False             # re-localise when the scans stop fitting at the estimate
-    lost_fit: float = 0.25            # ... share of readings within 0.2 m of a wall
-    lost_time: float = 10.0           # [s] ... over this long
-    lost_max_std: float = 0.5         # [m] ... while amcl_pose is this sure (a wide cloud is searching, not lost)
-    min_xy_std: float = 0.1           # [m] floor of the initialpose's standard deviations
-    min_yaw_std: float = math.radians(5.0)   # [rad]
+    lost_fit: float = ranged(0.25, gt=0, lt=1)   # ... share of readings within 0.2 m of a wall
+    lost_time: float = ranged(10.0, gt=0)        # [s] ... over this long
+    lost_max_std: float = ranged(0.5, gt=0)      # [m] ... while amcl_pose is this sure (a wide cloud is searching, not lost)
+    min_xy_std: float = ranged(0.1, gt=0)        # [m] floor of the initialpose's standard deviations
+    min_yaw_std: float = ranged(math.radians(5.0), gt=0)   # [rad]
     cancel_topic: str = "move_base/cancel"
 
     def __post_init__(self) -> None:
-        for name in ("rate", "input_timeout", "lost_time", "lost_max_std", "min_xy_std", "min_yaw_std"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 < self.lost_fit < 1.0:
-            raise ValueError(f"parameter 'lost_fit' must be in (0, 1), got {self.lost_fit!r}")
-        for name in ("global_frame", "odom_frame", "base_frame"):
-            object.__setattr__(self, name, strip_frame(getattr(self, name)))
+        check_ranges(self)
 
 
 NODE_KEYS = tuple(f.name for f in fields(NodeConfig))
