@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Optional, Tuple
 
 from . import protocol
+from .params import check_ranges, param_error, ranged
 
 
 @dataclass(frozen=True)
@@ -17,28 +18,22 @@ class SerialNodeConfig:
     """Private parameters of ``serial_node`` (rosserial_python names and defaults)."""
 
     port: str = "/dev/ttyUSB0"          # serial device; a first command-line argument overrides it
-    baud: int = 57600                    # [bit/s], > 0
+    baud: int = ranged(57600, gt=0)      # [bit/s]
     fix_pyserial_for_test: bool = False  # open with rtscts/dsrdtr (upstream's pty work-around)
     # beyond upstream (defaults keep upstream behaviour or make it safer):
-    sync_timeout: float = protocol.HOST_SYNC_TIMEOUT  # no time request this long: re-request [s]
-    reset_delay: float = 2.0            # wait after opening before the second request-topics [s]
-    reopen_interval: float = 0.25       # retry period while the port is missing [s]
-    service_timeout: float = 5.0        # device service server must answer within this [s]
+    sync_timeout: float = ranged(protocol.HOST_SYNC_TIMEOUT, gt=0)  # no time request this long: re-request [s]
+    reset_delay: float = ranged(2.0, ge=0)        # wait after opening before the second request-topics [s]
+    reopen_interval: float = ranged(0.25, gt=0)   # retry period while the port is missing [s]
+    service_timeout: float = ranged(5.0, gt=0)    # device service server must answer within this [s]
     # a configured ros_lib device sends at least a time request every 2.5 s: silence longer than
     # this means it rebooted (it then waits, silent, for a topic request) -> request topics [s];
     # 0 disables (then only sync_timeout applies, as upstream)
-    silence_timeout: float = 3.0
+    silence_timeout: float = ranged(3.0, ge=0)
 
     def __post_init__(self) -> None:
+        check_ranges(self)
         if not self.port:
-            raise ValueError("parameter 'port' must name a serial device")
-        for name in ("baud", "sync_timeout", "reopen_interval", "service_timeout"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        if not self.silence_timeout >= 0:
-            raise ValueError(f"parameter 'silence_timeout' must be >= 0, got {self.silence_timeout!r}")
-        if self.reset_delay < 0:
-            raise ValueError(f"parameter 'reset_delay' must be >= 0, got {self.reset_delay!r}")
+            raise param_error("port", "a serial device path", self.port)
 
     @property
     def byte_time(self) -> float:
