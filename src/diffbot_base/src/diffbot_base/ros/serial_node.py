@@ -25,8 +25,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from .. import protocol as p
 from .. import rosserial_session as rs
-from ..params import config_from_params
 from ..rosserial_host import SerialNodeConfig, receive_limit
+from . import load_config
 
 _LOG_BY_LEVEL = {p.LOG_DEBUG: rospy.logdebug, p.LOG_INFO: rospy.loginfo, p.LOG_WARN: rospy.logwarn,
                  p.LOG_ERROR: rospy.logerr, p.LOG_FATAL: rospy.logfatal}
@@ -333,12 +333,7 @@ def main() -> None:
     argv = rospy.myargv()
     if len(argv) > 1:
         params["port"] = argv[1]
-    try:
-        # other keys in the private namespace are the device's parameters (``~name`` requests)
-        config, _device_params = config_from_params(SerialNodeConfig, params)
-    except ValueError as err:
-        rospy.logfatal("serial_node: %s", err)
-        raise SystemExit(2)
-    rospy.loginfo("serial_node: %s", config)
+    # the namespace's other keys are the device's parameters (``~name`` requests): no typo warnings
+    config = load_config(SerialNodeConfig, "serial_node", ignore=tuple(params), params=params)
     node = SerialNode(config)
     node.spin()
