@@ -11,6 +11,7 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from diffbot_base.geometry import wrap_angle
+from diffbot_base.params import check_ranges, param_error, ranged
 
 STAGES = ("mapping", "navigation", "soak")
 LOCALIZE_MODES = ("auto", "initial_pose")
@@ -23,61 +24,50 @@ OBSTACLE_PLAN_MARGIN = 0.8
 class StageConfig:
     """Private parameters of ``experiment_stage`` (times are ROS seconds)."""
 
-    stage: str = ""                     # mapping, navigation or soak
+    stage: str = ranged("", choices=STAGES)   # required: mapping, navigation or soak
     output: str = ""                    # JSON file the recording is written to
     plan_topic: str = "move_base/NavfnROS/plan"
     # mapping
     map_name: str = ""                  # map_saver -f
-    tour_timeout: float = 900.0         # the scripted operator's tour must end within this [s]
+    tour_timeout: float = ranged(900.0, gt=0)   # the scripted operator's tour must end within this [s]
     # navigation
     map_in_world: Tuple[float, float, float] = (0.0, 0.0, 0.0)   # the saved map's frame [m, rad]
     goals: List[Dict[str, Any]] = field(default_factory=list)     # [{name, x, y, yaw}] in the world
     obstacle_goal: Dict[str, Any] = field(default_factory=dict)   # {name, x, y, yaw} or empty
-    obstacle_ahead: float = 1.2         # the person steps onto the plan this far ahead [m]
-    obstacle_radius: float = 0.2        # [m]
-    obstacle_after: float = 0.3         # once the robot drove this far towards the goal [m]
-    obstacle_bearing: float = 20.0      # within this of the robot's heading [deg]
-    goal_timeout: float = 400.0         # [s]
-    localize: str = "auto"              # auto (the auto_localizer's service) or initial_pose
-    localize_attempts: int = 2          # calls of ``localize`` at most
+    obstacle_ahead: float = ranged(1.2, ge=0)     # the person steps onto the plan this far ahead [m]
+    obstacle_radius: float = ranged(0.2, ge=0)    # [m]
+    obstacle_after: float = ranged(0.3, ge=0)     # once the robot drove this far towards the goal [m]
+    obstacle_bearing: float = ranged(20.0, ge=0)  # within this of the robot's heading [deg]
+    goal_timeout: float = ranged(400.0, gt=0)     # [s]
+    localize: str = ranged("auto", choices=LOCALIZE_MODES)  # auto (the auto_localizer's service) or initial_pose
+    localize_attempts: int = ranged(2, gt=0)      # calls of ``localize`` at most
     # soak
     world_map: str = ""                 # map yaml the random goals are drawn on
-    duration: float = 1800.0            # [s]
+    duration: float = ranged(1800.0, gt=0)        # [s]
     seed: int = 1
-    goal_clearance: float = 0.45        # random goals this far from obstacles and unknown [m]
+    goal_clearance: float = ranged(0.45, ge=0)    # random goals this far from obstacles and unknown [m]
 
     def __post_init__(self) -> None:
-        if self.stage not in STAGES:
-            raise ValueError(f"parameter 'stage' must be one of {', '.join(STAGES)}, "
-                             f"got {self.stage!r}")
+        check_ranges(self)
         needed = {"output": True, "map_name": self.stage == "mapping",
                   "world_map": self.stage == "soak"}
         for name, required in needed.items():
             if required and not getattr(self, name):
-                raise ValueError(f"parameter '{name}' must be set for the {self.stage} stage")
-        if self.localize not in LOCALIZE_MODES:
-            raise ValueError(f"parameter 'localize' must be one of {', '.join(LOCALIZE_MODES)}, "
-                             f"got {self.localize!r}")
-        for name in ("tour_timeout", "goal_timeout", "duration", "localize_attempts"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"parameter '{name}' must be > 0, got {getattr(self, name)!r}")
-        for name in ("obstacle_ahead", "obstacle_radius", "obstacle_after", "obstacle_bearing",
-                     "goal_clearance"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"parameter '{name}' must be >= 0, got {getattr(self, name)!r}")
+                raise param_error(name, f"set for the {self.stage} stage", getattr(self, name))
         try:
             pose = tuple(float(v) for v in self.map_in_world)
         except (TypeError, ValueError):
             pose = ()
         if len(pose) != 3:
-            raise ValueError(f"parameter 'map_in_world' must be [x, y, yaw], "
-                             f"got {self.map_in_world!r}")
+            raise param_error("map_in_world", "[x, y, yaw]", self.map_in_world)
         object.__setattr__(self, "map_in_world", pose)
-        goals = list(self.goals) + ([self.obstacle_goal] if self.obstacle_goal else [])
-        for goal in goals:
-            if not isinstance(goal, dict) or any(k not in goal for k in GOAL_KEYS):
-                raise ValueError(f"parameters 'goals' and 'obstacle_goal' take goals "
-                                 f"{{name, x, y, yaw}}, got {goal!r}")
+
+        def is_goal(goal: Any) -> bool:
+            return isinstance(goal, dict) and all(k in goal for k in GOAL_KEYS)
+        if not all(is_goal(goal) for goal in self.goals):
+            raise param_error("goals", "a list of {name, x, y, yaw}", self.goals)
+        if self.obstacle_goal and not is_goal(self.obstacle_goal):
+            raise param_error("obstacle_goal", "{name, x, y, yaw} or empty", self.obstacle_goal)
 
 
 def obstacle_spot(plan: np.ndarray, robot, ahead: float,
