@@ -1,4 +1,4 @@
-// diffbot base firmware for the Arduino Mega 2560 (thesis SPEC §3, without its defects).
+// diffbot base firmware for the Arduino Mega 2560 (the thesis's appendix program, defects fixed).
 //
 // - subscribes cmd_vel (geometry_msgs/Twist) and turns (v, w) into wheel rpm set-points:
 //   rpm = v*60/(pi*D) -/+ w*L*60/(2*pi*D) (minus left, plus right), both scaled down together
@@ -14,7 +14,7 @@
 // Nothing else may write to Serial: it carries the rosserial link.
 #include "rosserial_client.h"
 
-// --- robot (SPEC §1) ---
+// --- robot (thesis §3.1–3.4) ---
 const float WHEEL_DIAMETER = 0.1f;   // [m]
 const float TRACK_WIDTH = 0.23f;     // [m]
 const float GEAR_RATIO = 64.0f;

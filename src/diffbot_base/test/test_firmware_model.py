@@ -1,4 +1,4 @@
-"""Firmware model (SPEC §3): set-points, signed rpm, bounded PID, clamps, watchdog, encoder."""
+"""Firmware model: set-points, signed rpm, bounded PID, clamps, watchdog, encoder."""
 import math
 
 import pytest

@@ -33,7 +33,7 @@ def test_twist_to_wheels_signs():
     # forward: both wheels positive and equal
     left, right = twist_to_wheel_rpm(0.2, 0.0)
     assert_allclose([left, right], [0.2 * 60 / (math.pi * 0.1)] * 2)
-    # counter-clockwise spin: right wheel forward, left wheel backward (SPEC §3 minus for left)
+    # counter-clockwise spin: right wheel forward, left backward (the firmware's minus for left)
     left, right = twist_to_wheel_rpm(0.0, 1.0)
     rim = 0.5 * L * 1.0
     assert_allclose([left, right], [-rim * 60 / (math.pi * 0.1), rim * 60 / (math.pi * 0.1)])

@@ -1,11 +1,12 @@
-"""rosserial frame encoder/parser and message codecs against frames computed by hand (reference §1)."""
+"""rosserial frame encoder/parser and message codecs against frames computed by hand."""
 import struct
 
 import pytest
 
 from diffbot_base import protocol as p
 
-# frames from reference/rosserial.md §1 (computed there with genpy)
+# frames as rosserial_python and ros_lib put them on the wire
+# (wiki.ros.org/rosserial/Overview/Protocol; the payloads serialised by genpy)
 REQUEST_TOPICS = bytes.fromhex("ff fe 00 00 ff 00 00 ff")
 TX_STOP = bytes.fromhex("ff fe 00 00 ff 0b 00 f4")
 TIME_REPLY = bytes.fromhex("ff fe 08 00 f7 0a 00 00 f1 53 65 80 b2 e6 0e 26")

@@ -1,4 +1,4 @@
-# base_controller (diffbot_base) — thesis values (SPEC §4), with the corrected behaviour.
+# base_controller (diffbot_base) — the thesis program's values, with the corrected behaviour.
 publish_rate: 10.0
 publish_tf: true
 linear_scale_positive: 1.0

@@ -1,4 +1,4 @@
-# Thesis §1.3.1 (SPEC §5), unchanged.
+# Thesis §1.3.1, unchanged.
 TrajectoryPlannerROS:
   max_vel_x: 0.15
   min_vel_x: -0.15

@@ -1,4 +1,4 @@
-# collision_monitor (docs/safety.md): zones from the thesis footprint (SPEC §1).
+# collision_monitor (docs/safety.md): zones from the thesis footprint (0.30 x 0.25 m).
 footprint: [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 stop_margin: 0.05
 slowdown_margin: 0.25

@@ -1,4 +1,4 @@
-# Thesis §1.3.1 (SPEC §5): loaded into both move_base/global_costmap and move_base/local_costmap
+# Thesis §1.3.1: loaded into both move_base/global_costmap and move_base/local_costmap
 # (upstream's pre-Hydro flat style: static_map/map_type/observation_sources make the layers
 # static_layer, obstacle_layer and inflation_layer).
 footprint: [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
@@ -8,7 +8,7 @@ observation_sources: scan
 scan: {data_type: LaserScan, topic: scan, marking: true, clearing: true, min_obstacle_height: 0.1,
        inf_is_valid: true}   # +Inf = nothing within range: clears (depthimage_to_laserscan use_inf)
 map_type: costmap
-# not in the thesis: costmap_2d's defaults, written out (inflation follows SPEC §5:
+# not in the thesis: costmap_2d's defaults, written out (inflation follows costmap_2d's formula:
 # cost = 252·exp(-cost_scaling_factor·(d - inscribed_radius)))
 inflation_radius: 0.55
 cost_scaling_factor: 10.0

@@ -1,4 +1,4 @@
-# depthimage_to_laserscan on the Kinect (SPEC §1: valid 0.8-4 m, 0.45 m near the limit of
+# depthimage_to_laserscan on the Kinect (thesis §3.2: valid 0.8-4 m, 0.45 m near the limit of
 # freenect's depth, useful to about 5 m). use_inf: readings beyond range_max become +Inf so the
 # costmap (inf_is_valid) clears along them; invalid pixels stay NaN and never clear.
 scan_time: 0.033

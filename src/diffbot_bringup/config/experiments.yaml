@@ -1,4 +1,4 @@
-# The thesis experiments (SPEC §7) as the main job runs them (thesis_experiments).
+# The thesis experiments (thesis chapter 4) as the main job runs them (thesis_experiments).
 # Coordinates are in the world's frame (maps/<world>.yaml); the robot starts at (0, 0, 0).
 mapping:
   # experiment 1a: a simple area, the elevator lobby (10 x 7 m, two pillars, a bench, a corridor stub)

@@ -1,4 +1,4 @@
-# Thesis §1.3.1 (SPEC §5). The thesis's robot_base_frame "/ngatalie_base" is a typo for the
+# Thesis §1.3.1. The thesis's robot_base_frame "/ngatalie_base" is a typo for the
 # robot's base frame: base_link.
 global_costmap:
   global_frame: map

@@ -1,4 +1,4 @@
-# Thesis §1.3.1 (SPEC §5). The thesis's origin_x/origin_y 992.0 mean nothing for a rolling
+# Thesis §1.3.1. The thesis's origin_x/origin_y 992.0 mean nothing for a rolling
 # window (the window follows the robot) and are left out.
 local_costmap:
   global_frame: odom

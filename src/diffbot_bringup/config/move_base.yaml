@@ -1,5 +1,5 @@
 # move_base's own parameters. The thesis sets none, so these are upstream's runtime defaults
-# (navstack.md §9), except:
+# (move_base's C++ defaults, wiki.ros.org/move_base), except:
 # - controller_frequency: 10 Hz leaves the pure-Python controller (about 10 ms per cycle at the
 #   thesis sampling on a quiet machine, see docs/move_base.md) room on the robot laptop.
 # - planner_frequency 1 Hz (upstream default 0: plan only on a new goal or a controller failure):

@@ -1,4 +1,4 @@
-# velocity_smoother (docs/safety.md): the thesis robot's limits (SPEC §1: 0.5 m/s, 1 m/s²).
+# velocity_smoother (docs/safety.md): the thesis robot's limits (thesis §3.1: 0.5 m/s, 1 m/s²).
 smoothing_frequency: 20.0
 max_velocity: [0.5, 2.0]
 min_velocity: [-0.5, -2.0]

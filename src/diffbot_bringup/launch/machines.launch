@@ -1,4 +1,4 @@
-<!-- The two machines of the thesis's robot (SPEC §1, §6): the Raspberry Pi on the robot runs
+<!-- The two machines of the thesis's robot (thesis §3.4): the Raspberry Pi on the robot runs
      serial_node, base_controller, the Kinect path (kinect_freenect -> depthimage_to_laserscan,
      robot_state_publisher) and the safety layer next to the base; the laptop runs slam_gmapping,
      map_server, amcl, move_base and RViz. Every launch file of diffbot_bringup includes this file

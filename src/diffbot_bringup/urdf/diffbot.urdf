@@ -1,10 +1,10 @@
 <?xml version="1.0"?>
-<!-- The diffbot robot (SPEC §1), plain URDF (Debian has no xacro).
+<!-- The diffbot robot (thesis §3.1–3.4), plain URDF (Debian has no xacro).
      base_link: on the floor, midway between the wheel contact points (odometry publishes
      odom -> base_link in the floor plane), x forward, y left, z up (REP-103).
      Chassis 0.30 x 0.25 x 0.075 m; drive wheels D 0.100 m, 35 mm wide, track 0.23 m; ball
      casters front and rear; Kinect on a mast, its optical centre 0.27 m above the top plate
-     (SPEC: 0.25-0.35 m). All joints are fixed: nothing publishes wheel joint states, and a
+     (the thesis: 0.25-0.35 m). All joints are fixed: nothing publishes wheel joint states, and a
      fixed joint keeps the model whole in RViz on both the real and the simulated robot. -->
 <robot name="diffbot">
   <material name="body"><color rgba="0.20 0.35 0.60 1.0"/></material>

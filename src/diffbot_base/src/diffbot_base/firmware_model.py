@@ -1,4 +1,4 @@
-"""Model of the diffbot Arduino firmware and its drive (SPEC §1, §3), without the thesis defects.
+"""Model of the diffbot Arduino firmware and its drive (thesis §3, appendix), minus its defects.
 
 Pure Python, no ROS. Per wheel: a 12 V DC motor (first-order speed response to the PWM duty,
 no-load 8100 rpm at the motor), gearbox 64, encoder 12 pulses per motor turn (one edge counted,
@@ -7,7 +7,7 @@ the encoder counts, computes the signed wheel rpm, runs the thesis's PID per whe
 Ki 0.05, Kd 0.02 in the thesis's incremental form: the PWM accumulates P + D + I) with a bounded
 integral term and a signed command clamped to [-255, 255] (direction line + 8-bit PWM), and
 emits one ``rpm`` sample (left rpm, right rpm, loop dt). ``cmd_vel`` sets the wheel set-points
-(SPEC §3 formula); when none arrives for ``cmd_vel_timeout`` (0.5 s) the motors stop.
+(the thesis's formula); when none arrives for ``cmd_vel_timeout`` (0.5 s) the motors stop.
 
 Between control ticks the duty is constant, so the motor model is integrated exactly (no step
 size): speed relaxes exponentially towards duty × no-load speed × (1 − load).
@@ -56,7 +56,8 @@ class FirmwareConfig:
 
 
 def twist_to_setpoints(v: float, omega: float, cfg: FirmwareConfig) -> Tuple[float, float]:
-    """Wheel rpm set-points of SPEC §3, scaled together so neither exceeds ``max_rpm``."""
+    """Wheel rpm set-points by the thesis's formula, rpm = v·60/(π·D) ∓ ω·L·60/(2·π·D)
+    (minus for the left wheel), scaled together so neither exceeds ``max_rpm``."""
     forward = v * 60.0 / (math.pi * cfg.wheel_diameter)
     turn = omega * cfg.track_width * 60.0 / (2.0 * math.pi * cfg.wheel_diameter)
     left, right = forward - turn, forward + turn

@@ -1,4 +1,4 @@
-"""Differential-drive kinematics of the diffbot base (thesis §2.1, SPEC §1–§2).
+"""Differential-drive kinematics of the diffbot base (thesis §2.1; the robot of §3.1–3.4).
 
 Pure numpy, no ROS. Units are SI (metres, seconds, radians) except wheel speeds, which are in
 revolutions per minute (rpm) as the firmware reports them, and encoder counts. Signs follow

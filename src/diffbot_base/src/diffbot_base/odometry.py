@@ -1,9 +1,9 @@
-"""Wheel odometry of the diffbot base (SPEC §4), with the thesis defects corrected.
+"""Wheel odometry of the diffbot base (the thesis's base_controller program), defects corrected.
 
 Pure Python + numpy, no ROS: ``base_controller_node`` feeds it the ``rpm`` messages of the
 firmware (left rpm, right rpm, loop dt) and the gyro's yaw rate, and publishes what it returns.
 
-Corrections to the thesis program (SPEC §4):
+Corrections to the thesis program:
 - the heading comes from the wheels when ``use_imu`` is false (the thesis blended it with a gyro
   heading of zero, so with its defaults the heading never changed); with ``use_imu`` true it is
   ``alpha·dθ_wheels + (1 − alpha)·dθ_gyro``;
@@ -33,7 +33,7 @@ COVARIANCE_MOVING = (1e-3, 1e-3, 1e6, 1e6, 1e6, 1e3)
 
 @dataclass(frozen=True)
 class OdometryConfig:
-    """Private parameters of ``base_controller`` (names of the thesis program and INTERFACES.md)."""
+    """Private parameters of ``base_controller`` (the thesis program's names, frames, limits)."""
 
     publish_rate: float = ranged(10.0, gt=0)             # odom / tf publication rate [Hz]
     publish_tf: bool = True               # broadcast odom -> base_frame

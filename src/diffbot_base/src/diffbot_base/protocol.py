@@ -1,6 +1,6 @@
 """rosserial wire protocol rev 1 (version byte 0xFE, ROS hydro .. noetic). Pure Python, no ROS.
 
-One frame (reference/rosserial.md §1)::
+One frame (wiki.ros.org/rosserial/Overview/Protocol)::
 
     0xFF  0xFE  len_lo len_hi  len_chk  id_lo id_hi  payload[len]  body_chk
     len_chk  = 255 - ((len_lo + len_hi) % 256)

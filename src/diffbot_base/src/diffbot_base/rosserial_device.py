@@ -1,4 +1,4 @@
-"""Device side of rosserial as ros_lib's ``NodeHandle`` behaves (reference §2). No ROS.
+"""Device side of rosserial as ros_lib's ``NodeHandle`` (ros/node_handle.h) behaves. No ROS.
 
 Used by ``firmware_sim`` and by the tests' fake devices. Times are float seconds of the device
 clock (``millis()/1000`` on the Arduino). The caller feeds received bytes to :meth:`receive`,

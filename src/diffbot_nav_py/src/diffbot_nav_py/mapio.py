@@ -1,6 +1,6 @@
 """Map files as map_server reads and map_saver writes them (yaml + image), no ROS.
 
-Semantics follow map_server (reference: navstack.md §2): ``image`` relative to the yaml's
+Semantics follow map_server (wiki.ros.org/map_server): ``image`` relative to the yaml's
 directory unless absolute; required ``resolution``, ``origin`` [x, y, yaw], ``negate``,
 ``occupied_thresh``, ``free_thresh``; optional ``mode`` trinary (default) | scale | raw. Pixels:
 the channels are averaged (alpha included in trinary mode or when the image has no alpha

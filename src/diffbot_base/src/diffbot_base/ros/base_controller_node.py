@@ -1,4 +1,4 @@
-"""ROS adapter for :mod:`diffbot_base.odometry`: the ``base_controller`` node (SPEC §4).
+"""ROS adapter for :mod:`diffbot_base.odometry`: the thesis's ``base_controller`` node.
 
 Subscribes ``rpm`` (geometry_msgs/Vector3Stamped: x left rpm, y right rpm, z loop dt [s]) and
 ``gyro`` (geometry_msgs/Vector3, z yaw rate [rad/s]); publishes ``odom`` (nav_msgs/Odometry) at

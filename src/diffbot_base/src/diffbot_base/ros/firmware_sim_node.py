@@ -1,4 +1,4 @@
-"""``firmware_sim``: the Arduino firmware (SPEC §3) as a rosserial device on a pseudo-terminal.
+"""``firmware_sim``: the thesis's Arduino firmware as a rosserial device on a pseudo-terminal.
 
 ROS adapter around :mod:`diffbot_base.firmware_model` (motors, encoders, PID, watchdog) and
 :mod:`diffbot_base.rosserial_device` (the device side of the protocol). ``serial_node`` opens

@@ -1,4 +1,4 @@
-"""Parameters of the amcl node: upstream names and runtime defaults (reference/navstack.md §3).
+"""Parameters of the amcl node: upstream names and the runtime defaults of amcl_node.cpp.
 
 Defaults are the C++ node's ``param()`` defaults (its dynamic_reconfigure first callback is
 ignored, so these are what a user gets), not the wiki's where the two differ

@@ -1,1 +1,1 @@
-"""The thesis experiments (SPEC §7): recording, evaluation and the report (library parts: no rospy)."""
+"""The thesis's chapter-4 experiments: recording, evaluation, report (library parts: no rospy)."""

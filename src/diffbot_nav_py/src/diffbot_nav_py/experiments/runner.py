@@ -1,4 +1,4 @@
-"""``thesis_experiments``: the main job. Runs the thesis's chapter-4 experiments (SPEC §7) on the
+"""``thesis_experiments``: the main job. Runs the thesis's chapter-4 experiments on the
 simulated robot, one roslaunch per stage, and writes the report (no rospy here: each stage is a
 launch with its own master and clock; ``experiment_stage`` records it).
 

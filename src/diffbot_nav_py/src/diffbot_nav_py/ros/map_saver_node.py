@@ -1,4 +1,4 @@
-"""``map_saver``: drop-in for map_server's map_saver (reference: navstack.md §2).
+"""``map_saver``: drop-in for map_server's map_saver (wiki.ros.org/map_server).
 
 ``map_saver [-f mapname] [--occ 65] [--free 25]``: subscribes to ``map``, writes the first map it
 receives as mapname.pgm + mapname.yaml, and exits. Thresholds are integer percent of the cell

@@ -1,4 +1,4 @@
-"""``map_server``: drop-in for map_server's map_server (reference: navstack.md §2).
+"""``map_server``: drop-in for map_server's map_server (wiki.ros.org/map_server).
 
 ``map_server map.yaml`` (or the deprecated ``map_server image.pgm resolution``, which reads
 ``~negate``, ``~occupied_thresh``, ``~free_thresh``). Publishes latched ``map`` and

@@ -1,4 +1,4 @@
-"""``slam_gmapping``: drop-in for gmapping's slam_gmapping node (navstack.md §4).
+"""``slam_gmapping``: drop-in for gmapping's slam_gmapping node (wiki.ros.org/gmapping).
 
 Subscribes ``scan`` (sensor_msgs/LaserScan) and tf (odom_frame → base_frame at each scan stamp,
 base_frame → the scan's frame); publishes latched ``map`` (nav_msgs/OccupancyGrid) and

@@ -8,7 +8,7 @@ last output is taken as the current velocity, as Nav2's velocity_smoother does b
   what jerk-limited steps can still bring back to zero by the time the target is reached;
 - the change of acceleration per step is limited by max_jerk·dt (when max_jerk > 0);
 - no command for ``velocity_timeout`` seconds makes the target zero (the robot stops smoothly).
-Thesis limits: 0.5 m/s and 1 m/s² (SPEC §1).
+Thesis limits: 0.5 m/s and 1 m/s² (thesis §3.1).
 """
 from __future__ import annotations
 

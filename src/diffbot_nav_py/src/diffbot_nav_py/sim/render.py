@@ -6,8 +6,8 @@ horizontal bearing; grid.raycast_from, one pass per sensor origin), and each obs
 oriented box by the slab test). A ray that meets nothing (it passes over the walls; there is no
 ceiling) within ``max_range`` has no return.
 
-Depth camera model (SPEC §1 Kinect, as freenect publishes): pinhole, ``width`` x ``height``
-pixels over ``hfov`` x ``vfov`` (57° x 43.5°), fx = (width/2)/tan(hfov/2),
+Depth camera model (the thesis's Kinect, §3.2, as freenect publishes): pinhole, ``width`` x
+``height`` pixels over ``hfov`` x ``vfov`` (57° x 43.5°), fx = (width/2)/tan(hfov/2),
 fy = (height/2)/tan(vfov/2), centre ((width-1)/2, (height-1)/2), no distortion. A pixel's value
 is its depth z along the optical axis [m]; Gaussian noise with the standard deviation of
 Nguyen et al. (2012), ``sigma(z) = noise_a + noise_b·(z - 0.4)²`` (1.2 mm at 0.4 m, 3 cm at 4 m);
@@ -107,7 +107,7 @@ def _hit_obstacle(ob, o: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DepthCameraConfig:
-    """The simulated Kinect (SPEC §1). Private parameters of ``kinect_sim``."""
+    """The simulated Kinect (the thesis's, §3.2). Private parameters of ``kinect_sim``."""
 
     width: int = ranged(160, ge=2, le=4096)  # image columns [px] (Kinect 640; down-sampled by default)
     height: int = ranged(120, ge=2, le=4096)  # image rows [px] (Kinect 480)

@@ -2,7 +2,8 @@
 
 No ROS. The firmware simulator reports the true wheel speeds (rpm, what the encoders see); the
 ground under each wheel follows its rim speed only as fast as traction allows
-(``max_accel`` [m/s²], SPEC §1's a_max) and, with slip on, loses a slowly varying fraction of it
+(``max_accel`` [m/s²], the thesis robot's a_max, §3.1) and, with slip on, loses a slowly varying
+fraction of it
 (an Ornstein–Uhlenbeck process per wheel, mean ``slip_mean``, spread ``slip_std``, correlation
 time ``slip_time``). The body moves along the exact arc of the two ground speeds (thesis
 eq. 2.10, diffbot_base.kinematics). Odometry integrates the wheel speeds, so it drifts from this
@@ -31,7 +32,7 @@ THESIS_FOOTPRINT = ((-0.15, -0.125), (-0.15, 0.125), (0.15, 0.125), (0.15, -0.12
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """Body of the simulated robot (SPEC §1 defaults)."""
+    """Body of the simulated robot (the thesis robot's defaults)."""
 
     wheel_diameter: float = ranged(0.1, gt=0)    # [m]
     track_width: float = ranged(0.23, gt=0)      # [m]

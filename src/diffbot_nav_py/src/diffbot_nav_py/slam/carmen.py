@@ -1,4 +1,4 @@
-"""Reader for old-format CARMEN logs (the Radish "corrected" logs; format in data/README.md).
+"""Reader for old-format CARMEN logs (the Radish "corrected" logs; line format: docs/slam.md).
 
 ``FLASER n r1 … rn x y theta odom_x odom_y odom_theta ipc_timestamp hostname logger_timestamp``:
 a front laser of n beams spread evenly over 180° (−90° … +90°, counter-clockwise, both ends

@@ -1,4 +1,4 @@
-"""gmapping's parameters with upstream names and runtime defaults (navstack.md §4).
+"""gmapping's parameters with upstream names and runtime defaults (wiki.ros.org/gmapping).
 
 The names are gmapping's own (camelCase included) so that an upstream launch file or yaml works
 unchanged. Sentinels: ``maxRange`` < 0 means "the first scan's range_max - 0.01", ``maxUrange``

@@ -2,7 +2,7 @@
 
 The odometry step ``d = old⁻¹ ∘ new`` (in the old robot frame) is corrupted with zero-mean
 Gaussian noise whose standard deviations grow with the motion, then applied to every particle.
-Parameter meanings follow the gmapping documentation (navstack.md §4):
+Parameter meanings follow the gmapping documentation (wiki.ros.org/gmapping):
 srr translation-from-translation, srt translation-from-rotation, str rotation-from-translation,
 stt rotation-from-rotation; as upstream, the lateral/longitudinal cross term is 0.3·srr.
 """
