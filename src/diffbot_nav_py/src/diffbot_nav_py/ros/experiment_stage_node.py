@@ -1,5 +1,5 @@
 """``experiment_stage``: drives one stage of the thesis experiments inside a running simulation
-and records what the report needs (SPEC §7). Launched, required, by experiment_*.launch; the
+and records what the report needs (the thesis's experiments 1-3). Launched, required, by experiment_*.launch; the
 runner (``thesis_experiments``) starts one launch per stage and writes the report at the end.
 
 Private parameters:
@@ -18,6 +18,8 @@ Private parameters:
   map, drives legs while ambiguous and hands the place to amcl; this stage only records) or
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says),
   ``~localize_attempts`` (2: call ``localize`` again after a refusal, from where the robot is then);
+- soak: ``~world_map`` (the map yaml the random goals are drawn on), ``~duration`` [s] (1800),
+  ``~seed`` (1), ``~goal_clearance`` [m] (0.45: goals this far from obstacles and unknown);
 Times are ROS (simulated) seconds; all progress goes to the log. The parameters are
 :class:`~diffbot_nav_py.experiments.stage.StageConfig`; each stage is one class here
 (:class:`MappingStage`, :class:`NavigationStage`, :class:`SoakStage`) on what they share
