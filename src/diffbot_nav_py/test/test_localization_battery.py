@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from diffbot_base.kinematics import wrap_angle
-from diffbot_nav_py.evaluation import compose
+from diffbot_base.geometry import compose, wrap_angle
 from diffbot_nav_py.localization import battery
 from diffbot_nav_py.localization.battery import (StartResult, format_table, random_starts,
                                                  run_battery, run_start, summarize)

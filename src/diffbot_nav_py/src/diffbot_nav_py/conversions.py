@@ -6,7 +6,7 @@ from geometry_msgs.msg import Pose
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
-from diffbot_base.geometry import strip_frame  # also imported from here by move_base, auto_localizer
+from diffbot_base.geometry import strip_frame
 
 from .grid import GridInfo
 from .mapio import OccupancyMap
@@ -47,12 +47,3 @@ def msg_to_occupancy_map(msg: OccupancyGrid) -> OccupancyMap:
     if data.size != info.width * info.height:
         raise ValueError(f"OccupancyGrid has {data.size} cells for {info.width} x {info.height}")
     return OccupancyMap(data.reshape(info.shape), info)
-
-
-def __getattr__(name: str):
-    # transitional: ros/auto_localizer_node.py still imports transform_to_matrix from here; it is
-    # diffbot_base.ros.tf's (imported on demand so that this module stays free of rospy)
-    if name == "transform_to_matrix":
-        from diffbot_base.ros.tf import transform_to_matrix
-        return transform_to_matrix
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -12,9 +12,6 @@ import numpy as np
 from scipy import ndimage
 
 from diffbot_base.geometry import inverse, transform_points, wrap_angle
-# re-exported for the callers that still import them from here (localization, experiments);
-# the pose algebra is diffbot_base.geometry's
-from diffbot_base.geometry import compose, inverse as invert  # noqa: F401
 
 from .grid import GridInfo
 
