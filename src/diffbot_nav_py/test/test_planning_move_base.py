@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_nav_py import grid
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.grid import GridInfo
@@ -97,7 +98,7 @@ def test_reaches_a_goal_through_the_door():
     out = w.run(90.0)
     assert out is not None and out.outcome == "succeeded", (w.pose, w.mb.state)
     assert math.hypot(w.pose[0] - 1.0, w.pose[1] - 3.0) <= 0.2 + 0.05
-    assert abs((w.pose[2] - math.pi / 2 + math.pi) % (2 * math.pi) - math.pi) <= 0.25
+    assert abs(wrap_angle(w.pose[2] - math.pi / 2)) <= 0.25
     assert w.log == []
 
 

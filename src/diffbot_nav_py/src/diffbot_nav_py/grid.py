@@ -14,6 +14,7 @@ from typing import Tuple
 import numpy as np
 from scipy import ndimage
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_base.params import check_ranges, param_error, ranged
 
 
@@ -186,12 +187,12 @@ def raycast_from(occupied: np.ndarray, info: GridInfo, x: float, y: float, angle
     if a.size and x0.size:
         # keep only cells whose angular extent meets the rays' (a camera sees a sixth of them)
         mid = np.arctan2(dy.mean(), dx.mean()) if np.hypot(dx.mean(), dy.mean()) > 1e-6 else 0.0
-        spread = np.abs((a - mid + np.pi) % (2 * np.pi) - np.pi).max()
+        spread = np.abs(wrap_angle(a - mid)).max()
         if spread < 0.9 * np.pi:
             cx, cy = x0 + 0.5 * res, y0 + 0.5 * res
             dist = np.hypot(cx, cy)
             half = np.where(dist > res, np.arcsin(np.minimum(1.0, 0.7072 * res / np.maximum(dist, 1e-12))), np.pi)
-            off = np.abs((np.arctan2(cy, cx) - mid + np.pi) % (2 * np.pi) - np.pi)
+            off = np.abs(wrap_angle(np.arctan2(cy, cx) - mid))
             keep = off <= spread + half + 1e-9
             x0, y0 = x0[keep], y0[keep]
     ranges = np.full(a.shape, max_range)

@@ -11,6 +11,8 @@ from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
+from diffbot_base.geometry import wrap_angle
+
 CLEAR_TYPE = "clear_costmap_recovery/ClearCostmapRecovery"
 ROTATE_TYPE = "rotate_recovery/RotateRecovery"
 
@@ -100,22 +102,18 @@ class RotateRecovery:
         self.start_yaw = ctx.local_pose[2] if ctx.local_pose is not None else 0.0
         self.got_180 = False
 
-    @staticmethod
-    def _shortest(a: float, b: float) -> float:
-        return (b - a + math.pi) % (2 * math.pi) - math.pi
-
     def step(self, ctx: RecoveryContext) -> RecoveryStep:
         c = self.config
         if ctx.local_pose is None:
             return RecoveryStep(True, 0.0, f"{self.name}: no robot pose; rotation skipped")
         x, y, yaw = ctx.local_pose
         if not self.got_180:
-            to_180 = abs(self._shortest(yaw, self.start_yaw + math.pi))
+            to_180 = abs(wrap_angle(self.start_yaw + math.pi - yaw))
             dist_left = math.pi + to_180
             if to_180 < c.yaw_goal_tolerance:
                 self.got_180 = True
         if self.got_180:
-            dist_left = abs(self._shortest(yaw, self.start_yaw))
+            dist_left = abs(wrap_angle(self.start_yaw - yaw))
             if dist_left <= c.yaw_goal_tolerance:
                 return RecoveryStep(True, 0.0, f"{self.name}: full turn done")
         if ctx.collides is not None:
