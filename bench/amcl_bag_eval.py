@@ -26,7 +26,7 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 from diffbot_nav_py.amcl.config import AmclConfig
-from diffbot_base.geometry import compose, strip_frame
+from diffbot_base.geometry import compose, matrix_to_yaw, strip_frame, wrap_angle
 from diffbot_nav_py.amcl.localizer import Localizer
 from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan
 from diffbot_nav_py.mapio import load_map
@@ -69,7 +69,7 @@ def laser_in_base(static, frame: str, base: str = "base_link"):
         parent, t = static[frame]
         m = t @ m
         frame = parent
-    return (m[0, 3], m[1, 3], math.atan2(m[1, 0], m[0, 0])), m[:3, :3]
+    return (m[0, 3], m[1, 3], matrix_to_yaw(m)), m[:3, :3]
 
 
 def run(bag, world: str, overrides=None, global_loc: bool = False, init=None):
@@ -114,7 +114,7 @@ def run(bag, world: str, overrides=None, global_loc: bool = False, init=None):
         if i < 0 or j >= len(odom_times) or abs(odom_times[j] - t) > 1e-3:
             continue
         px, py, pa = compose(corrections[i][1], odom_poses[j])
-        rows.append((t - start, math.hypot(px - x, py - y), abs(math.remainder(pa - a, 2 * math.pi))))
+        rows.append((t - start, math.hypot(px - x, py - y), abs(wrap_angle(pa - a))))
     return np.array(rows), np.array(cpu), np.array(counts)
 
 

@@ -33,7 +33,7 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-from diffbot_base.geometry import compose, wrap_angle
+from diffbot_base.geometry import compose, matrix_to_yaw, wrap_angle
 from diffbot_nav_py.amcl.config import AmclConfig
 from diffbot_nav_py.amcl.localizer import Localizer
 from diffbot_nav_py.amcl.sensor import beam_bearings, prepare_scan
@@ -107,7 +107,7 @@ def record_drive(world: str, start, tour, seed: int, spin: float = 0.0) -> dict:
             raise RuntimeError(f"{world} start {start}: ran into {event.data} at {event.time:.1f} s")
     frame = scans[0][2]["frame"]
     mount = frame_in_base(fixed_joints(URDF), "base_link", frame)
-    laser = (float(mount[0, 3]), float(mount[1, 3]), math.atan2(mount[1, 0], mount[0, 0]))
+    laser = (float(mount[0, 3]), float(mount[1, 3]), matrix_to_yaw(mount))
     return dict(scans=scans, truth=truth, laser=laser, rot=mount[:3, :3], world=world)
 
 

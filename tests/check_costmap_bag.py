@@ -57,7 +57,7 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
-from diffbot_base.geometry import compose, inverse, strip_frame, transform_points
+from diffbot_base.geometry import compose, inverse, matrix_to_yaw, strip_frame, transform_points
 from diffbot_base.ros.tf import transform_to_matrix
 from diffbot_nav_py import grid
 from diffbot_nav_py.conversions import msg_to_occupancy_map
@@ -353,7 +353,7 @@ class CostmapBagTest(unittest.TestCase):
             standing = {o.id for o in cls.obstacles_at(ts)}
             blocked = walls | np.isin(labels, [ids.index(o) + 1 for o in standing])
             base = cls.pose_at(cls.replay.truth, ts)
-            mount = (cls.mount[0, 3], cls.mount[1, 3], math.atan2(cls.mount[1, 0], cls.mount[0, 0]))
+            mount = (cls.mount[0, 3], cls.mount[1, 3], matrix_to_yaw(cls.mount))
             x, y, yaw = compose(base, mount)
             n = len(scan.ranges)
             # the beams for the free floor; 4 rays per beam for what of the obstacles is visible

@@ -4,9 +4,9 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from diffbot_base.geometry import (compose, homogeneous_matrix, inverse, normalize_quaternion, quaternion_is_valid,
-                                   quaternion_to_matrix, quaternion_to_yaw, relative, rpy_to_quaternion, strip_frame,
-                                   transform_points, wrap_angle, yaw_to_quaternion)
+from diffbot_base.geometry import (compose, homogeneous_matrix, inverse, matrix_to_yaw, normalize_quaternion,
+                                   quaternion_is_valid, quaternion_to_matrix, quaternion_to_yaw, relative,
+                                   rpy_to_quaternion, strip_frame, transform_points, wrap_angle, yaw_to_quaternion)
 
 
 def test_yaw_quarter_turn_and_identity():
@@ -59,6 +59,17 @@ def test_yaw_round_trip_and_homogeneous_matrix():
         assert_allclose(quaternion_to_yaw(*yaw_to_quaternion(yaw)), yaw, atol=1e-12)
     m = homogeneous_matrix((1.0, 2.0, 3.0), yaw_to_quaternion(math.pi / 2))
     assert_allclose(m @ [1.0, 0.0, 0.0, 1.0], [1.0, 3.0, 3.0, 1.0], atol=1e-12)
+
+
+def test_matrix_to_yaw_of_rotations_and_homogeneous_matrices():
+    for yaw in np.linspace(-math.pi, math.pi, 13)[1:]:
+        q = yaw_to_quaternion(yaw)
+        assert_allclose(matrix_to_yaw(quaternion_to_matrix(*q)), yaw, atol=1e-12)
+        assert_allclose(matrix_to_yaw(homogeneous_matrix((1.0, -2.0, 0.5), q)), yaw, atol=1e-12)
+    # roll and pitch do not change the heading of the x axis; an upside-down frame keeps its yaw
+    assert_allclose(matrix_to_yaw(quaternion_to_matrix(*rpy_to_quaternion(math.pi, 0.0, 0.4))), 0.4, atol=1e-12)
+    assert_allclose(matrix_to_yaw(quaternion_to_matrix(*rpy_to_quaternion(0.3, -0.2, -2.0))), -2.0, atol=1e-12)
+    assert isinstance(matrix_to_yaw(np.eye(4)), float) and matrix_to_yaw(np.eye(4)) == 0.0
 
 
 def test_wrap_angle_interval():

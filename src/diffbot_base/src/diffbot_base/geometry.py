@@ -110,6 +110,13 @@ def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+def matrix_to_yaw(m) -> float:
+    """Yaw [rad] in [-pi, pi] of a 3x3 rotation or a 4x4 homogeneous matrix: the heading of its
+    x axis in the parent's xy plane (roll and pitch ignored)."""
+    m = np.asarray(m, float)
+    return math.atan2(m[1, 0], m[0, 0])
+
+
 def homogeneous_matrix(translation, quaternion) -> np.ndarray:
     """4x4 homogeneous matrix of a translation (x, y, z) and a rotation quaternion (x, y, z, w)."""
     m = np.eye(4)

@@ -46,7 +46,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-from diffbot_base.geometry import compose, wrap_angle
+from diffbot_base.geometry import compose, matrix_to_yaw, wrap_angle
 
 from ..depth_to_scan import DepthToScanConfig
 from ..evaluation import interpolate_poses, path_length
@@ -183,7 +183,7 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
         ctrl = controller_factory(omap)
         if hasattr(ctrl, "set_sensor_mount"):
             m = frame_in_base(joints, scenario.base_frame, scenario.depth_to_scan.output_frame_id)
-            ctrl.set_sensor_mount((float(m[0, 3]), float(m[1, 3]), math.atan2(m[1, 0], m[0, 0])))
+            ctrl.set_sensor_mount((float(m[0, 3]), float(m[1, 3]), matrix_to_yaw(m)))
         ctrl.start(0.0)
         for event in record(scenario, _Driver(ctrl, check)):
             t = event.time
@@ -196,7 +196,7 @@ def run_start(world_yaml: str, start_pose: Sequence[float], controller_factory: 
                 d = event.data
                 if d["frame"] not in frame_yaw:
                     m = frame_in_base(joints, scenario.base_frame, d["frame"])
-                    frame_yaw[d["frame"]] = math.atan2(m[1, 0], m[0, 0])
+                    frame_yaw[d["frame"]] = matrix_to_yaw(m)
                 ranges = np.asarray(d["ranges"])
                 headings = (d["angle_min"] + d["angle_increment"] * np.arange(len(ranges))
                             + frame_yaw[d["frame"]])

@@ -28,7 +28,7 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
-from diffbot_base.geometry import compose, quaternion_to_matrix, relative, strip_frame
+from diffbot_base.geometry import compose, matrix_to_yaw, quaternion_to_matrix, relative, strip_frame
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 from diffbot_base.ros import load_config
 
@@ -238,7 +238,7 @@ class AmclNode:
                                                 rospy.Duration(0.0 if frame in self.laser_poses else 0.5)).transform
             q = t.rotation
             rot = quaternion_to_matrix(q.x, q.y, q.z, q.w)
-            pose = (t.translation.x, t.translation.y, math.atan2(rot[1, 0], rot[0, 0]))
+            pose = (t.translation.x, t.translation.y, matrix_to_yaw(rot))
             self.laser_poses[frame] = (pose, rot)
         except TF_ERRORS as err:
             if frame not in self.laser_poses:

@@ -25,7 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw
-from diffbot_base.geometry import quaternion_to_matrix
+from diffbot_base.geometry import matrix_to_yaw, quaternion_to_matrix
 from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 from diffbot_base.ros.tf import TF_ERRORS
 from diffbot_base.ros import load_config
@@ -197,7 +197,7 @@ class LidarSimNode(SensorNode):
         return self.scan_pub.get_num_connections() > 0
 
     def render(self, rot, trans, stamp) -> None:
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        yaw = matrix_to_yaw(rot)
         ranges = self.lidar.scan(self.world, trans[0], trans[1], trans[2], yaw)
         cfg = self.sensor_config
         scan = LaserScan()

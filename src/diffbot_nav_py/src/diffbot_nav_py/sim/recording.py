@@ -33,7 +33,7 @@ from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.geometry import quaternion_to_matrix, rpy_to_quaternion
+from diffbot_base.geometry import homogeneous_matrix, matrix_to_yaw, rpy_to_quaternion
 from diffbot_base.firmware_model import FirmwareConfig, FirmwareModel
 from diffbot_base.odometry import OdometryConfig, WheelOdometry
 from diffbot_base.params import check_ranges, ranged
@@ -59,10 +59,7 @@ class FixedJoint:
     quaternion: Tuple[float, float, float, float]
 
     def matrix(self) -> np.ndarray:
-        m = np.eye(4)
-        m[:3, :3] = quaternion_to_matrix(*self.quaternion)
-        m[:3, 3] = self.xyz
-        return m
+        return homogeneous_matrix(self.xyz, self.quaternion)
 
 
 def fixed_joints(urdf_path: str) -> List[FixedJoint]:
@@ -321,7 +318,7 @@ def _scan(sc: Scenario, world: World, x: float, y: float, yaw: float, mount: np.
                     angle_increment=geometry.angle_increment, range_min=cfg.range_min,
                     range_max=cfg.range_max, scan_time=cfg.scan_time, frame=cfg.output_frame_id)
     cfg = sc.lidar
-    laser_yaw = math.atan2(pose[1, 0], pose[0, 0])
+    laser_yaw = matrix_to_yaw(pose)
     ranges = lidar.scan(world, pose[0, 3], pose[1, 3], pose[2, 3], laser_yaw)
     increment = 2.0 * math.pi / cfg.beams
     return dict(ranges=ranges, angle_min=-math.pi, angle_max=-math.pi + (cfg.beams - 1) * increment,
