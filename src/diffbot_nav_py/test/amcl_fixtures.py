@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from diffbot_base.geometry import transform_points
 from diffbot_nav_py.grid import GridInfo, raycast
 from diffbot_nav_py.mapio import OccupancyMap
 
@@ -57,8 +58,7 @@ def simulate_scan(occupancy_map: OccupancyMap, pose, angles: np.ndarray, range_m
     given.
     """
     x, y, yaw = pose
-    lx = x + math.cos(yaw) * laser_offset[0] - math.sin(yaw) * laser_offset[1]
-    ly = y + math.sin(yaw) * laser_offset[0] + math.cos(yaw) * laser_offset[1]
+    lx, ly = transform_points([laser_offset], pose)[0]
     r = raycast(occupancy_map.occupied, occupancy_map.info, lx, ly, yaw + angles, range_max)
     r = np.asarray(r, dtype=float)
     hit = r < range_max

@@ -21,6 +21,7 @@ from nav_msgs.msg import MapMetaData, OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Int32
 
+from diffbot_base.geometry import transform_points, yaw_to_quaternion
 from diffbot_nav_py import grid
 from diffbot_nav_py.grid import GridInfo
 
@@ -39,10 +40,6 @@ def make_world(name):
         data[10:31, 10] = data[10:31, 30] = 100   # closed 1 m box around (1.0, 1.0)
         data[10, 10:31] = data[30, 10:31] = 100
     return data, GridInfo(RES, w, h)
-
-
-def yaw_q(yaw):
-    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
 
 
 class StandIn:
@@ -112,8 +109,7 @@ class StandIn:
             v, w = self.cmd if now.to_sec() - self.cmd_time < 0.5 else (0.0, 0.0)
         x, y, th = self.pose
         nx, ny, nth = x + v * math.cos(th + 0.5 * w * dt) * dt, y + v * math.sin(th + 0.5 * w * dt) * dt, th + w * dt
-        c, s = math.cos(nth), math.sin(nth)
-        fp = np.array([[nx + c * px - s * py, ny + s * px + c * py] for px, py in FOOTPRINT])
+        fp = transform_points(FOOTPRINT, (nx, ny, nth))
         cols, rows = self.info.world_to_cell(fp[:, 0], fp[:, 1])
         edge = np.concatenate([np.linspace(fp[i], fp[(i + 1) % 4], 8) for i in range(4)])
         ec, er = self.info.world_to_cell(edge[:, 0], edge[:, 1])
@@ -123,7 +119,7 @@ class StandIn:
             v, w = 0.0, 0.0                    # blocked: the robot does not move into it
         else:
             self.pose = np.array([nx, ny, nth])
-        qx, qy, qz, qw = yaw_q(self.pose[2])
+        qx, qy, qz, qw = yaw_to_quaternion(self.pose[2])
         for frame, pub in (("odom", self.odom_pub), ("map", self.truth_pub)):
             o = Odometry()
             o.header.stamp = now

@@ -21,6 +21,7 @@ from std_srvs.srv import Empty
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw as yaw_of
+from diffbot_base.geometry import transform_points
 
 D = 0.1
 
@@ -285,8 +286,8 @@ class SimTest(unittest.TestCase):
                                                 rospy.Duration(5.0))
             p = gt.pose.pose
             yaw = yaw_of(p.orientation)
-            cx = p.position.x + math.cos(yaw) * t.transform.translation.x - math.sin(yaw) * t.transform.translation.y
-            cy = p.position.y + math.sin(yaw) * t.transform.translation.x + math.cos(yaw) * t.transform.translation.y
+            cx, cy = transform_points([(t.transform.translation.x, t.transform.translation.y)],
+                                      (p.position.x, p.position.y, yaw))[0]
             r = np.array(scan.ranges)
             a = scan.angle_min + scan.angle_increment * np.arange(r.size)
             truth = raycast(occupied, world.info, cx, cy, a + yaw, 20.0)

@@ -15,7 +15,7 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from diffbot_base.geometry import normalize_quaternion, quaternion_is_valid
+from diffbot_base.geometry import quaternion_is_valid, quaternion_to_matrix
 
 from ..costmap.collision import footprint_cost
 from ..costmap.costmap2d import FREE_SPACE
@@ -40,8 +40,7 @@ def goal_quaternion_valid(x: float, y: float, z: float, w: float) -> bool:
     z axis within 1e-3 of z)."""
     if not quaternion_is_valid(x, y, z, w):
         return False
-    x, y, _, _ = normalize_quaternion(x, y, z, w)
-    return abs(1 - 2 * (x * x + y * y) - 1.0) <= 1e-3
+    return abs(quaternion_to_matrix(x, y, z, w)[2, 2] - 1.0) <= 1e-3
 
 
 @dataclass(frozen=True)
