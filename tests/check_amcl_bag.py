@@ -39,7 +39,7 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 from diffbot_base.conversions import quaternion_to_yaw as yaw_of
-from diffbot_base.geometry import strip_frame
+from diffbot_base.geometry import strip_frame, wrap_angle
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
 
 
@@ -227,7 +227,7 @@ class AmclBagTest(unittest.TestCase):
                 misses += 1
                 continue
             d = math.hypot(x - p.position.x, y - p.position.y)
-            a = abs(math.remainder(yaw - yaw_of(p.orientation), 2 * math.pi))
+            a = abs(wrap_angle(yaw - yaw_of(p.orientation)))
             errors.append((stamp.to_sec() - self.bag_start, d, a))
         self.assertTrue(errors, f"no map -> base_link in [{start}, {end}] s")
         every = max(1, len(errors) // 20)

@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 
 from diffbot_base.conversions import quaternion_to_yaw
+from diffbot_base.geometry import wrap_angle
 
 
 def pose_of(msg):
@@ -110,7 +111,7 @@ class OdomBagTest(unittest.TestCase):
         with self.lock:
             stamps = [s for s in self.odom if s in self.recorded]
             worst = max(max(abs(self.odom[s][0] - self.recorded[s][0]), abs(self.odom[s][1] - self.recorded[s][1]),
-                            abs(math.remainder(self.odom[s][2] - self.recorded[s][2], 2 * math.pi)))
+                            abs(wrap_angle(self.odom[s][2] - self.recorded[s][2])))
                         for s in stamps)
         self.assertGreater(len(stamps), 100)
         self.assertLess(worst, 1e-6, f"base_controller's odom differs from the recorded by {worst:.2e}")

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_base.kinematics import speed_to_rpm
 from diffbot_base.odometry import (COVARIANCE_AT_REST, COVARIANCE_MOVING, InvalidInput,
                                    OdometryConfig, WheelOdometry)
@@ -199,4 +200,4 @@ def test_gyro_readings_racing_the_rpm_messages_are_each_used_once():
         truth += rates[k] * dt
     odom.update(-10.0, 10.0, dt, (n + 1) * dt)                # one more loop catches up
     truth += rates[-1] * dt
-    assert abs(math.remainder(odom.state.yaw - truth, 2 * math.pi)) < 0.01
+    assert abs(wrap_angle(odom.state.yaw - truth)) < 0.01

@@ -24,6 +24,7 @@ from std_srvs.srv import Empty
 from amcl_fixtures import room_map, simulate_scan
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base.geometry import wrap_angle
 from diffbot_nav_py.conversions import occupancy_map_to_msg
 
 PKG = "diffbot_nav_py"
@@ -126,7 +127,7 @@ class AmclInterfaceTest(unittest.TestCase):
     def assert_near_truth(self, pose, tol_d=0.3, tol_a=0.2):
         # standing still, the cloud gets no motion noise: accuracy is that of the initial samples
         self.assertLess(math.hypot(pose[0] - TRUE[0], pose[1] - TRUE[1]), tol_d, pose)
-        self.assertLess(abs(math.remainder(pose[2] - TRUE[2], 2 * math.pi)), tol_a, pose)
+        self.assertLess(abs(wrap_angle(pose[2] - TRUE[2])), tol_a, pose)
 
     def nomotion_pose(self):
         # amcl_pose comes with resampling, i.e. every resample_interval-th (2) sensor update
@@ -209,7 +210,7 @@ class AmclInterfaceTest(unittest.TestCase):
         self.assertTrue(wait_for(lambda: rospy.has_param("/amcl/initial_pose_x") and
                                  abs(rospy.get_param("/amcl/initial_pose_x") - TRUE[0]) < 0.15, 6.0))
         self.assertLess(abs(rospy.get_param("/amcl/initial_pose_y") - TRUE[1]), 0.15)
-        self.assertLess(abs(math.remainder(rospy.get_param("/amcl/initial_pose_a") - TRUE[2], 2 * math.pi)), 0.1)
+        self.assertLess(abs(wrap_angle(rospy.get_param("/amcl/initial_pose_a") - TRUE[2])), 0.1)
         self.assertLess(rospy.get_param("/amcl/initial_cov_xx"), 0.1)
 
     def test_8_global_localization_spreads_the_cloud(self):

@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose
 
 from amcl_fixtures import room_map, simulate_scan
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_nav_py.amcl import cluster
 from diffbot_nav_py.amcl.cluster import (BIN_XY, BIN_YAW, Bins, bin_keys, circular_mean,
                                          cluster_labels, count_bins, estimate, weighted_stats)
@@ -196,7 +197,7 @@ def drive(pf, start, steps, rng, angles, rmax=8.0, turn=0.25, step=0.1):
 
 def pose_error(est, pose):
     return (math.hypot(est.mean[0] - pose[0], est.mean[1] - pose[1]),
-            abs(math.remainder(est.mean[2] - pose[2], 2 * math.pi)))
+            abs(wrap_angle(est.mean[2] - pose[2])))
 
 
 def test_cloud_converges_on_a_known_pose_from_a_gaussian():

@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 
 from amcl_fixtures import room_map, simulate_scan
 
-from diffbot_base.geometry import compose
+from diffbot_base.geometry import compose, wrap_angle
 from diffbot_nav_py.amcl.config import AmclConfig
 from diffbot_nav_py.amcl.localizer import Localizer
 from diffbot_nav_py.amcl.sensor import prepare_scan
@@ -113,7 +113,7 @@ def test_tracking_with_noisy_odometry_and_an_odom_frame_offset():
         if i >= 10 and out.map_odom is not None:
             est = loc.pose_in_map(odom)
             worst = max(worst, math.hypot(est[0] - true[0], est[1] - true[1]))
-            assert abs(math.remainder(est[2] - true[2], 2 * math.pi)) < 0.1
+            assert abs(wrap_angle(est[2] - true[2])) < 0.1
     assert worst < 0.2, worst
 
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-
+from diffbot_base.geometry import wrap_angle
 from diffbot_nav_py.grid import distance_field
 from diffbot_nav_py.localization.auto_localizer import FAILED, LOCALIZED, AutoLocalizerConfig
 from localizer_fixtures import RES, asymmetric_room, run, symmetric_room, twin_room_corridor
@@ -23,7 +23,7 @@ def test_localises_in_an_asymmetric_room(start):
     assert loc.status == LOCALIZED, loc.message
     x, y, yaw = loc.pose_in_map(odom)
     assert math.hypot(x - truth[0], y - truth[1]) < 0.15
-    assert abs(math.remainder(yaw - truth[2], 2 * math.pi)) < math.radians(5)
+    assert abs(wrap_angle(yaw - truth[2])) < math.radians(5)
     assert loc.covariance.shape == (3, 3) and np.all(np.linalg.eigvalsh(loc.covariance) > 0)
 
 def test_never_accepts_a_look_alike_place_and_gives_up_clearly():
@@ -38,7 +38,7 @@ def test_never_accepts_a_look_alike_place_and_gives_up_clearly():
     assert loc.map_odom is None
     # and the two best places it kept are the twins: about 180 deg apart
     a, b = loc.candidates[:2]
-    assert abs(abs(math.remainder(a.yaw - b.yaw, 2 * math.pi)) - math.pi) < math.radians(10)
+    assert abs(abs(wrap_angle(a.yaw - b.yaw)) - math.pi) < math.radians(10)
 
 def test_legs_stay_clear_of_what_the_turn_saw():
     omap = asymmetric_room()
@@ -63,7 +63,7 @@ def test_leaves_a_room_that_only_the_corridor_tells_apart_and_localises():
     assert loc.status == LOCALIZED, loc.message
     x, y, yaw = loc.pose_in_map(odom)
     assert math.hypot(x - truth[0], y - truth[1]) < 0.2
-    assert abs(math.remainder(yaw - truth[2], 2 * math.pi)) < math.radians(6)
+    assert abs(wrap_angle(yaw - truth[2])) < math.radians(6)
     assert path[:, 1].min() < 2.1                    # it went out into the corridor
     assert any("route" in line for line in loc.log)
     clearance = distance_field(omap.occupied, RES)

@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_nav_py.costmap.costmap2d import LETHAL_OBSTACLE
 from diffbot_nav_py.costmap.footprint import footprint_radii
 from diffbot_nav_py.planning.local_planner import LocalPlanner, limit_acceleration
@@ -126,4 +127,4 @@ def test_replanning_does_not_reset_the_oscillation_flags():
     # upstream's flags allow one change of direction (the second sets stuck_left/right)
     changes = int(np.count_nonzero(np.diff(turns)))
     assert turns and changes <= 1, turns
-    assert cmd.vx > 0.0 and abs(float(np.angle(np.exp(1j * yaw)))) < math.pi / 2, (i, yaw)   # drives off east
+    assert cmd.vx > 0.0 and abs(float(wrap_angle(yaw))) < math.pi / 2, (i, yaw)   # drives off east

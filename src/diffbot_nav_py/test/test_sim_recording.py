@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from diffbot_base.geometry import wrap_angle
 from diffbot_base.odometry import OdometryConfig, WheelOdometry
 from diffbot_nav_py.grid import raycast
 from diffbot_nav_py.mapio import load_map
@@ -176,7 +177,7 @@ def test_a_driver_turning_on_the_spot_turns_the_robot_by_rate_times_time():
     assert abs(turned - 0.6 * (6.0 - 0.5)) < 0.15          # lead_in 0.5 s, then 0.6 rad/s
     assert max(math.hypot(e.data["x"], e.data["y"]) for e in truth) < 0.01
     odom = by_topic(events, "odom")[-1].data
-    assert abs(math.remainder(odom["yaw"] - truth[-1].data["yaw"], 2 * math.pi)) < 0.05
+    assert abs(wrap_angle(odom["yaw"] - truth[-1].data["yaw"])) < 0.05
     # asked at the operator's rate from lead_in on, having seen the ground truth of that instant
     assert_allclose(driver.asked[0], 0.5) and assert_allclose(np.diff(driver.asked), 0.1, atol=1e-9)
     assert_allclose(driver.seen_truth_at, driver.asked, atol=1e-9)
