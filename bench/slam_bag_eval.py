@@ -22,7 +22,7 @@ import yaml
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 from diffbot_base.params import config_from_params
-from diffbot_base.geometry import compose, inverse, wrap_angle
+from diffbot_base.geometry import compose, inverse, pose2d_to_matrix, wrap_angle
 from diffbot_nav_py.evaluation import interpolate_poses, map_precision_recall, rmse, trajectory_errors
 from diffbot_nav_py.mapio import load_map, save_map
 from diffbot_nav_py.slam import GmappingConfig, GridSlam, Scan, laser_geometry
@@ -83,8 +83,7 @@ def render_scans(d, world_yaml, range_max, every, seed=1):
     rot0, trans0 = OPTICAL_IN_BASE
     ranges = []
     for x, y, yaw in poses:
-        c, s = np.cos(yaw), np.sin(yaw)
-        base = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        base = pose2d_to_matrix((x, y, yaw))[:3, :3]
         depth = camera.render(world, base @ rot0, base @ trans0 + np.array([x, y, 0.0]))
         geometry, r = depth_to_scan(np.where(np.isfinite(depth), np.round(depth * 1000) / 1000, np.nan),
                                     fx, cx, cy, scan_cfg)

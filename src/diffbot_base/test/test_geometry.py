@@ -5,8 +5,9 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from diffbot_base.geometry import (compose, homogeneous_matrix, inverse, matrix_to_yaw, normalize_quaternion,
-                                   quaternion_is_valid, quaternion_to_matrix, quaternion_to_yaw, relative,
-                                   rpy_to_quaternion, strip_frame, transform_points, wrap_angle, yaw_to_quaternion)
+                                   pose2d_to_matrix, quaternion_is_valid, quaternion_to_matrix, quaternion_to_yaw,
+                                   relative, rpy_to_quaternion, strip_frame, transform_points, wrap_angle,
+                                   yaw_to_quaternion)
 
 
 def test_yaw_quarter_turn_and_identity():
@@ -70,6 +71,15 @@ def test_matrix_to_yaw_of_rotations_and_homogeneous_matrices():
     assert_allclose(matrix_to_yaw(quaternion_to_matrix(*rpy_to_quaternion(math.pi, 0.0, 0.4))), 0.4, atol=1e-12)
     assert_allclose(matrix_to_yaw(quaternion_to_matrix(*rpy_to_quaternion(0.3, -0.2, -2.0))), -2.0, atol=1e-12)
     assert isinstance(matrix_to_yaw(np.eye(4)), float) and matrix_to_yaw(np.eye(4)) == 0.0
+
+
+def test_pose2d_to_matrix_agrees_with_compose_and_the_quaternion_matrix():
+    a, b = (1.0, -2.0, 2.5), (0.3, 0.4, -1.0)
+    m = pose2d_to_matrix(a) @ pose2d_to_matrix(b)
+    c = compose(a, b)
+    assert_allclose([m[0, 3], m[1, 3], matrix_to_yaw(m)], c, atol=1e-12)
+    assert_allclose(pose2d_to_matrix(a), homogeneous_matrix((1.0, -2.0, 0.0), yaw_to_quaternion(2.5)), atol=1e-12)
+    assert_allclose(pose2d_to_matrix(a)[:2, :2] @ [0.3, 0.4] + a[:2], transform_points([(0.3, 0.4)], a)[0], atol=1e-12)
 
 
 def test_wrap_angle_interval():

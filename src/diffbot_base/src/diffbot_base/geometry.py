@@ -110,6 +110,13 @@ def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+def pose2d_to_matrix(pose) -> np.ndarray:
+    """4x4 homogeneous matrix of a planar pose (x, y, yaw): a rotation by yaw about z, at (x, y, 0)."""
+    x, y, yaw = (float(v) for v in pose)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
 def matrix_to_yaw(m) -> float:
     """Yaw [rad] in [-pi, pi] of a 3x3 rotation or a 4x4 homogeneous matrix: the heading of its
     x axis in the parent's xy plane (roll and pitch ignored)."""

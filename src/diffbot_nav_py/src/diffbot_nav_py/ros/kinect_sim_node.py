@@ -25,7 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from visualization_msgs.msg import MarkerArray
 
 from diffbot_base.conversions import quaternion_to_yaw
-from diffbot_base.geometry import matrix_to_yaw, quaternion_to_matrix
+from diffbot_base.geometry import matrix_to_yaw, pose2d_to_matrix, quaternion_to_matrix
 from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 from diffbot_base.ros.tf import TF_ERRORS
 from diffbot_base.ros import load_config
@@ -149,8 +149,7 @@ class SensorNode:
             self.last_stamp = pose.header.stamp
             p, q = pose.pose.pose.position, pose.pose.pose.orientation
             yaw = quaternion_to_yaw(q)
-            c, s = math.cos(yaw), math.sin(yaw)
-            base_rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            base_rot = pose2d_to_matrix((p.x, p.y, yaw))[:3, :3]
             rot = base_rot @ self.mount[0]
             trans = base_rot @ self.mount[1] + np.array([p.x, p.y, 0.0])
             self.render(rot, trans, pose.header.stamp)

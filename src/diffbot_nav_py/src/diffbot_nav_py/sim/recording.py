@@ -33,7 +33,7 @@ from typing import Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from diffbot_base.geometry import homogeneous_matrix, matrix_to_yaw, rpy_to_quaternion
+from diffbot_base.geometry import homogeneous_matrix, matrix_to_yaw, pose2d_to_matrix, rpy_to_quaternion
 from diffbot_base.firmware_model import FirmwareConfig, FirmwareModel
 from diffbot_base.odometry import OdometryConfig, WheelOdometry
 from diffbot_base.params import check_ranges, ranged
@@ -304,8 +304,7 @@ def _record(scenario: Scenario, driver=None) -> Iterator[Event]:
 
 def _scan(sc: Scenario, world: World, x: float, y: float, yaw: float, mount: np.ndarray,
           camera: Optional[DepthCamera], lidar: Optional[Lidar]) -> dict:
-    c, s = math.cos(yaw), math.sin(yaw)
-    base = np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0, 0, 0, 1.0]])
+    base = pose2d_to_matrix((x, y, yaw))
     pose = base @ mount
     if camera is not None:
         depth = camera.render(world, pose[:3, :3], pose[:3, 3])
