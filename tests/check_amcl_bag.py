@@ -10,8 +10,10 @@ until amcl has sent its map -> odom for that scan (stamped scan stamp + ~transfo
 amcl does for every scan it processes) before it goes on. amcl thus sees every scan of the
 drive, whatever the load of the machine, and the result does not depend on CPU speed (amcl
 itself is unchanged: upstream's scan queue of 1, its tf lookups, its update rules). While
-waiting, /clock creeps forward (never reaching the next message's time), so a tf lookup amcl
-makes with a timeout can finish.
+waiting, /clock creeps forward (never backwards, and before the next message's time unless amcl
+has not answered for a wall second, then up to 50 ms past it), so a tf lookup amcl makes with a
+timeout can finish: tf2's wait polls with a sleep in sim time, which a clock held still would
+never end.
 
 Private params: ~bag (path), ~global_localization (false: call the service before the first
 message), ~windows (list of [from, to] or [from, to, tol_d, tol_a] in s of bag time since its
@@ -51,6 +53,9 @@ def as_transform_stamped(t):
 
 
 class AmclBagTest(unittest.TestCase):
+    STUCK_AFTER = 1.0     # [wall s] without amcl's answer before the clock may pass the next message
+    STUCK_CREEP = 0.05    # [s] how far past the next message's time it may then creep
+
     def setUp(self):
         rospy.init_node("check_amcl_bag", anonymous=True)
         self.bag = rospy.get_param("~bag")
@@ -71,6 +76,8 @@ class AmclBagTest(unittest.TestCase):
                          float(w[3]) if len(w) > 3 else self.tol_a) for w in rospy.get_param(
             "~windows", [[self.check_after, self.bag_end - self.bag_start]])]
         self.clock_t0 = time.time()
+        self.clock_now = None               # the latest /clock sent [s]
+        self.clock_passed = 0               # scans whose answer needed the clock past the next message
         self.cond = threading.Condition()
         self.poses, self.clouds = [], []
         self.map_odom_stamp = None          # latest map -> odom stamp from amcl [s]
@@ -111,7 +118,9 @@ class AmclBagTest(unittest.TestCase):
 
     # ------------------------------------------------------------------ replay
     def publish_clock(self, t):
-        self.clock_pub.publish(Clock(clock=rospy.Time.from_sec(t)))
+        """/clock at t, never backwards (a tf listener clears its buffer on a jump back)."""
+        self.clock_now = t if self.clock_now is None else max(self.clock_now, t)
+        self.clock_pub.publish(Clock(clock=rospy.Time.from_sec(self.clock_now)))
 
     def hold_clock_until(self, condition, timeout):
         """Publish a constant /clock before the bag starts until condition() or timeout [wall s]."""
@@ -126,8 +135,9 @@ class AmclBagTest(unittest.TestCase):
     def wait_for_amcl(self, scan_stamp, now, next_time):
         """Wait until amcl's map -> odom for the scan stamped scan_stamp has arrived; True if so."""
         wanted = scan_stamp + self.transform_tolerance - 1e-3
-        deadline = time.time() + self.scan_timeout
-        creep = now
+        started = time.time()
+        deadline = started + self.scan_timeout
+        creep, passed = now, False
         while not rospy.is_shutdown():
             with self.cond:
                 if self.map_odom_stamp is not None and self.map_odom_stamp >= wanted:
@@ -135,8 +145,15 @@ class AmclBagTest(unittest.TestCase):
                 if time.time() > deadline:
                     return False
                 self.cond.wait(0.05)
-            # the clock creeps forward by 1 ms per 50 ms of waiting, staying before the next message
-            if creep + 1e-3 < next_time - 1e-3:
+            # the clock creeps forward by 1 ms per 50 ms of waiting, staying before the next message;
+            # after STUCK_AFTER s it may pass the next message by up to STUCK_CREEP: amcl may be
+            # polling tf for a transform that reached it late (a loaded machine), and that poll
+            # sleeps in sim time, so a clock held still would leave it asleep until the timeout
+            stuck = time.time() - started > self.STUCK_AFTER
+            if creep + 1e-3 < next_time - 1e-3 or (stuck and creep < max(now, next_time) + self.STUCK_CREEP):
+                if creep + 1e-3 >= next_time - 1e-3 and not passed:
+                    passed = True
+                    self.clock_passed += 1
                 creep += 1e-3
                 self.publish_clock(creep)
         return False
@@ -191,7 +208,8 @@ class AmclBagTest(unittest.TestCase):
         self.assertTrue(self.wait_for_subscribers(20.0), "amcl does not subscribe to /scan and /tf")
         started = time.time()
         scans, unanswered = self.replay()
-        rospy.loginfo("check_amcl_bag: %d scans replayed in %.1f s wall", scans, time.time() - started)
+        rospy.loginfo("check_amcl_bag: %d scans replayed in %.1f s wall (%d answered only once the clock "
+                      "passed the next message)", scans, time.time() - started, self.clock_passed)
         self.assertGreater(scans, 100, "the bag has too few scans")
         self.assertEqual(unanswered, [], f"amcl sent no map -> odom within {self.scan_timeout} s "
                                          f"for the scans at these bag times [s]")
