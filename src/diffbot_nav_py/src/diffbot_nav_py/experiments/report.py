@@ -14,6 +14,8 @@ import numpy as np
 
 from ..evaluation import (MapScore, map_precision_recall, path_length, rmse, trajectory_errors)
 from ..mapio import OccupancyMap
+from .cpu import (IDLE_NODE, LAPTOP_BUDGET, LAPTOP_SIDE, ROBOT_BUDGET, ROBOT_SIDE, SIMULATOR, clock_cost,
+                  side_loads, split_runs)
 
 
 @dataclass
@@ -221,6 +223,28 @@ def _error_row(track: Track, truth: Track) -> str:
     return f"| {track.name} | {rmse(pos):.3f} | {pos.max():.3f} | {np.degrees(rmse(yaw)):.1f} |"
 
 
+def cpu_side_lines(cpu: Dict[str, Tuple[float, float]]) -> List[str]:
+    """The CPU table summed per side of the robot (diffbot_nav_py.experiments.cpu), one row per run."""
+    lines = ["### CPU per side", "",
+             f"Robot side: {', '.join(ROBOT_SIDE)} (budget {ROBOT_BUDGET:.0f} % of a core); laptop "
+             f"side: {', '.join(LAPTOP_SIDE)} ({LAPTOP_BUDGET:.0f} %); the simulator: "
+             f"{', '.join(SIMULATOR)}. *Net* takes off, per node, what the idle `{IDLE_NODE}` costs "
+             "(the simulator's 100 Hz /clock, which a real robot does not have).", "",
+             "| run | robot side [%] | net | laptop side [%] | net | simulator [%] | other [%] | "
+             f"idle `{IDLE_NODE}` [%] |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+
+    def net(load) -> str:
+        return "–" if load.net is None else f"{load.net:.1f}"
+
+    for run, nodes in split_runs(cpu).items():
+        loads, idle = side_loads(nodes), clock_cost(nodes)
+        lines.append(f"| {run} | {loads['robot'].percent:.1f} | {net(loads['robot'])} | "
+                     f"{loads['laptop'].percent:.1f} | {net(loads['laptop'])} | "
+                     f"{loads['simulator'].percent:.1f} | {loads['other'].percent:.1f} | "
+                     f"{'–' if idle is None else f'{idle:.1f}'} |")
+    return lines
+
+
 def write_report(out_dir: str, mapping: List[MappingRun], navigation: List[NavigationRun],
                  cpu: Dict[str, Tuple[float, float]], title: str = "diffbot: the thesis experiments",
                  preamble: str = "") -> str:
@@ -280,6 +304,7 @@ def write_report(out_dir: str, mapping: List[MappingRun], navigation: List[Navig
     for node, (cpu_s, wall_s) in sorted(cpu.items(), key=lambda kv: -kv[1][0]):
         pct = 100.0 * cpu_s / wall_s if wall_s > 0 else 0.0
         lines.append(f"| {node} | {cpu_s:.1f} | {wall_s:.1f} | {pct:.1f} |")
+    lines += [""] + cpu_side_lines(cpu)
     path = os.path.join(out_dir, "README.md")
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
