@@ -9,7 +9,7 @@ from diffbot_base.kinematics import integrate_arc
 from diffbot_nav_py.safety.collision_monitor import (APPROACH, FREE, NO_DATA, SLOWDOWN, STOP,
                                                      CollisionMonitor, CollisionMonitorConfig,
                                                      distance_to_polygon, pad_polygon,
-                                                     points_in_polygon, scan_to_points)
+                                                     points_in_polygon, scan_time, scan_to_points)
 
 SQUARE = np.array([[-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, -1.0]])
 
@@ -46,6 +46,25 @@ def test_no_or_stale_data_stops():
     assert m.check(0.2, 0.0, 0.2).state == FREE
     v = m.check(0.2, 0.0, 0.6)
     assert v.state == NO_DATA and v.v == 0.0
+
+
+def test_a_scan_counts_for_when_it_was_taken():
+    assert scan_time(10.0, 10.3) == 10.0          # 0.3 s in transit: 0.3 s old
+    assert scan_time(0.0, 10.3) == 10.3           # no stamp: now
+    assert scan_time(10.5, 10.3) == 10.3          # from the future (a clock ahead): now
+    assert scan_time(float("nan"), 10.3) == 10.3
+
+
+def test_late_scan_shortens_the_time_to_collision():
+    """A scan that arrives late (a starved CPU) is as old as its stamp says: the robot has been
+    moving since, so it is slowed more, and a scan older than source_timeout stops it."""
+    fresh = monitor(wall(0.65)).check(0.5, 0.0, 0.0)
+    late = monitor(wall(0.65)).check(0.5, 0.0, 0.3)
+    assert fresh.state == late.state == APPROACH
+    assert late.time_to_collision == pytest.approx(fresh.time_to_collision - 0.3)
+    assert late.v < fresh.v - 0.05
+    stale = monitor(wall(0.65)).check(0.5, 0.0, 0.55)
+    assert stale.state == NO_DATA and stale.v == 0.0
 
 
 def test_far_obstacle_is_free():

@@ -21,7 +21,8 @@ from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d, transform_to_matrix, transform_to_pose2d
 
-from ..safety.collision_monitor import BLIND_REVERSE, NO_DATA, STOP, CollisionMonitor, CollisionMonitorConfig
+from ..safety.collision_monitor import (BLIND_REVERSE, NO_DATA, STOP, CollisionMonitor, CollisionMonitorConfig,
+                                       scan_time)
 
 
 class CollisionMonitorNode:
@@ -57,10 +58,15 @@ class CollisionMonitorNode:
             return
         base_in_odom = self.odom_pose(scan.header.stamp) if cfg.near_memory_range > 0 else None
         now = rospy.Time.now().to_sec()
+        measured = scan_time(scan.header.stamp.to_sec(), now)
+        if now - measured > cfg.source_timeout:
+            rospy.logwarn_throttle(2.0, "collision_monitor: the scan arrived %.2f s after it was taken (more than "
+                                   "source_timeout %.2f s): stale, the robot stops", now - measured,
+                                   cfg.source_timeout)
         with self.lock:
             result = self.monitor.update_scan(np.asarray(scan.ranges), scan.angle_min, scan.angle_increment,
                                               scan.range_min, scan.range_max, transform_to_matrix(t),
-                                              base_in_odom, now)
+                                              base_in_odom, measured)
             if not result.accepted:
                 rospy.logwarn_throttle(2.0, "collision_monitor: blind scan: %d of %d beams are NaN (more than "
                                        "max_nan_fraction %.2f); not trusted, the robot stops after "

@@ -15,6 +15,11 @@ the footprint (after Nav2's collision_monitor):
   stopped when t_c is within one step.
 Scaling keeps the ratio of v to omega, so the robot stays on the planned arc.
 
+**Stale data** (a loaded CPU): a scan counts for the time it was measured (its stamp,
+:func:`scan_time`), not the time it arrived, so ``source_timeout`` is its age, as in Nav2; and the
+predicted time to collision is shortened by that age (the robot has been moving on the command
+since the scan was taken). A starved machine thus slows the robot and then stops it.
+
 Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan`):
 
 - **blind scans**: a scan with more than ``max_nan_fraction`` of NaN beams (no valid reading,
@@ -61,6 +66,12 @@ FREE, SLOWDOWN, APPROACH, STOP, NO_DATA = "free", "slowdown", "approach", "stop"
 BLIND_REVERSE = "blind_reverse"     # backing up onto floor not seen free: only the turn is sent
 
 
+def scan_time(stamp: float, now: float) -> float:
+    """The time [s] a scan stamped ``stamp`` counts for at ``now``: its stamp, or ``now`` when it
+    has none (0) or claims to come from the future (a clock ahead of this one)."""
+    return now if stamp <= 0.0 or stamp > now or not np.isfinite(stamp) else float(stamp)
+
+
 def pad_polygon(polygon: np.ndarray, padding: float) -> np.ndarray:
     """costmap_2d's padFootprint: each vertex moved outwards by ``padding`` along both axes."""
     polygon = np.asarray(polygon, dtype=float)
@@ -102,7 +113,7 @@ class CollisionMonitorConfig:
     time_before_collision: float = ranged(1.5, ge=0)  # approach horizon [s]; 0 disables the approach check
     simulation_time_step: float = ranged(0.1, gt=0)   # approach simulation step [s]
     min_points: int = ranged(2, ge=1)             # points needed in a zone to act (noise rejection)
-    source_timeout: float = ranged(0.5, gt=0)     # scan older than this -> stop [s]
+    source_timeout: float = ranged(0.5, gt=0)     # scan older than this (by its stamp) -> stop [s]
     cmd_vel_timeout: float = ranged(0.5, gt=0)    # a command older than this is not re-checked on new scans [s]
     base_frame_id: str = frame_field("base_link", required=False)
     transform_tolerance: float = 0.5      # tf lookup timeout for the laser pose [s]
@@ -384,7 +395,8 @@ class CollisionMonitor:
             return Verdict(NO_DATA, 0.0, 0.0, 0.0)
         if self.points.shape[0] == 0:
             return Verdict(FREE, 1.0, v, omega)
-        ttc = self.time_to_collision(v, omega)
+        # the robot has moved on this command since the points were measured
+        ttc = max(0.0, self.time_to_collision(v, omega) - max(0.0, now - self.points_time))
         in_stop = points_in_polygon(self.points, self.stop_zone)
         if in_stop.sum() >= cfg.min_points and not (ttc == float("inf") and self._moving_away(v, omega, in_stop)):
             return Verdict(STOP, 0.0, 0.0, 0.0, ttc)
