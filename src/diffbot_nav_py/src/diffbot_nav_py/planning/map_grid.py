@@ -52,8 +52,11 @@ class MapGrid:
         """Breadth-first hop counts from the nearest source (inf where not reached).
 
         scipy's C breadth-first search from a virtual node linked to every source gives the BFS
-        tree; depths (and, with ``with_roots``, the source each cell descends from) come from
-        pointer jumping over the predecessors (log2(depth) numpy passes).
+        order and tree. Its queue is FIFO, so the order lists the cells level by level and the
+        position of each cell's parent never decreases along it: level L + 1 starts at the first
+        position whose parent lies in level L (a binary search per level, no pass over the grid),
+        and the hop count of every cell is its level. With ``with_roots``, the source each cell
+        descends from is passed down the tree one level (one slice of the order) at a time.
         """
         n = nb.shape[0]
         sources = np.unique(sources).astype(np.int32)
@@ -61,19 +64,26 @@ class MapGrid:
         indptr = np.concatenate([np.arange(0, 4 * n + 1, 4), [4 * n + sources.size]]).astype(np.int32)
         g = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n + 1, n + 1))
         order, pred = breadth_first_order(g, n, directed=True, return_predecessors=True)
-        pred[sources] = sources                 # the sources are the roots (not the virtual node)
-        anc = np.where(pred >= 0, pred, np.arange(n + 1))
-        depth = (anc != np.arange(n + 1)).astype(np.int64)
-        while True:
-            nxt = anc[anc]
-            if np.array_equal(nxt, anc):
-                break
-            depth = depth + depth[anc]
-            anc = nxt
-        reached = np.zeros(n + 1, dtype=bool)
-        reached[order] = True
-        dist = np.where(reached, depth, np.inf)[:n]
-        return (dist, anc[:n]) if with_roots else dist
+        m = order.size
+        pos = np.empty(n + 1, dtype=np.int64)
+        pos[order] = np.arange(m)
+        ppos = pos[pred[order[1:]]]             # parent's position, for positions 1..m-1: sorted
+        # level k (k = 1: the sources, hop count 0) is positions [starts[k - 1], starts[k])
+        starts = [1]
+        while starts[-1] < m:
+            starts.append(int(ppos.searchsorted(starts[-1])) + 1)
+        starts = np.asarray(starts)
+        dist = np.full(n + 1, np.inf)
+        dist[order[1:]] = np.repeat(np.arange(starts.size - 1, dtype=float), np.diff(starts))
+        dist = dist[:n]
+        if not with_roots:
+            return dist
+        rootpos = np.arange(m)                  # per position: the position of its source
+        for a, b in zip(starts[1:-1].tolist(), starts[2:].tolist()):
+            rootpos[a:b] = rootpos[ppos[a - 1:b - 1]]
+        roots = np.arange(n)                    # unreached cells: themselves
+        roots[order[1:]] = order[rootpos[1:]]
+        return dist, roots
 
     def compute(self, costmap: Costmap2D, targets: np.ndarray,
                 extra_blocked: Optional[np.ndarray] = None,
