@@ -185,3 +185,34 @@ def test_start_at_the_costmap_edge(start):
     cm = Costmap2D(GridInfo(0.05, 60, 60))
     r = NavfnPlanner().make_plan(cm, start, (1.5, 1.5, 0.0), clear_radius=0.15)
     assert r.ok, r.message
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_plan_steps_are_legal_and_add_up_to_the_potential(seed):
+    # the path is extracted from the potential with step weights computed cell by cell: every
+    # step must be a legal graph edge (no corner cut) and the steps' weights, added from the
+    # start, must give the goal's potential exactly (as the search added them)
+    rng = np.random.default_rng(300 + seed)
+    cm = Costmap2D(GridInfo(0.1, 45, 38))
+    cm.data[...] = rng.integers(0, 253, size=cm.data.shape)
+    cm.data[rng.random(cm.data.shape) < 0.2 + 0.03 * seed] = LETHAL_OBSTACLE
+    for use_dijkstra in (True, False):
+        planner = NavfnPlanner(NavfnConfig(use_dijkstra=use_dijkstra))
+        start = (int(rng.integers(1, 37)), int(rng.integers(1, 44)))
+        costs = planner.planning_costs(cm, start)
+        full, _ = search(costs, start, None)
+        reachable = np.argwhere(np.isfinite(full) & (full > 0))
+        for goal in map(tuple, reachable[rng.choice(len(reachable), 4)]):
+            gx, gy = cm.info.cell_to_world(goal[1], goal[0])
+            sx, sy = cm.info.cell_to_world(start[1], start[0])
+            r = planner.make_plan(cm, (float(sx), float(sy)), (float(gx), float(gy), 0.0))
+            assert r.ok and r.cost == full[goal]
+            cols, rows, _ = cm.world_to_map(r.path[:-1, 0], r.path[:-1, 1])
+            total = 0.0
+            for (r0, c0), (r1, c1) in zip(zip(rows, cols), zip(rows[1:], cols[1:])):
+                dr, dc = int(r1 - r0), int(c1 - c0)
+                assert max(abs(dr), abs(dc)) == 1 and costs[r1, c1] < COST_OBS
+                if dr and dc:
+                    assert costs[r0 + dr, c0] < COST_OBS and costs[r0, c0 + dc] < COST_OBS
+                total += math.hypot(dr, dc) * float(costs[r1, c1])
+            assert total == r.cost

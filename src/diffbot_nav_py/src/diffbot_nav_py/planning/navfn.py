@@ -80,21 +80,32 @@ def navfn_costs(costmap_data: np.ndarray, allow_unknown: bool) -> np.ndarray:
 DIAG_SIDES = ((0, 2), (0, 3), (1, 2), (1, 3))
 
 
-def step_weights(costs: np.ndarray) -> np.ndarray:
-    """(h+2, w+2, 8) cost of the step from each cell of the 1-cell-padded grid in each direction:
-    step length · navfn cost of the cell entered, inf into an obstacle, off the grid, or for a
-    diagonal that cuts an obstacle corner (both cells beside it must be passable)."""
+def padded_costs(costs: np.ndarray) -> np.ndarray:
+    """(h+2, w+2) float navfn cost of the cell entered, inf for obstacles and the 1-cell frame."""
     h, w = costs.shape
     cf = np.full((h + 2, w + 2), np.inf)
     np.copyto(cf[1:-1, 1:-1], costs, where=costs < COST_OBS)
-    wt = np.full((h + 2, w + 2, 8), np.inf)
-    for k, (dr, dc) in enumerate(DIRECTIONS):
-        np.multiply(cf[1 + dr:h + 1 + dr, 1 + dc:w + 1 + dc], STEP[k], out=wt[1:-1, 1:-1, k])
+    return cf
+
+
+def corner_bits(cf: np.ndarray) -> np.ndarray:
+    """(h+2, w+2) uint8: bit j set where diagonal 4 + j may not be taken from the cell (it would
+    cut the corner of an obstacle: a cell beside the step is not passable)."""
+    blocked = np.isinf(cf)
+    shifted = np.ones((4,) + cf.shape, dtype=bool)          # straight neighbour k is blocked
+    for k, (dr, dc) in enumerate(DIRECTIONS[:4]):
+        h, w = cf.shape
+        shifted[k][max(-dr, 0):h - max(dr, 0), max(-dc, 0):w - max(dc, 0)] = \
+            blocked[max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)]
+    bits = np.zeros(cf.shape, dtype=np.uint8)
     for j, (a, b) in enumerate(DIAG_SIDES):
-        side_a = cf[1 + DIRECTIONS[a][0]:h + 1 + DIRECTIONS[a][0], 1:-1]
-        side_b = cf[1:-1, 1 + DIRECTIONS[b][1]:w + 1 + DIRECTIONS[b][1]]
-        wt[1:-1, 1:-1, 4 + j][np.isinf(side_a) | np.isinf(side_b)] = np.inf
-    return wt
+        bits |= ((shifted[a] | shifted[b]).astype(np.uint8) << j)
+    return bits
+
+
+# per corner_bits value, the factor of each direction's step: its length, inf where cut
+STEP_FACTORS = np.array([[STEP[k] if k < 4 or not (bits >> (k - 4)) & 1 else np.inf for k in range(8)]
+                         for bits in range(16)])
 
 
 def octile(rows: np.ndarray, cols: np.ndarray, r0: int, c0: int) -> np.ndarray:
@@ -105,21 +116,26 @@ def octile(rows: np.ndarray, cols: np.ndarray, r0: int, c0: int) -> np.ndarray:
 def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, int]] = None,
            use_dijkstra: bool = True) -> Tuple[np.ndarray, np.ndarray]:
     """Potential (h, w) [navfn cost units, inf where not reached] from start (row, col), and the
-    step weights (see :func:`step_weights`) for :func:`extract_path`.
+    padded cost grid (see :func:`padded_costs`) for :func:`extract_path`.
 
     A vectorised bucketed wavefront (label-correcting Dijkstra): every pass takes all open cells
     whose key (potential, + the octile heuristic for A*) lies within a band above the smallest
-    key and relaxes their 8 neighbours at once; a cell improved later is opened again. Each potential is the
-    minimum over its neighbours of potential + step weight, computed with the same float
-    operations as a heap Dijkstra, so the values are identical to scipy's csgraph dijkstra on
-    the same graph (the tests compare them). With a ``goal`` (row, col) the search stops once
-    the goal's potential is no larger than any open key (it is then final); cells not final at
-    that moment stay inf. Without one it covers everything reachable.
+    key and relaxes their 8 neighbours at once; a cell improved later is opened again. Each
+    potential is the minimum over its neighbours of potential + step weight (step length ·
+    cost of the cell entered, computed for the expanded cells only: a table of all 8 weights
+    per cell would be 64 MB on a 1000x1000 map, and filling and reading it took half the
+    time), with the same float operations as a heap Dijkstra, so the values are identical to
+    scipy's csgraph dijkstra on the same graph (the tests compare them). With a ``goal``
+    (row, col) the search stops once the goal's potential is no larger than any open key (it
+    is then final); cells not final at that moment stay inf. Without one it covers everything
+    reachable.
     """
     h, w = costs.shape
     wp = w + 2
     n = (h + 2) * wp
-    wt = step_weights(costs).reshape(n, 8)
+    cf = padded_costs(costs)
+    cflat = cf.ravel()
+    bits = corner_bits(cf).ravel()
     off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.int64)
     d = np.full(n, np.inf)
     s = (start[0] + 1) * wp + start[1] + 1
@@ -153,9 +169,10 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
         open_ = open_[~take]
         in_open[sel] = False
         nbr = sel[:, None] + off
-        cand = wt[sel]
-        cand += d[sel][:, None]
-        better = cand < d[nbr]
+        cand = cflat.take(nbr)
+        cand *= STEP_FACTORS.take(bits.take(sel), axis=0)
+        cand += d.take(sel)[:, None]
+        better = cand < d.take(nbr)
         t = nbr[better]
         if not t.size:
             continue
@@ -184,25 +201,31 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
         # floats may exceed the true remaining cost by an ulp along the optimal path itself)
         final = d + heur <= fmin + 1e-9 * abs(fmin)
     pot = np.where(final, d, np.inf).reshape(h + 2, wp)[1:-1, 1:-1]
-    return pot, wt
+    return pot, cf
 
 
-def extract_path(pot: np.ndarray, weights: np.ndarray, start: Tuple[int, int],
+def extract_path(pot: np.ndarray, cf: np.ndarray, start: Tuple[int, int],
                  goal: Tuple[int, int]) -> np.ndarray:
     """(N, 2) cells (row, col) from start to goal: back from the goal, each step goes to the first
     neighbour (DIRECTIONS order) whose potential plus the step weight equals the cell's potential
-    (the predecessor of a Dijkstra search; any such chain is an optimal path)."""
+    (the predecessor of a Dijkstra search; any such chain is an optimal path). ``cf`` is the
+    padded cost grid :func:`search` returns."""
     h, w = pot.shape
-    wt = weights.reshape(h + 2, w + 2, 8)
     r, c = goal
     if not np.isfinite(pot[r, c]):
         return np.zeros((0, 2), dtype=np.int64)
     chain = [(r, c)]
     while (r, c) != tuple(start):
         here = pot[r, c]
+        enter = cf[r + 1, c + 1]                # the cost of entering (r, c), padded indices
         for k, (dr, dc) in enumerate(DIRECTIONS):
             pr, pc = r - dr, c - dc             # the neighbour a step in direction k leads from
-            if 0 <= pr < h and 0 <= pc < w and pot[pr, pc] + wt[pr + 1, pc + 1, k] == here:
+            if not (0 <= pr < h and 0 <= pc < w):
+                continue
+            # a diagonal step may not cut a corner: both cells beside it passable
+            if k >= 4 and (math.isinf(cf[pr + 1 + dr, pc + 1]) or math.isinf(cf[pr + 1, pc + 1 + dc])):
+                continue
+            if pot[pr, pc] + enter * STEP[k] == here:
                 r, c = pr, pc
                 break
         else:
@@ -282,7 +305,7 @@ class NavfnPlanner:
         exact_goal = (int(gr[len(gr) // 2]), int(gc[len(gc) // 2])) if tol <= 0 else None
         if tol <= 0:
             exact_goal = (int(gr[0]), int(gc[0]))
-        pot, weights = search(costs, start, exact_goal if tol <= 0 else None, self.config.use_dijkstra)
+        pot, padded = search(costs, start, exact_goal if tol <= 0 else None, self.config.use_dijkstra)
         self.last_potential = pot
         # best candidate: finite potential, nearest to the goal
         cand_pot = np.where(g_in, pot[gr, gc], np.inf)
@@ -293,7 +316,7 @@ class NavfnPlanner:
         d2 = np.where(finite, (xs - gx) ** 2 + (ys - gy) ** 2, np.inf)
         best = int(np.argmin(d2))
         goal_cell = (int(gr[best]), int(gc[best]))
-        cells = extract_path(pot, weights, start, goal_cell)
+        cells = extract_path(pot, padded, start, goal_cell)
         if len(cells) == 0:
             return PlanResult(False, empty, "Failed to get a plan from potential when a legal "
                               "potential was found", potential=pot)
