@@ -89,11 +89,13 @@ class LocalPlanner:
             return None
         info = costmap.info
         cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
-        lx, ly = np.meshgrid(cx, cy)
         tx, ty, tyaw = global_to_local           # local = T(global)  ->  global = T^-1(local)
         c, s = math.cos(tyaw), math.sin(tyaw)
-        gx = c * (lx - tx) + s * (ly - ty)
-        gy = -s * (lx - tx) + c * (ly - ty)
+        # c·(x - tx) + s·(y - ty) over the grid of cell centres: the products depend on the column
+        # or the row only, so they are formed once per column / row (the same floats as per cell)
+        ax, ay = cx - tx, cy - ty
+        gx = (c * ax)[None, :] + (s * ay)[:, None]
+        gy = (-s * ax)[None, :] + (c * ay)[:, None]
         cost = global_costmap.cost_at(gx, gy, outside=0)
         blocked = (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
         if pose is not None and len(self.planner.footprint) >= 3:
