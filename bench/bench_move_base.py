@@ -1,9 +1,13 @@
 """move_base benchmarks: global plan time, local planner cycle at the thesis sampling, costmap updates.
 
-Figures are the best of a few runs (ms); ratios compare them with what the configuration needs:
-the local controller period (thesis config 10 Hz, upstream default 20 Hz), the costmaps' update
-periods (local 5 Hz, global 2 Hz) and the issue's targets (global plan on 1000x1000 <= 0.5 s,
-local cycle <= 10 ms, local costmap update <= 10 ms).
+Figures are the best CPU time of a few runs (ms); ratios compare them with what the configuration
+needs: the local controller period (thesis config 10 Hz, upstream default 20 Hz), the costmaps'
+update periods (local 5 Hz, global 2 Hz) and the targets of issue 19 (global plan on 1000x1000
+<= 0.1 s, local cycle <= 5 ms; the earlier ones were 0.5 s and 10 ms).
+
+The local cycle is timed twice: as before, without a global costmap, and as the node runs it
+with the thesis config (wavefront_global_obstacles: the local planner also looks up the global
+costmap's walls every cycle).
 """
 from __future__ import annotations
 
@@ -17,14 +21,14 @@ from diffbot_nav_py.grid import GridInfo
 from diffbot_nav_py.planning.navfn import NavfnConfig, NavfnPlanner
 from diffbot_nav_py.planning.local_planner import LocalPlanner
 from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
-from timing import best_time
+from timing import best_cpu_time
 
 FOOTPRINT = [[-0.15, -0.125], [-0.15, 0.125], [0.15, 0.125], [0.15, -0.125]]
 
 
 def _best(fn, repeats=5) -> float:
-    """Best of ``repeats`` wall times [ms] (bench/timing.py: the least disturbed run)."""
-    return best_time(fn, repeats) * 1000.0
+    """Best of ``repeats`` CPU times [ms] (bench/timing.py: the least disturbed run)."""
+    return best_cpu_time(fn, repeats) * 1000.0
 
 
 def _office(n: int) -> Costmap2D:
@@ -53,7 +57,7 @@ def _plan_rows():
             ms = _best(lambda: planner.make_plan(cm.master, start, goal), 3)
             name = "Dijkstra" if dijkstra else "A*"
             out.append((f"move_base: navfn {name} plan corner to corner, {n}x{n}", ms, "ms",
-                        500.0 / ms, "of the 0.5 s target (>1: faster)"))
+                        100.0 / ms, "of the 0.1 s target (>1: faster)"))
     return out
 
 
@@ -94,6 +98,15 @@ def _local_rows():
     cycle_ms = _best(cycle, 10)
     samples = config.vx_samples * config.vtheta_samples + config.vtheta_samples + 1
     gcm = _office(400)
+    # the robot at (5.0, 2.5) of the global office map, its local costmap centred on it
+    global_to_local = (-5.0, -2.5, 0.0)
+
+    def node_cycle():
+        lp.set_plan(plan)
+        lp.compute_velocity_commands(lcm.master, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), global_to_local,
+                                     gcm.master, lcm.seen())
+
+    node_ms = _best(node_cycle, 10)
     glayer = gcm.layers_of("obstacle")[0]
 
     def global_update():
@@ -106,6 +119,10 @@ def _local_rows():
          "ms", 100.0 / cycle_ms, "of the 10 Hz controller period (thesis config)"),
         ("move_base: local planner cycle vs upstream 20 Hz", cycle_ms, "ms", 50.0 / cycle_ms,
          "of the 20 Hz controller period (move_base default)"),
+        ("move_base: local planner cycle vs the 5 ms target", cycle_ms, "ms", 5.0 / cycle_ms,
+         "of the 5 ms target (>1: faster)"),
+        (f"move_base: local planner cycle as in the node (+ global costmap walls, {samples} rollouts)",
+         node_ms, "ms", 100.0 / node_ms, "of the 10 Hz controller period (thesis config)"),
         ("move_base: local costmap update 200x200 + 640-beam scan + inflation", update_ms, "ms",
          200.0 / update_ms, "of the 5 Hz update period"),
         ("move_base: global costmap update 400x400 + scan + inflation", global_ms, "ms",

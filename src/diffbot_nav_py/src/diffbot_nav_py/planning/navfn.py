@@ -150,7 +150,6 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
         heur = (COST_NEUTRAL * octile(rows, cols, goal[0], goal[1])).ravel()
     in_open = np.zeros(n, dtype=bool)
     stamp = np.zeros(n, dtype=np.int64)
-    counter = np.arange(n, dtype=np.int64)
     d[s] = 0.0
     open_ = np.array([s], dtype=np.int64)
     in_open[s] = True
@@ -187,7 +186,7 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
             d[tt] = cc
         new = t[~in_open[t]]
         if new.size:                     # open each cell once (the last duplicate wins the stamp)
-            k = counter[:new.size]
+            k = np.arange(new.size)
             stamp[new] = k
             new = new[stamp[new] == k]
             in_open[new] = True
