@@ -3,15 +3,19 @@
 Import ``TF_ERRORS`` to catch a failed lookup (never spell the tuple out again);
 :func:`lookup_pose2d` returns a lookup as ``(x, y, yaw)``; :func:`transform_to_pose2d` and
 :func:`transform_to_matrix` convert a ``geometry_msgs/Transform(Stamped)`` that is already in
-hand. The arithmetic is :mod:`diffbot_base.geometry`'s.
+hand. The arithmetic is :mod:`diffbot_base.geometry`'s. :class:`OthersTransformListener` is a
+``tf2_ros.TransformListener`` that skips the node's own broadcasts (a node that publishes tf at
+20 Hz would otherwise receive and decode each of its messages again).
 """
 from __future__ import annotations
 
+import threading
 from typing import Tuple
 
 import numpy as np
 import rospy
 import tf2_ros
+from tf2_msgs.msg import TFMessage
 
 from ..geometry import homogeneous_matrix, quaternion_to_yaw, strip_frame
 
@@ -46,3 +50,31 @@ def lookup_pose2d(buffer: tf2_ros.Buffer, target: str, source: str, stamp=None,
     t = buffer.lookup_transform(strip_frame(target), strip_frame(source),
                                 rospy.Time(0) if stamp is None else stamp, rospy.Duration(timeout))
     return transform_to_pose2d(t)
+
+
+class OthersTransformListener(tf2_ros.TransformListener):
+    """tf2_ros.TransformListener that ignores ``/tf`` messages published by this node itself.
+
+    For a node that only looks up transforms others publish (slam_gmapping broadcasts map -> odom
+    but looks up odom -> base_link): its own messages arrive raw (rospy.AnyMsg) and are dropped
+    by the publisher's name without being decoded; the others are decoded and stored as by
+    tf2_ros. /tf_static is handled as by tf2_ros.
+    """
+
+    def __init__(self, buffer, queue_size=None, buff_size=65536) -> None:
+        self.buffer = buffer
+        self.own_name = rospy.get_name()
+        self.last_update = rospy.Time.now()
+        self.last_update_lock = threading.Lock()
+        self.tf_sub = rospy.Subscriber("/tf", rospy.AnyMsg, self._raw_callback, queue_size=queue_size,
+                                       buff_size=buff_size)
+        self.tf_static_sub = rospy.Subscriber("/tf_static", TFMessage, self.static_callback,
+                                              queue_size=queue_size, buff_size=buff_size)
+
+    def _raw_callback(self, raw) -> None:
+        header = getattr(raw, "_connection_header", None) or {}
+        if header.get("callerid") == self.own_name:
+            return
+        msg = TFMessage().deserialize(raw._buff)
+        msg._connection_header = header
+        self.callback(msg)

@@ -16,23 +16,26 @@ processed one are dropped, and a clock jump backwards (a bag restarted) restarts
 from __future__ import annotations
 
 import threading
+import warnings
 from typing import Dict, Optional, Tuple
 
 import numpy as np
 import rospy
 import tf2_ros
+from rospy.numpy_msg import numpy_msg
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Float64
+from tf2_msgs.msg import TFMessage
 
 from diffbot_base.conversions import yaw_to_quaternion
 from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
-from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
+from diffbot_base.ros.tf import TF_ERRORS, OthersTransformListener, lookup_pose2d
 
-from ..conversions import occupancy_map_to_msg
+from ..conversions import grid_info_to_metadata
 from ..slam.config import GmappingConfig
 from ..slam.rbpf import GridSlam
 from ..slam.scan import LaserGeometry, Scan, laser_geometry
@@ -41,6 +44,23 @@ NODE = "slam_gmapping"
 TF_WAIT = 0.5          # s a scan waits for its odometry transform (upstream: tf MessageFilter)
 TILT_WARN = 0.05       # rad of laser tilt above which the scan plane is reported as not level
 LOOKUP_ERRORS = TF_ERRORS + (tf2_ros.TransformException,)
+# the map and the scans travel as numpy arrays (rospy.numpy_msg: the same wire format and md5):
+# a 4000 x 4000 map as a list of Python ints cost 0.3 s and ~250 MB at each publication
+NumpyOccupancyGrid = numpy_msg(OccupancyGrid)
+NumpyGetMapResponse = numpy_msg(GetMapResponse)
+NumpyLaserScan = numpy_msg(LaserScan)
+# genpy's serialize_numpy calls ndarray.tostring(), deprecated in numpy >= 1.19 (same bytes)
+warnings.filterwarnings("ignore", message=r".*tostring", category=DeprecationWarning)
+
+
+def map_message(occupancy_map, frame_id: str, stamp) -> OccupancyGrid:
+    """nav_msgs/OccupancyGrid (numpy_msg) of a map: row-major, row 0 at the origin, data int8 array."""
+    msg = NumpyOccupancyGrid()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.info = grid_info_to_metadata(occupancy_map.info, stamp)
+    msg.data = np.ascontiguousarray(occupancy_map.data, dtype=np.int8).reshape(-1)
+    return msg
 
 
 class SlamGmappingNode:
@@ -49,9 +69,15 @@ class SlamGmappingNode:
         self.lock = threading.Lock()
         self.slam = GridSlam(self.config)
         self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
-        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
-        self.map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+        # its own map -> odom broadcasts are of no use to its lookups: not decoded again
+        self.tf_listener = OthersTransformListener(self.tf_buffer)
+        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
+        # one message, updated in place at each broadcast (rospy serialises it in publish())
+        t = TransformStamped()
+        t.header.frame_id = self.config.map_frame
+        t.child_frame_id = self.config.odom_frame
+        self.tf_msg = TFMessage([t])
+        self.map_pub = rospy.Publisher("map", NumpyOccupancyGrid, queue_size=1, latch=True)
         self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
         self.entropy_pub = rospy.Publisher("~entropy", Float64, queue_size=1, latch=True)
         self.map_msg: Optional[OccupancyGrid] = None
@@ -64,7 +90,7 @@ class SlamGmappingNode:
         self.map_thread: Optional[threading.Thread] = None
         self.last_tf_stamp: Optional[rospy.Time] = None
         rospy.Service("dynamic_map", GetMap, self.on_dynamic_map)
-        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=5)
+        rospy.Subscriber("scan", NumpyLaserScan, self.on_scan, queue_size=5)
         if self.config.transform_publish_period > 0:
             self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
                                         self.publish_transform, reset=True)
@@ -179,7 +205,7 @@ class SlamGmappingNode:
 
     # outputs -------------------------------------------------------------------------------
     def publish_map(self, occupancy_map) -> None:
-        msg = occupancy_map_to_msg(occupancy_map, self.config.map_frame, rospy.Time.now())
+        msg = map_message(occupancy_map, strip_frame(self.config.map_frame), rospy.Time.now())
         with self.lock:
             self.map_msg = msg
         self.meta_pub.publish(msg.info)
@@ -197,21 +223,19 @@ class SlamGmappingNode:
         self.last_tf_stamp = stamp
         with self.lock:
             x, y, yaw = self.map_to_odom
-        t = TransformStamped()
+        t = self.tf_msg.transforms[0]
         t.header.stamp = stamp
-        t.header.frame_id = self.config.map_frame
-        t.child_frame_id = self.config.odom_frame
         t.transform.translation.x = float(x)
         t.transform.translation.y = float(y)
         t.transform.rotation = yaw_to_quaternion(float(yaw))
-        self.tf_broadcaster.sendTransform(t)
+        self.tf_pub.publish(self.tf_msg)
 
     def on_dynamic_map(self, _req) -> GetMapResponse:
         with self.lock:
             msg = self.map_msg
         if msg is None:
             raise rospy.ServiceException("slam_gmapping has no map yet")
-        return GetMapResponse(map=msg)
+        return NumpyGetMapResponse(map=msg)
 
 
 def main() -> None:

@@ -13,10 +13,53 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..grid import GridInfo, trace_rays
+from ..grid import GridInfo, _dda_setup
 from .scan import PreparedScan
 
 _SATURATE = 250
+
+
+def free_cells(info: GridInfo, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray) -> np.ndarray:
+    """Flat indices ``(ray // B * H + row) * W + col`` of the cells rays (N, B) cross, end cells excluded.
+
+    The cells of :func:`diffbot_nav_py.grid.trace_rays` (the same traversal, from its
+    ``_dda_setup``), but as an unordered set over an (N, H, W) stack of maps whose map i holds
+    the rays of row i, with the finished rays dropped at every step instead of masked: map
+    registration needs only which cells were crossed, not their order along each ray.
+    """
+    n, b = x1.shape
+    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
+    ddx, ddy = x1 - x0, y1 - y0
+    length = np.hypot(ddx, ddy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx = np.where(length > 0, ddx / length, 1.0)
+        dy = np.where(length > 0, ddy / length, 0.0)
+    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
+    end_c, end_r = info.world_to_cell(x1, y1)
+    remaining = np.abs(end_c - col) + np.abs(end_r - row)
+    width, height = info.width, info.height
+    base = np.arange(n * b) // b * (height * width)     # offset of each ray's map
+    live = remaining > 0
+    arrays = [a[live] for a in (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r,
+                                end_c, end_r, remaining, base)]
+    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r, end_c, end_r, remaining, base = arrays
+    out = []
+    while col.size:
+        inside = (col.view(np.uint64) < width) & (row.view(np.uint64) < height)
+        out.append((base + row * width + col)[inside])
+        along_c = t_max_c < t_max_r
+        along_r = ~along_c
+        col = col + step_c * along_c
+        row = row + step_r * along_r
+        t_max_c = np.where(along_c, t_max_c + t_delta_c, t_max_c)
+        t_max_r = np.where(along_r, t_max_r + t_delta_r, t_max_r)
+        remaining = remaining - 1
+        keep = (remaining > 0) & ((col != end_c) | (row != end_r))
+        if not keep.all():
+            col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r, end_c, end_r, remaining, base = (
+                a[keep] for a in (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r, end_c,
+                                  end_r, remaining, base))
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
 class ParticleMaps:
@@ -92,10 +135,8 @@ class ParticleMaps:
         self.ensure(min(px.min(), ox.min()), min(py.min(), oy.min()),
                     max(px.max(), ox.max()), max(py.max(), oy.max()))
         info = self.info
-        cols, rows, ray = trace_rays(info, np.broadcast_to(ox, px.shape), np.broadcast_to(oy, py.shape),
-                                     px, py)
         _, height, width = self.hits.shape
-        free = (ray // b * height + rows) * width + cols
+        free = free_cells(info, np.broadcast_to(ox, px.shape), np.broadcast_to(oy, py.shape), px, py)
         hit_cols, hit_rows = info.world_to_cell(px[:, scan.hit], py[:, scan.hit])
         hit_part = np.broadcast_to(np.arange(n)[:, None], hit_cols.shape)
         ok = info.in_bounds(hit_cols, hit_rows)

@@ -12,7 +12,8 @@ without improvement. Everything runs for all particles at once.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -40,6 +41,7 @@ class Fields:
     x0: float
     y0: float
     resolution: float
+    _quads: Optional[np.ndarray] = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def null_loglik(self) -> float:
@@ -48,35 +50,76 @@ class Fields:
     def subset(self, index: np.ndarray) -> "Fields":
         return Fields(self.level[index], self.score_lut, self.loglik_lut, self.x0, self.y0, self.resolution)
 
-    def _bilinear(self, lut: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """lut[level] bilinearly interpolated at world points x, y of shape (N, ...)."""
-        n, h, w = self.level.shape
-        u = (x - self.x0) / self.resolution - 0.5
-        v = (y - self.y0) / self.resolution - 0.5
+    @property
+    def quads(self) -> np.ndarray:
+        """(N, h, w) uint32: the levels of cells (r, c), (r, c+1), (r+1, c), (r+1, c+1) as 4 bytes.
+
+        One gather then fetches the four corners of a bilinear lookup (built once per field,
+        4 bytes per cell; the last row and column are never read).
+        """
+        if self._quads is None:
+            lev = self.level
+            q = np.empty(lev.shape + (4,), dtype=np.uint8)
+            q[..., 0] = lev
+            q[:, :, :-1, 1] = lev[:, :, 1:]
+            q[:, :-1, :, 2] = lev[:, 1:, :]
+            q[:, :-1, :-1, 3] = lev[:, 1:, 1:]
+            q[:, :, -1, 1] = q[:, -1, :, 2] = q[:, -1, :, 3] = q[:, :, -1, 3] = 0
+            self._quads = q.view(np.uint32)[..., 0]
+        return self._quads
+
+    def _bilinear(self, lut: np.ndarray, x: np.ndarray, y: np.ndarray,
+                  particles: Optional[np.ndarray] = None) -> np.ndarray:
+        """lut[level] bilinearly interpolated at world points x, y of shape (n, ...).
+
+        Row i of x, y is looked up in particle ``particles[i]``'s field (default: particle i).
+        """
+        # in place, operation for operation as (x - x0) / res - 0.5 etc.: fewer temporaries, same bits
+        _, h, w = self.level.shape
+        n = x.shape[0]
+        u = np.subtract(x, self.x0)
+        u /= self.resolution
+        u -= 0.5
+        v = np.subtract(y, self.y0)
+        v /= self.resolution
+        v -= 0.5
         c0 = np.floor(u)
         r0 = np.floor(v)
-        fu = (u - c0).astype(np.float32)
-        fv = (v - r0).astype(np.float32)
+        u -= c0
+        v -= r0
+        fu = u.astype(np.float32)
+        fv = v.astype(np.float32)
         c0 = c0.astype(np.int64)
         r0 = r0.astype(np.int64)
-        inside = (c0 >= 0) & (c0 < w - 1) & (r0 >= 0) & (r0 < h - 1)
-        part = np.arange(n).reshape((n,) + (1,) * (x.ndim - 1))
-        base = np.where(inside, (part * h + r0) * w + c0, 0)
-        flat = self.level.reshape(-1)
-        f00 = lut[flat[base]]
-        f01 = lut[flat[base + 1]]
-        f10 = lut[flat[base + w]]
-        f11 = lut[flat[base + w + 1]]
-        top = f00 + (f01 - f00) * fu
-        bottom = f10 + (f11 - f10) * fu
-        value = top + (bottom - top) * fv
-        return np.where(inside, value, lut[-1])
+        # 0 <= c0 < w - 1 and 0 <= r0 < h - 1 in one comparison each (negatives wrap round)
+        inside = c0.view(np.uint64) < w - 1
+        inside &= r0.view(np.uint64) < h - 1
+        part = np.arange(n) if particles is None else np.asarray(particles)
+        base = r0
+        base += (part * h).reshape((n,) + (1,) * (x.ndim - 1))
+        base *= w
+        base += c0
+        base *= inside
+        corners = lut[self.quads.reshape(-1)[base].view(np.uint8).reshape(base.shape + (4,))]
+        f00, f01, f10, f11 = corners[..., 0], corners[..., 1], corners[..., 2], corners[..., 3]
+        top = np.subtract(f01, f00)
+        top *= fu
+        top += f00
+        value = np.subtract(f11, f10)
+        value *= fu
+        value += f10                 # bottom
+        value -= top
+        value *= fv
+        value += top
+        np.logical_not(inside, out=inside)
+        value[inside] = lut[-1]
+        return value
 
-    def score_at(self, x, y) -> np.ndarray:
-        return self._bilinear(self.score_lut, x, y)
+    def score_at(self, x, y, particles: Optional[np.ndarray] = None) -> np.ndarray:
+        return self._bilinear(self.score_lut, x, y, particles)
 
-    def loglik_at(self, x, y) -> np.ndarray:
-        return self._bilinear(self.loglik_lut, x, y)
+    def loglik_at(self, x, y, particles: Optional[np.ndarray] = None) -> np.ndarray:
+        return self._bilinear(self.loglik_lut, x, y, particles)
 
 
 def _kernel_groups(k: int):
@@ -137,15 +180,26 @@ def _transform(poses: np.ndarray, points: np.ndarray):
     """World x, y of base-frame points (B, 2) for poses (..., 3): arrays (..., B)."""
     c = np.cos(poses[..., 2:3])
     s = np.sin(poses[..., 2:3])
-    x = poses[..., 0:1] + c * points[:, 0] - s * points[:, 1]
-    y = poses[..., 1:2] + s * points[:, 0] + c * points[:, 1]
+    # in place, as x0 + c·px - s·py and y0 + s·px + c·py (the same rounding)
+    x = np.multiply(c, points[:, 0])
+    x += poses[..., 0:1]
+    t = np.multiply(s, points[:, 1])
+    x -= t
+    y = np.multiply(s, points[:, 0])
+    y += poses[..., 1:2]
+    np.multiply(c, points[:, 1], out=t)
+    y += t
     return x, y
 
 
-def score(fields: Fields, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Sum of per-beam scores; poses (N, 3) -> (N,) or (N, K, 3) -> (N, K)."""
+def score(fields: Fields, poses: np.ndarray, points: np.ndarray,
+          particles: Optional[np.ndarray] = None) -> np.ndarray:
+    """Sum of per-beam scores; poses (N, 3) -> (N,) or (N, K, 3) -> (N, K).
+
+    Row i of ``poses`` is scored in the field of particle ``particles[i]`` (default: i).
+    """
     x, y = _transform(poses, points)
-    return fields.score_at(x, y).sum(axis=-1, dtype=np.float64)
+    return fields.score_at(x, y, particles).sum(axis=-1, dtype=np.float64)
 
 
 def log_likelihood(fields: Fields, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -196,8 +250,7 @@ def hill_climb(fields: Fields, poses: np.ndarray, points: np.ndarray, lstep: flo
         best[idx] = current[idx]
         step = np.stack([ldelta[idx], ldelta[idx], adelta[idx]], axis=1)       # (n, 3)
         cand = poses[idx, None, :] + _MOVES[None, :, :] * step[:, None, :]     # (n, 6, 3)
-        sub = fields.subset(idx) if idx.size < n else fields
-        s = score(sub, cand, points)
+        s = score(fields, cand, points, idx if idx.size < n else None)
         if prior is not None:
             s = s - _prior_cost(cand, start[idx, None, :], prior)
         k = np.argmax(s, axis=1)
