@@ -22,6 +22,7 @@ from diffbot_base.geometry import wrap_angle
 from .maps import ParticleMaps
 
 NULL_LIKELIHOOD = -0.5
+QUAD_VALUES_MAX = 64 << 20   # bytes of the score's corner table beyond which the levels are looked up
 _MOVES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
 
 
@@ -42,6 +43,7 @@ class Fields:
     y0: float
     resolution: float
     _quads: Optional[np.ndarray] = field(default=None, init=False, repr=False, compare=False)
+    _score_quads: Optional[np.ndarray] = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def null_loglik(self) -> float:
@@ -67,6 +69,16 @@ class Fields:
             q[:, :, -1, 1] = q[:, -1, :, 2] = q[:, -1, :, 3] = q[:, :, -1, 3] = 0
             self._quads = q.view(np.uint32)[..., 0]
         return self._quads
+
+    def _value_quads(self, lut: np.ndarray) -> Optional[np.ndarray]:
+        """(N·h·w,) complex128: the four corners' score_lut values as float32 bytes, for the climb's
+        many lookups (16 bytes per cell; None for other tables or windows over QUAD_VALUES_MAX)."""
+        if lut is not self.score_lut or self.level.size * 16 > QUAD_VALUES_MAX:
+            return None
+        if self._score_quads is None:
+            values = lut[self.quads.view(np.uint8).reshape(self.level.shape + (4,))]
+            self._score_quads = values.view(np.complex128).reshape(-1)
+        return self._score_quads
 
     def _bilinear(self, lut: np.ndarray, x: np.ndarray, y: np.ndarray,
                   particles: Optional[np.ndarray] = None) -> np.ndarray:
@@ -100,7 +112,11 @@ class Fields:
         base *= w
         base += c0
         base *= inside
-        corners = lut[self.quads.reshape(-1)[base].view(np.uint8).reshape(base.shape + (4,))]
+        table = self._value_quads(lut)
+        if table is None:
+            corners = lut[self.quads.reshape(-1)[base].view(np.uint8).reshape(base.shape + (4,))]
+        else:
+            corners = np.take(table, base).view(np.float32).reshape(base.shape + (4,))
         f00, f01, f10, f11 = corners[..., 0], corners[..., 1], corners[..., 2], corners[..., 3]
         top = np.subtract(f01, f00)
         top *= fu
