@@ -229,7 +229,9 @@ class KartoSlam:
         coarse = self.loop.match(points, reference, pose)
         if coarse is None:
             return None
-        if coarse.response < cfg.loop_match_minimum_response_coarse:
+        # the branch-and-bound leaf's response reads whole cells like karto's grid; the refined
+        # one interpolates (lower by up to the smear at half a cell)
+        if max(coarse.response, coarse.coarse_response) < cfg.loop_match_minimum_response_coarse:
             return coarse, "coarse response"
         if max(coarse.covariance[0, 0], coarse.covariance[1, 1]) > cfg.loop_match_maximum_variance_coarse:
             return coarse, "coarse variance"
