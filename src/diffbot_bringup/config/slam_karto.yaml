@@ -18,8 +18,8 @@ do_loop_closing: true
 loop_search_maximum_distance: 4.0
 loop_match_minimum_chain_size: 10
 loop_match_maximum_variance_coarse: 0.16
-loop_match_minimum_response_coarse: 0.8
-loop_match_minimum_response_fine: 0.8
+loop_match_minimum_response_coarse: 0.35  # as upstream slam_karto's mapper_params.yaml; the variance gate guards
+loop_match_minimum_response_fine: 0.6      # upstream yaml 0.45: a 57° view needs more agreement
 correlation_search_space_dimension: 0.3
 correlation_search_space_resolution: 0.02   # upstream 0.01: a quarter of the cells, 1 cm after refinement
 correlation_search_space_smear_deviation: 0.03

@@ -1,5 +1,6 @@
 <!-- Build a map (thesis §4.2, experiment 1): the robot (robot.launch) or the simulated robot
-     (sim.launch, sim:=true) with slam_gmapping (config/gmapping.yaml), optionally RViz.
+     (sim.launch, sim:=true) with slam_gmapping (config/gmapping.yaml) or, slam:=karto, the
+     loop-closing graph SLAM slam_karto (config/slam_karto.yaml), optionally RViz.
      Drive it around (teleop, or the scripted operator), then save the map as in the thesis:
          rosrun diffbot_nav_py map_saver -f ~/mymap
      (docs/slam.md). -->
@@ -9,6 +10,7 @@
   <arg name="world" default="lobby" doc="simulated world (maps/WORLD.yaml), used when sim:=true"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the Arduino (real robot)"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/mapping.rviz"/>
+  <arg name="slam" default="gmapping" doc="gmapping (slam_gmapping) or karto (slam_karto: graph SLAM with loop closure)"/>
   <arg name="teleop" default="none"
        doc="who drives: none (bring your own), keyboard (teleop_twist_keyboard in its own terminal),
             joystick (teleop_joy.launch), scripted (scripted_operator on the world's tour)"/>
@@ -25,9 +27,16 @@
     <arg name="port" value="$(arg port)"/>
   </include>
 
-  <node pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping" machine="laptop" output="screen">
+  <node if="$(eval slam == 'gmapping')" pkg="diffbot_nav_py" type="slam_gmapping" name="slam_gmapping"
+        machine="laptop" output="screen">
     <rosparam command="load" file="$(find diffbot_bringup)/config/gmapping.yaml"/>
   </node>
+  <node if="$(eval slam == 'karto')" pkg="diffbot_nav_py" type="slam_karto" name="slam_karto"
+        machine="laptop" output="screen">
+    <rosparam command="load" file="$(find diffbot_bringup)/config/slam_karto.yaml"/>
+  </node>
+  <!-- a misspelt slam stops the launch with this name in its error message -->
+  <arg name="slam_checked" value="$(eval slam in ('gmapping', 'karto') or slam_must_be_gmapping_or_karto)"/>
 
   <!-- teleop choice (issue 5): the robot stops by itself when cmd_vel goes quiet (watchdogs) -->
   <node if="$(eval teleop == 'keyboard')" pkg="diffbot_nav_py" type="teleop_twist_keyboard"

@@ -1,6 +1,6 @@
-"""``slam_offline``: the slam_gmapping filter run over a bag or a CARMEN log, without a master.
+"""``slam_offline``: slam_gmapping's filter (or slam_karto's graph SLAM) over a bag or a CARMEN log, without a master.
 
-    rosrun diffbot_nav_py slam_offline in.bag -o map [--scan-topic scan] [--params gmapping.yaml]
+    rosrun diffbot_nav_py slam_offline in.bag -o map [--slam gmapping|karto] [--scan-topic scan] [--params gmapping.yaml]
                                         [-p name=value ...] [--plot map.png] [--trajectory map.csv]
     rosrun diffbot_nav_py slam_offline aces-corrected.log.gz -o aces [--odom-noise 0.05]
 
@@ -9,7 +9,8 @@ tf2 buffer (so transforms that arrive late or out of order are all there), then 
 paired with odom_frame → base_frame and base_frame → laser at its stamp (scans without them are
 counted and skipped). CARMEN logs (``.log``, ``.log.gz``) use the pose fields of each FLASER
 message as odometry (see ``diffbot_nav_py.slam.offline.carmen_frames``). gmapping parameters come
-from ``--params`` (a yaml of the node's private parameters, e.g. config/gmapping.yaml) and
+from ``--params`` (a yaml of the node's private parameters, e.g. config/gmapping.yaml, or
+config/slam_karto.yaml with ``--slam karto``) and
 ``-p`` overrides. Writes NAME.pgm + NAME.yaml (map_saver format), NAME.csv (trajectory of the
 best particle: stamp, x, y, yaw) and NAME.png (map + trajectory) unless told otherwise.
 """
@@ -31,6 +32,7 @@ from ..mapio import save_map
 from ..slam import offline
 from ..slam.carmen import CarmenFormatError, read_carmen
 from ..slam.config import GmappingConfig
+from ..slam.karto import KartoConfig, KartoSlam
 from ..slam.rbpf import GridSlam
 from ..slam.scan import Scan, laser_geometry
 
@@ -41,6 +43,8 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="slam_offline", description=__doc__.split("\n\n")[0])
     parser.add_argument("input", help="a rosbag (.bag) or a CARMEN log (.log, .log.gz)")
     parser.add_argument("-o", "--output", default="map", help="basename of the map files (default: map)")
+    parser.add_argument("--slam", choices=("gmapping", "karto"), default="gmapping",
+                        help="gmapping (particle filter, default) or karto (graph SLAM with loop closure)")
     parser.add_argument("--scan-topic", default="scan", help="LaserScan topic in the bag (default: scan)")
     parser.add_argument("--params", help="yaml file of gmapping parameters")
     parser.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
@@ -75,7 +79,7 @@ def load_config(args: argparse.Namespace) -> GmappingConfig:
         if not sep:
             raise ValueError(f"-p {item}: expected NAME=VALUE")
         params[name.strip()] = yaml.safe_load(value)
-    config, unknown = config_from_params(GmappingConfig, params)
+    config, unknown = config_from_params(KartoConfig if args.slam == "karto" else GmappingConfig, params)
     for key in unknown:
         log.warning("unknown parameter '%s' ignored", key)
     return config
@@ -178,7 +182,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.max_scans > 0:
         frames = (f for i, f in zip(range(args.max_scans), frames))
     frames = _Throttle(config.throttle_scans, frames)
-    slam = GridSlam(config)
+    slam = KartoSlam(config) if args.slam == "karto" else GridSlam(config)
     total = stats.get("total")
     if args.max_scans > 0 and total:
         total = min(total, args.max_scans)
@@ -198,8 +202,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     stamps, poses = slam.trajectory()
     csv_path = args.trajectory or args.output + ".csv"
     offline.write_trajectory_csv(csv_path, stamps, poses)
-    log.info("%d scans, %d updates, %d resamples in %.1f s (%.1fx real time); wrote %s, %s, %s",
-             result.scans, result.updates, slam.resamples, result.seconds, result.real_time_factor,
+    log.info("%d scans, %d updates, %d %s in %.1f s (%.1fx real time); wrote %s, %s, %s",
+             result.scans, result.updates, getattr(slam, "resamples", getattr(slam, "loop_closures", 0)),
+             "resamples" if args.slam == "gmapping" else "loop closures", result.seconds, result.real_time_factor,
              pgm, yaml_path, csv_path)
     plot = args.plot or args.output + ".png"
     if plot != "none":

@@ -19,7 +19,6 @@ from diffbot_base.geometry import compose, relative
 
 from ..mapio import OccupancyMap
 from .carmen import CarmenLaser, front_laser_angles
-from .rbpf import GridSlam
 from .scan import Scan
 
 
@@ -73,8 +72,9 @@ class ProgressBar:
         self.stream.flush()
 
 
-def run(slam: GridSlam, frames: Iterable[Frame], progress: Optional[Callable] = None) -> RunStats:
-    """Feed every frame to the filter; ``progress(done, updates)`` is called after each one."""
+def run(slam, frames: Iterable[Frame], progress: Optional[Callable] = None) -> RunStats:
+    """Feed every frame to the SLAM (a GridSlam or a KartoSlam); ``progress(done, updates)`` is
+    called after each one."""
     stats = RunStats()
     first = last = None
     start = time.perf_counter()

@@ -69,5 +69,10 @@ class KartoConfig:
         check_ranges(self)
 
     @property
+    def effective_tf_delay(self) -> float:
+        """map→odom is stamped now (slam_karto has no tf_delay)."""
+        return 0.0
+
+    @property
     def map_resolution(self) -> float:
         return self.delta if self.delta > 0 else self.resolution
