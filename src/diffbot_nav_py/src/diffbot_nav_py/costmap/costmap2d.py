@@ -111,3 +111,10 @@ def shift_grid(data: np.ndarray, cell_ox: int, cell_oy: int, fill: int) -> np.nd
     if nc > 0 and nr > 0:
         out[dst_r0:dst_r0 + nr, dst_c0:dst_c0 + nc] = data[src_r0:src_r0 + nr, src_c0:src_c0 + nc]
     return out
+
+
+def update_with_max(master: np.ndarray, layer: np.ndarray) -> None:
+    """costmap_2d updateWithMax: skip unknown layer cells; unknown master cells take the layer."""
+    known = layer != NO_INFORMATION
+    take = known & ((master == NO_INFORMATION) | (layer > master))
+    master[take] = layer[take]

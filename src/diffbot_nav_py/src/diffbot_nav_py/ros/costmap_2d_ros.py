@@ -26,7 +26,6 @@ from diffbot_base.ros.tf import TF_ERRORS, transform_to_matrix, transform_to_pos
 from ..conversions import grid_info_to_metadata, msg_to_occupancy_map
 from ..costmap.costmap2d import to_occupancy_values
 from ..costmap.layered import LayeredCostmap, build_costmap
-from ..costmap.layers import scan_points
 
 class Costmap2DROS:
     def __init__(self, name: str, tf_buffer: tf2_ros.Buffer) -> None:
@@ -104,18 +103,17 @@ class Costmap2DROS:
         if not frame:
             rospy.logwarn_throttle(5.0, "move_base: %s: %s message without frame_id ignored", self.name, src.name)
             return
+        scan = None
         try:
             if isinstance(msg, LaserScan):
                 if not (msg.range_max > 0 and math.isfinite(msg.angle_increment)):
                     raise ValueError("malformed LaserScan (range_max/angle_increment)")
-                pts2 = scan_points(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min,
-                                   msg.range_max, src.inf_is_valid)
-                nan = int(np.isnan(np.asarray(msg.ranges, dtype=float)).sum())
-                if nan and nan >= 0.9 * len(msg.ranges):
+                scan = np.asarray(msg.ranges, dtype=float)
+                nan = int(np.isnan(scan).sum())
+                if nan and nan >= 0.9 * len(scan):
                     rospy.logwarn_throttle(5.0, "move_base: %s: %s: %d of %d beams are NaN: the scan "
                                            "marks and clears almost nothing", self.name, src.name, nan,
-                                           len(msg.ranges))
-                pts = np.column_stack([pts2, np.zeros(len(pts2))])
+                                           len(scan))
             elif isinstance(msg, PointCloud):
                 pts = np.array([[p.x, p.y, p.z] for p in msg.points], dtype=float).reshape(-1, 3)
             else:
@@ -133,10 +131,14 @@ class Costmap2DROS:
                                    self.config.global_frame, frame, src.name, err)
             return
         m = transform_to_matrix(t)
-        origin = m[:3, 3]
-        world = pts @ m[:3, :3].T + origin
+        stamp, now = msg.header.stamp.to_sec(), rospy.Time.now().to_sec()
         with self.lock:
-            layer.add_observation(src.name, origin, world, msg.header.stamp.to_sec(), rospy.Time.now().to_sec())
+            if scan is not None:    # projected, and its clearing limited to its fan, by the layer
+                layer.add_scan(src.name, scan, msg.angle_min, msg.angle_increment, msg.range_min,
+                               msg.range_max, m, stamp, now, angle_max=msg.angle_max)
+            else:
+                origin = m[:3, 3]
+                layer.add_observation(src.name, origin, pts @ m[:3, :3].T + origin, stamp, now)
 
     # pose ---------------------------------------------------------------------------------------
     def get_robot_pose(self) -> Optional[Tuple[float, float, float]]:

@@ -1,0 +1,365 @@
+"""costmap_2d's obstacle layer (no ROS): marking, ray-trace clearing, its memory of what it saw.
+
+What a LaserScan may clear (upstream's semantics with ``inf_is_valid: false``, REP 117): a cell
+is cleared only by a ray that passes through it to a valid return beyond — a finite reading in
+``[range_min, range_max)`` — cut at ``raytrace_range`` and at the map edge (along the ray, as
+upstream). NaN (no reading), -Inf and readings below ``range_min`` (too close: a depth camera's
+blind zone) and finite readings at or above ``range_max`` clear nothing; +Inf (nothing within
+range) clears to range_max only with ``inf_is_valid``. A scan clears only inside its own view:
+the fan from angle_min to angle_max (half a beam wider each side) round the sensor's current
+heading, so the corner of a cell that a ray at the fan's edge grazes is not cleared, nor is any
+cell by a beam that lies outside the declared fan. What leaves the view therefore stays as it
+was: a mark stays lethal for the planner until a valid ray passes through it, unless the
+``out_of_view_decay_time`` (ours, not upstream; default 0 = off) is set.
+
+The cells the layer has *seen* — cleared by a valid ray, marked, or under the footprint — are
+kept in ``seen`` (beyond upstream): the one notion of "seen" of the costmap, which the local
+planner's seen floor reads (docs/move_base.md, "Costmap memory").
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from diffbot_base.params import check_ranges, ranged
+
+from .. import grid
+from ..grid import GridInfo
+from .costmap2d import (FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D, shift_grid,
+                        update_with_max)
+from .footprint import polygon_cells
+
+
+@dataclass(frozen=True)
+class ObservationSourceConfig:
+    name: str
+    topic: str = ""                        # default: the source name
+    sensor_frame: str = ""                 # default: the message's frame
+    observation_persistence: float = 0.0   # s an observation is kept (0: only the latest)
+    expected_update_rate: float = 0.0      # s between messages before the source is stale (0: off)
+    data_type: str = ranged("PointCloud", choices=("PointCloud", "PointCloud2", "LaserScan"))
+    min_obstacle_height: float = 0.0       # m, in the global frame
+    max_obstacle_height: float = 2.0       # m
+    inf_is_valid: bool = False             # +Inf ranges clear (LaserScan)
+    marking: bool = True
+    clearing: bool = False
+    obstacle_range: float = 2.5            # m: points farther are not marked
+    raytrace_range: float = 3.0            # m: rays are cut here
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+        if not self.topic:
+            object.__setattr__(self, "topic", self.name)
+
+
+
+@dataclass(frozen=True)
+class ObstacleLayerConfig:
+    enabled: bool = True
+    footprint_clearing_enabled: bool = True
+    max_obstacle_height: float = 2.0       # m
+    combination_method: int = ranged(1, choices=(0, 1, 99))  # 0 overwrite, 1 maximum, 99 nothing
+    track_unknown_space: bool = False      # unobserved cells stay 255
+    observation_sources: str = ""          # space-separated source names
+    obstacle_range: float = 2.5            # m, default for the sources
+    raytrace_range: float = 3.0            # m, default for the sources
+    # ours, not upstream: a mark out of every observation's view (fan and range) for this long
+    # is forgotten [s]; 0 (default): marks stay until a valid ray clears them, as upstream
+    out_of_view_decay_time: float = ranged(0.0, ge=0)
+    sources: Tuple[ObservationSourceConfig, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+
+
+@dataclass
+class Observation:
+    """Points seen by one sensor message, in the costmap's global frame.
+
+    ``points`` (N, 3) [m] are the returns (already filtered to the source's height limits by
+    :meth:`ObstacleLayer.add_observation`); ``origin`` (3,) is the sensor position; ``fan``
+    (bearing of the view's centre line [rad] in the global frame, half its width [rad]) is the
+    sensor's view for a LaserScan, None (no limit) for a point cloud.
+    """
+
+    origin: np.ndarray
+    points: np.ndarray
+    stamp: float
+    obstacle_range: float
+    raytrace_range: float
+    fan: Optional[Tuple[float, float]] = None
+
+class ObservationBuffer:
+    """The observations of one source kept for observation_persistence seconds (0: the latest)."""
+
+    def __init__(self, config: ObservationSourceConfig) -> None:
+        self.config = config
+        self.observations: List[Observation] = []
+        self.last_updated: Optional[float] = None
+
+    def add(self, obs: Observation, now: float) -> None:
+        if self.config.observation_persistence <= 0.0:
+            self.observations = [obs]
+        else:
+            self.observations.append(obs)
+        self.last_updated = now
+        self.purge(now)
+
+    def purge(self, now: float) -> None:
+        if self.config.observation_persistence > 0.0 and self.observations:
+            keep = [o for o in self.observations[:-1]
+                    if now - o.stamp <= self.config.observation_persistence]
+            self.observations = keep + [self.observations[-1]]
+
+    def is_current(self, now: float) -> bool:
+        if self.config.expected_update_rate == 0.0:
+            return True
+        if self.last_updated is None:
+            return False
+        return now - self.last_updated <= self.config.expected_update_rate
+
+
+def scan_points(ranges: Sequence[float], angle_min: float, angle_increment: float,
+                range_min: float, range_max: float, inf_is_valid: bool) -> np.ndarray:
+    """(N, 2) points [m] in the sensor frame of a LaserScan, as laser_geometry projects them.
+
+    NaN is dropped (REP 117: an error, it never clears); with ``inf_is_valid`` +Inf becomes
+    range_max - 1e-4 so that it clears; readings outside [range_min, range_max) are dropped.
+    """
+    r = np.asarray(ranges, dtype=float)
+    angles = angle_min + angle_increment * np.arange(r.size)
+    if inf_is_valid:
+        r = np.where(np.isposinf(r), range_max - 1e-4, r)
+    ok = np.isfinite(r) & (r >= range_min) & (r < range_max)
+    return np.column_stack([r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])])
+
+
+
+def scan_fan(sensor_pose: np.ndarray, angle_min: float, angle_max: float,
+             angle_increment: float) -> Optional[Tuple[float, float]]:
+    """The view of a LaserScan in the global frame: (bearing of its centre line, half width)
+    [rad], half a beam wider each side (a beam covers its bearing +- half an increment).
+
+    ``sensor_pose`` is the 4x4 pose of the scan's frame in the global frame. None when the fan
+    covers every bearing (>= 360 deg) or the sensor looks straight up or down."""
+    half = 0.5 * abs(angle_max - angle_min) + 0.5 * abs(angle_increment)
+    if not math.isfinite(half) or half >= math.pi:
+        return None
+    mid = 0.5 * (angle_min + angle_max)
+    d = np.asarray(sensor_pose, dtype=float)[:3, :3] @ np.array([math.cos(mid), math.sin(mid), 0.0])
+    if math.hypot(d[0], d[1]) < 1e-6:
+        return None
+    return math.atan2(d[1], d[0]), half
+
+
+def in_fan(info: GridInfo, rows: np.ndarray, cols: np.ndarray, origin, fan: Tuple[float, float],
+           reach: float = math.inf) -> np.ndarray:
+    """Bool mask: cell centres within the view ``fan`` from ``origin`` and ``reach`` [m] of it;
+    the cells within one cell of the origin count as inside (the sensor's own cell)."""
+    x, y = info.cell_to_world(cols, rows)
+    vx, vy = x - float(origin[0]), y - float(origin[1])
+    centre, half = fan
+    # |angle to the centre line| <= half: cos(angle) >= cos(half), by dot products (half < pi)
+    dot = vx * math.cos(centre) + vy * math.sin(centre)
+    d2 = vx * vx + vy * vy
+    inside = dot >= math.cos(half) * np.sqrt(d2)
+    return (inside & (d2 <= reach * reach)) | (d2 <= info.resolution ** 2)
+
+
+class ObstacleLayer:
+    """Marks sensor returns as lethal and clears the cells the rays crossed (module docstring)."""
+
+    kind = "obstacle"
+
+    def __init__(self, name: str, config: ObstacleLayerConfig = ObstacleLayerConfig()) -> None:
+        self.name = name
+        self.config = config
+        self.buffers: Dict[str, ObservationBuffer] = {s.name: ObservationBuffer(s) for s in config.sources}
+        self.grid: Optional[np.ndarray] = None
+        # beyond upstream: the cells this layer has observed (cleared, marked or under the
+        # footprint), whatever track_unknown_space says; the local planner's seen floor
+        self.seen: Optional[np.ndarray] = None
+        # with out_of_view_decay_time: time [s] each cell was last marked or in a view
+        self.in_view_time: Optional[np.ndarray] = None
+        self.info: Optional[GridInfo] = None
+        self.warnings: List[str] = []      # for the node to log (throttled)
+
+    @property
+    def default_value(self) -> int:
+        return NO_INFORMATION if self.config.track_unknown_space else FREE_SPACE
+
+    def add_observation(self, source: str, origin, points, stamp: float, now: float,
+                        fan: Optional[Tuple[float, float]] = None) -> None:
+        """Buffer points (N, 3) [m, global frame] seen from ``origin`` (x, y, z) by ``source``;
+        ``fan`` limits what they clear to the sensor's view (:func:`scan_fan`)."""
+        buf = self.buffers[source]
+        s = buf.config
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        pts = pts[np.isfinite(pts).all(1)]
+        pts = pts[(pts[:, 2] >= s.min_obstacle_height) & (pts[:, 2] <= s.max_obstacle_height)]
+        buf.add(Observation(np.asarray(origin, dtype=float), pts, stamp, s.obstacle_range,
+                            s.raytrace_range, fan), now)
+
+    def add_scan(self, source: str, ranges: Sequence[float], angle_min: float, angle_increment: float,
+                 range_min: float, range_max: float, sensor_pose: np.ndarray, stamp: float, now: float,
+                 angle_max: Optional[float] = None) -> None:
+        """Buffer a LaserScan whose frame has the 4x4 pose ``sensor_pose`` in the global frame
+        (the projection of laser_geometry, :func:`scan_points`; the fan of ``angle_min`` ..
+        ``angle_max``, by default the last beam's angle, limits what it clears)."""
+        s = self.buffers[source].config
+        r = np.asarray(ranges, dtype=float).ravel()
+        if angle_max is None:
+            angle_max = angle_min + angle_increment * max(r.size - 1, 0)
+        lo, hi = min(angle_min, angle_max), max(angle_min, angle_max)
+        beams = angle_min + angle_increment * np.arange(r.size)
+        outside = int(((beams < lo - 0.5 * abs(angle_increment) - 1e-9)
+                       | (beams > hi + 0.5 * abs(angle_increment) + 1e-9)).sum())
+        if outside:
+            self.warnings.append(f"{self.name}: {source}: {outside} of {r.size} beams lie outside the "
+                                 f"scan's angle_min..angle_max ({angle_min:.3f}..{angle_max:.3f} rad): "
+                                 "they mark but clear nothing")
+        local = scan_points(r, angle_min, angle_increment, range_min, range_max, s.inf_is_valid)
+        m = np.asarray(sensor_pose, dtype=float)
+        world = np.column_stack([local, np.zeros(len(local))]) @ m[:3, :3].T + m[:3, 3]
+        self.add_observation(source, m[:3, 3], world, stamp, now,
+                             scan_fan(m, angle_min, angle_max, angle_increment))
+
+    def is_current(self, now: float) -> bool:
+        return all(b.is_current(now) for b in self.buffers.values())
+
+    def _match(self, master: Costmap2D) -> None:
+        if self.grid is None or self.info is None:
+            self.info = master.info
+            self.grid = np.full(master.info.shape, self.default_value, dtype=np.uint8)
+            return
+        if self.info == master.info:
+            return
+        old, new = self.info, master.info
+        if (old.resolution == new.resolution and old.shape == new.shape):
+            cell_ox = int(round((new.origin_x - old.origin_x) / new.resolution))
+            cell_oy = int(round((new.origin_y - old.origin_y) / new.resolution))
+            self.grid = shift_grid(self.grid, cell_ox, cell_oy, self.default_value)
+            if self.seen is not None:
+                self.seen = shift_grid(self.seen, cell_ox, cell_oy, False)
+            if self.in_view_time is not None:
+                self.in_view_time = shift_grid(self.in_view_time, cell_ox, cell_oy, -np.inf)
+        else:
+            self.grid = np.full(new.shape, self.default_value, dtype=np.uint8)
+            self.seen = self.in_view_time = None
+        self.info = new
+
+    def reset(self) -> None:
+        if self.grid is not None:
+            self.grid.fill(self.default_value)
+            self.seen = self.in_view_time = None
+        for b in self.buffers.values():
+            b.observations = []
+
+    def clear_outside(self, mask_keep: np.ndarray) -> None:
+        """Set every cell outside ``mask_keep`` to NO_INFORMATION (clear_costmap_recovery).
+
+        ``seen`` is kept: the recovery forgets obstacles that may have gone, not the floor."""
+        if self.grid is not None and self.grid.shape == mask_keep.shape:
+            self.grid[~mask_keep] = NO_INFORMATION
+
+    def _see(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        """Mark cells observed (``seen`` is made on the first observation)."""
+        if self.seen is None:
+            self.seen = np.zeros(self.grid.shape, dtype=bool)
+        self.seen[rows, cols] = True
+
+    def raytrace(self, info: GridInfo, obs: Observation) -> None:
+        """Clear the cells crossed by the rays from the sensor to each point (end cell kept),
+        within the observation's fan."""
+        ox, oy = float(obs.origin[0]), float(obs.origin[1])
+        oc, orow = info.world_to_cell(ox, oy)
+        if not info.in_bounds(oc, orow):
+            self.warnings.append(f"{self.name}: sensor origin ({ox:.2f}, {oy:.2f}) is outside the "
+                                 "costmap; not clearing with it")
+            return
+        if obs.points.size == 0:
+            return
+        dx, dy = obs.points[:, 0] - ox, obs.points[:, 1] - oy
+        d = np.hypot(dx, dy)
+        scale = np.where(d > obs.raytrace_range, obs.raytrace_range / np.maximum(d, 1e-12), 1.0)
+        # a ray leaving the map is shortened along itself to the last cell inside (as upstream),
+        # keeping its direction
+        eps = 1e-6 * info.resolution
+        lo_x, hi_x = info.origin_x + eps, info.origin_x + info.size_x - eps
+        lo_y, hi_y = info.origin_y + eps, info.origin_y + info.size_y - eps
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for o, dv, lo, hi in ((ox, dx, lo_x, hi_x), (oy, dy, lo_y, hi_y)):
+                end = o + dv * scale
+                limit = np.where(end < lo, (lo - o) / dv, np.where(end > hi, (hi - o) / dv, np.inf))
+                scale = np.minimum(scale, np.maximum(limit, 0.0))
+        x1, y1 = ox + dx * scale, oy + dy * scale
+        cols, rows, _ = grid.trace_rays(info, ox, oy, x1, y1)
+        if obs.fan is not None:
+            keep = in_fan(info, rows, cols, obs.origin, obs.fan)
+            cols, rows = cols[keep], rows[keep]
+        self.grid[rows, cols] = FREE_SPACE
+        self._see(rows, cols)
+
+    def mark(self, info: GridInfo, obs: Observation) -> Tuple[np.ndarray, np.ndarray]:
+        """Mark the returns within obstacle_range lethal; (rows, cols) of the marked cells."""
+        if obs.points.size == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        d2 = (obs.points[:, 0] - obs.origin[0]) ** 2 + (obs.points[:, 1] - obs.origin[1]) ** 2
+        pts = obs.points[(d2 < obs.obstacle_range ** 2)
+                         & (obs.points[:, 2] <= self.config.max_obstacle_height)]
+        cols, rows = info.world_to_cell(pts[:, 0], pts[:, 1])
+        ok = info.in_bounds(cols, rows)
+        self.grid[rows[ok], cols[ok]] = LETHAL_OBSTACLE
+        self._see(rows[ok], cols[ok])
+        return rows[ok], cols[ok]
+
+    def _decay(self, info: GridInfo, marked: List[Tuple[np.ndarray, np.ndarray]], now: float) -> None:
+        """out_of_view_decay_time: forget the marks out of every current view for that long."""
+        if self.in_view_time is None:
+            self.in_view_time = np.full(self.grid.shape, -np.inf)
+        for rows, cols in marked:
+            self.in_view_time[rows, cols] = now
+        rows, cols = np.nonzero(self.grid == LETHAL_OBSTACLE)
+        if rows.size == 0:
+            return
+        for buf in self.buffers.values():
+            for obs in buf.observations:
+                if obs.fan is None:     # a point cloud's view is unknown: its marks only
+                    continue
+                reach = max(obs.obstacle_range, obs.raytrace_range)
+                view = in_fan(info, rows, cols, obs.origin, obs.fan, reach)
+                self.in_view_time[rows[view], cols[view]] = now
+        stale = now - self.in_view_time[rows, cols] > self.config.out_of_view_decay_time
+        self.grid[rows[stale], cols[stale]] = self.default_value
+
+    def update_costs(self, master: Costmap2D, now: float = 0.0, footprint_world=None, **_) -> None:
+        self._match(master)
+        if not self.config.enabled:
+            return
+        info = master.info
+        for buf in self.buffers.values():
+            buf.purge(now)
+        for buf in self.buffers.values():       # clearing first, then marking, as upstream
+            if buf.config.clearing:
+                for obs in buf.observations:
+                    self.raytrace(info, obs)
+        marked = []
+        for buf in self.buffers.values():
+            if buf.config.marking:
+                for obs in buf.observations:
+                    marked.append(self.mark(info, obs))
+        if self.config.footprint_clearing_enabled and footprint_world is not None:
+            cols, rows = polygon_cells(info, footprint_world)
+            self.grid[rows, cols] = FREE_SPACE
+            self._see(rows, cols)
+        if self.config.out_of_view_decay_time > 0.0:
+            self._decay(info, marked, now)
+        method = self.config.combination_method
+        if method == 1:
+            update_with_max(master.data, self.grid)
+        elif method == 0:
+            known = self.grid != NO_INFORMATION
+            master.data[known] = self.grid[known]
