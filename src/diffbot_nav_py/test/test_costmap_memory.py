@@ -236,3 +236,11 @@ def test_kinect_57_deg_box_too_near_to_see_stays_lethal_then_decays_only_out_of_
             assert (_box_cost(costmap) == LETHAL_OBSTACLE).all()   # default: kept for good
         else:
             assert (_box_cost(costmap) == FREE_SPACE).all()         # forgotten after 1 s out of view
+
+
+def test_beam_reach_is_what_a_beam_saw():
+    from diffbot_nav_py.costmap.layers import beam_reach
+    ranges = [1.0, np.nan, -np.inf, np.inf, 0.3, 5.0, 4.0, 0.45]
+    for inf_is_valid, inf_reach in ((False, np.nan), (True, 4.0 - 1e-4)):
+        expected = [1.0, np.nan, np.nan, inf_reach, np.nan, np.nan, np.nan, 0.45]
+        np.testing.assert_array_equal(beam_reach(ranges, 0.45, 4.0, inf_is_valid), expected)

@@ -16,12 +16,12 @@ from ..grid import GridInfo
 from .costmap2d import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D, update_with_max
 from .inflation import InflationLayer, InflationLayerConfig, inflation_cost
 from .obstacle import (Observation, ObservationBuffer, ObservationSourceConfig, ObstacleLayer,
-                       ObstacleLayerConfig, in_fan, scan_fan, scan_points)
+                       ObstacleLayerConfig, beam_reach, in_fan, scan_fan, scan_points)
 
 __all__ = ["StaticLayer", "StaticLayerConfig", "update_with_max", "InflationLayer",
            "InflationLayerConfig", "inflation_cost", "Observation", "ObservationBuffer",
-           "ObservationSourceConfig", "ObstacleLayer", "ObstacleLayerConfig", "in_fan", "scan_fan",
-           "scan_points"]
+           "ObservationSourceConfig", "ObstacleLayer", "ObstacleLayerConfig", "beam_reach", "in_fan",
+           "scan_fan", "scan_points"]
 
 # --------------------------------------------------------------------------------------------
 # static layer

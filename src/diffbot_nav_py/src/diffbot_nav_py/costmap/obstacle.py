@@ -122,20 +122,30 @@ class ObservationBuffer:
         return now - self.last_updated <= self.config.expected_update_rate
 
 
-def scan_points(ranges: Sequence[float], angle_min: float, angle_increment: float,
-                range_min: float, range_max: float, inf_is_valid: bool) -> np.ndarray:
-    """(N, 2) points [m] in the sensor frame of a LaserScan, as laser_geometry projects them.
+def beam_reach(ranges: Sequence[float], range_min: float, range_max: float,
+               inf_is_valid: bool) -> np.ndarray:
+    """How far [m] each LaserScan beam saw, NaN where it saw nothing: the costmap's rule of what
+    a beam observes (REP 117, upstream's laser_geometry projection).
 
-    NaN is dropped (REP 117: an error, it never clears); with ``inf_is_valid`` +Inf becomes
-    range_max - 1e-4 so that it clears; readings outside [range_min, range_max) are dropped.
+    A finite reading in [range_min, range_max) saw up to it; with ``inf_is_valid`` +Inf saw to
+    range_max - 1e-4 (upstream's epsilon); NaN, -Inf, readings below range_min (a depth
+    camera's blind zone) and finite readings at or above range_max saw nothing.
     """
     r = np.asarray(ranges, dtype=float)
-    angles = angle_min + angle_increment * np.arange(r.size)
     if inf_is_valid:
         r = np.where(np.isposinf(r), range_max - 1e-4, r)
     ok = np.isfinite(r) & (r >= range_min) & (r < range_max)
-    return np.column_stack([r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])])
+    return np.where(ok, r, np.nan)
 
+
+def scan_points(ranges: Sequence[float], angle_min: float, angle_increment: float,
+                range_min: float, range_max: float, inf_is_valid: bool) -> np.ndarray:
+    """(N, 2) points [m] in the sensor frame of a LaserScan, as laser_geometry projects them:
+    one per beam that saw something (:func:`beam_reach`), at its reach."""
+    r = beam_reach(ranges, range_min, range_max, inf_is_valid)
+    angles = angle_min + angle_increment * np.arange(r.size)
+    ok = np.isfinite(r)
+    return np.column_stack([r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])])
 
 
 def scan_fan(sensor_pose: np.ndarray, angle_min: float, angle_max: float,
@@ -159,6 +169,15 @@ def in_fan(info: GridInfo, rows: np.ndarray, cols: np.ndarray, origin, fan: Tupl
            reach: float = math.inf) -> np.ndarray:
     """Bool mask: cell centres within the view ``fan`` from ``origin`` and ``reach`` [m] of it;
     the cells within one cell of the origin count as inside (the sensor's own cell)."""
+    rows, cols = np.asarray(rows), np.asarray(cols)
+    if rows.size > 64:
+        # many entries (the cells of every ray, most of them several times): decide each cell
+        # of their bounding window once and look the entries up
+        r0, c0 = int(rows.min()), int(cols.min())
+        h, w = int(rows.max()) - r0 + 1, int(cols.max()) - c0 + 1
+        if h * w < rows.size:
+            wr, wc = np.mgrid[r0:r0 + h, c0:c0 + w]
+            return in_fan(info, wr.ravel(), wc.ravel(), origin, fan, reach).reshape(h, w)[rows - r0, cols - c0]
     x, y = info.cell_to_world(cols, rows)
     vx, vy = x - float(origin[0]), y - float(origin[1])
     centre, half = fan
