@@ -7,8 +7,9 @@ while a 57 deg, 640-beam scan (range 0.45-4.0 m, +Inf beyond and -Inf below, as
 depthimage_to_laserscan with use_inf), ray-cast from the map plus a person walking across,
 arrives at 20 Hz. Each figure is the CPU time (time.process_time, the clock of bench/timing.py's
 best_cpu_time) per costmap update, the scans' intake included, averaged over the drive, best
-of 3 drives. Ratios compare it with the update period (global 2 Hz, local 5 Hz), or the same
-drive with the whole grid re-inflated at every update with the incremental one.
+of 5 drives; and, of it, the inflation layer's. Ratios compare the update with its period
+(global 2 Hz, local 5 Hz), and the same drive with the whole grid re-inflated at every update
+(``incremental`` off: what every update did before 2026-12-25) with the incremental one.
 
 ``/usr/bin/python3 bench/bench_costmap.py --profile`` prints a cProfile of the drive instead.
 """
@@ -91,14 +92,23 @@ def _feed(layer, src, ranges, angle_min, inc, pose, stamp):
 
 def drive(name: str, scans, incremental: bool = True):
     """A fresh costmap ``name`` driven through the precomputed ``scans``; returns
-    (costmap, CPU seconds spent in scan intake + updates, number of updates). ``incremental``
-    False re-inflates the whole grid at every update (as before 2026-12-25)."""
+    (costmap, CPU seconds spent in scan intake + updates, of them in the inflation layer, number
+    of updates). ``incremental`` False re-inflates the whole grid at every update (as before
+    2026-12-25)."""
     occ_map, _, _ = _world()
     params = _params(name)
     costmap, _ = build_costmap(params)
+    inflation_cpu = [0.0]
     for layer in costmap.layers_of("inflation"):
         if hasattr(layer, "incremental"):
             layer.incremental = incremental
+        inflate = layer.update_costs
+
+        def timed(*args, _inflate=inflate, **kwargs):
+            t0 = time.process_time()
+            _inflate(*args, **kwargs)
+            inflation_cpu[0] += time.process_time() - t0
+        layer.update_costs = timed
     if costmap.layers_of("static"):
         costmap.set_static_map(occ_map.data, occ_map.info)
     layer = costmap.layers_of("obstacle")[0]
@@ -115,7 +125,7 @@ def drive(name: str, scans, incremental: bool = True):
             updates += 1
             next_update += period
         cpu += time.process_time() - t0
-    return costmap, cpu, updates
+    return costmap, cpu, inflation_cpu[0], updates
 
 
 def scans():
@@ -128,30 +138,32 @@ def scans():
     return out
 
 
-def _per_update_ms(name: str, seq, repeats: int = 3, incremental: bool = True) -> float:
-    best = float("inf")
+def _per_update_ms(name: str, seq, incremental: bool = True, repeats: int = 5):
+    """(update, inflation) CPU ms per update, each the best of ``repeats`` drives."""
+    best, best_inflation = float("inf"), float("inf")
     for _ in range(repeats):
-        _, cpu, updates = drive(name, seq, incremental)
-        best = min(best, cpu / updates)
-    return best * 1000.0
+        _, cpu, inflation, updates = drive(name, seq, incremental)
+        best, best_inflation = min(best, cpu / updates), min(best_inflation, inflation / updates)
+    return best * 1000.0, best_inflation * 1000.0
 
 
 def rows():
     seq = scans()
-    g = _per_update_ms("global_costmap", seq)
-    g_full = _per_update_ms("global_costmap", seq, incremental=False)
-    loc = _per_update_ms("local_costmap", seq)
-    loc_full = _per_update_ms("local_costmap", seq, incremental=False)
-    return [
-        ("costmap: global update, office_loop 400x320, 57 deg scan at 20 Hz, moving", g, "ms CPU",
-         500.0 / g, "of the 2 Hz update period"),
-        ("costmap: global update as above, whole grid re-inflated (incremental off)", g_full,
-         "ms CPU", g_full / g, "time saved by incremental inflation (full / incremental)"),
-        ("costmap: local update, rolling 200x200, 57 deg scan at 20 Hz, moving", loc, "ms CPU",
-         200.0 / loc, "of the 5 Hz update period"),
-        ("costmap: local update as above, whole grid re-inflated (incremental off)", loc_full,
-         "ms CPU", loc_full / loc, "time saved by incremental inflation (full / incremental)"),
-    ]
+    out = []
+    for name, what, period in (("global_costmap", "global update, office_loop 400x320", 500.0),
+                               ("local_costmap", "local update, rolling 200x200", 200.0)):
+        full, full_inflation = _per_update_ms(name, seq, incremental=False)
+        ms, inflation = _per_update_ms(name, seq)
+        hz = 1000.0 / period
+        out += [
+            (f"costmap: {what}, 57 deg scan at 20 Hz, moving", ms, "ms CPU", period / ms,
+             f"of the {hz:g} Hz update period"),
+            (f"costmap: {what}, whole grid re-inflated (incremental off)", full, "ms CPU",
+             full / ms, "full / incremental"),
+            (f"costmap: {what}: its inflation layer, incremental", inflation, "ms CPU",
+             full_inflation / inflation, "full re-inflation's time / this"),
+        ]
+    return out
 
 
 if __name__ == "__main__":
