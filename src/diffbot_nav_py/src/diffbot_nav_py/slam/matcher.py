@@ -84,11 +84,11 @@ class Fields:
                   particles: Optional[np.ndarray] = None) -> np.ndarray:
         """lut[level] bilinearly interpolated at world points x, y of shape (n, ...).
 
-        Row i of x, y is looked up in particle ``particles[i]``'s field (default: particle i).
+        Row i of x, y is looked up in particle ``particles[i]``'s field (default: particle i;
+        a one-particle field serves every row).
         """
         # in place, operation for operation as (x - x0) / res - 0.5 etc.: fewer temporaries, same bits
-        _, h, w = self.level.shape
-        n = x.shape[0]
+        n_fields, h, w = self.level.shape
         u = np.subtract(x, self.x0)
         u /= self.resolution
         u -= 0.5
@@ -106,9 +106,10 @@ class Fields:
         # 0 <= c0 < w - 1 and 0 <= r0 < h - 1 in one comparison each (negatives wrap round)
         inside = c0.view(np.uint64) < w - 1
         inside &= r0.view(np.uint64) < h - 1
-        part = np.arange(n) if particles is None else np.asarray(particles)
+        # default: row i in field i, or every row in the one field of a single-particle window
+        part = np.arange(n_fields) if particles is None else np.asarray(particles)
         base = r0
-        base += (part * h).reshape((n,) + (1,) * (x.ndim - 1))
+        base += (part * h).reshape((part.shape[0],) + (1,) * (x.ndim - 1))
         base *= w
         base += c0
         base *= inside
