@@ -2,18 +2,27 @@
 """Soak benchmark (issue 9): random navigation goals on the simulated robot for N minutes.
 
     source scripts/env.sh && /usr/bin/python3 bench/soak.py [--minutes 30] [--world office_loop]
+                                                            [--burn N]
 
 Runs experiment_navigation.launch with experiment_stage in its ``soak`` stage on the world's own
 map, then prints goals reached, collisions and each node's CPU and resident memory at the start
-and the end (memory must stay flat), and writes bench/soak_<world>.md. Not a CI test.
+and the end (memory must stay flat), and writes bench/soak_<world>.md (bench/soak_<world>_burnN.md
+with --burn). Not a CI test.
+
+``--burn N`` starves the stack: N busy-looping processes at normal priority for the whole run
+(N = 2 keeps both cores of the development machine busy), so that scans, odometry and commands
+arrive late as on a loaded robot computer. The load average is sampled through the run and
+reported beside the figures.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import sys
 import tempfile
+import threading
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -23,12 +32,43 @@ import yaml  # noqa: E402
 from diffbot_nav_py.experiments.runner import run_stage  # noqa: E402
 
 
+def _burn() -> None:
+    """A busy loop (one core) until killed."""
+    x = 0
+    while True:
+        x = (x + 1) & 0xFFFF
+
+
+class LoadSampler(threading.Thread):
+    """The 1-minute load average every ``period`` s (wall), for the report."""
+
+    def __init__(self, period: float = 30.0) -> None:
+        super().__init__(daemon=True)
+        self.period = period
+        self.samples = []
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop.wait(self.period):
+            self.samples.append(os.getloadavg()[0])
+
+    def summary(self) -> str:
+        if not self.samples:
+            return f"{os.getloadavg()[0]:.1f}"
+        s = sorted(self.samples)
+        return f"{s[0]:.1f}-{s[-1]:.1f} (median {s[len(s) // 2]:.1f})"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--minutes", type=float, default=30.0)
     parser.add_argument("--world", default="office_loop")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--burn", type=int, default=0,
+                        help="busy-looping processes at normal priority during the run (starved CPU)")
     args = parser.parse_args()
+    if args.burn < 0:
+        parser.error("--burn must be >= 0")
     work = tempfile.mkdtemp(prefix="diffbot_soak_")
     out = os.path.join(work, "soak.json")
     world_map = os.path.join(ROOT, "maps", f"{args.world}.yaml")
@@ -37,9 +77,21 @@ def main() -> int:
         yaml.safe_dump({"stage": "soak", "output": out, "world_map": world_map, "seed": args.seed,
                         "duration": args.minutes * 60.0, "goal_timeout": 300.0}, f)
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:11421")
-    run_stage(f"soak: {args.minutes:.0f} min of random goals in '{args.world}'", "experiment_navigation.launch",
-              [f"world:={args.world}", f"map:={world_map}", f"stage_params:={params}"],
-              os.path.join(work, "soak.log"), args.minutes * 60.0 * 3 + 600.0, env)
+    burners = [multiprocessing.Process(target=_burn, daemon=True) for _ in range(args.burn)]
+    load = LoadSampler()
+    load.start()
+    for b in burners:
+        b.start()
+    try:
+        run_stage(f"soak: {args.minutes:.0f} min of random goals in '{args.world}'"
+                  + (f", {args.burn} CPU burners" if args.burn else ""), "experiment_navigation.launch",
+                  [f"world:={args.world}", f"map:={world_map}", f"stage_params:={params}"],
+                  os.path.join(work, "soak.log"), args.minutes * 60.0 * 3 + 600.0, env)
+    finally:
+        for b in burners:
+            b.terminate()
+            b.join()
+        load.stop.set()
     if not os.path.exists(out):
         print(f"soak: no recording (see {work}/soak.log)")
         return 1
@@ -52,9 +104,12 @@ def main() -> int:
     samples = result.get("stats_samples", [])
     warm_t, warm = next(((t, s) for t, s in samples if t >= 0.1 * result.get("duration", 0.0)),
                         (0.0, start))
-    lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})", "",
+    burn = f" --burn {args.burn}" if args.burn else ""
+    lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})"
+             + (f", starved by {args.burn} CPU burners" if args.burn else ""), "",
              f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
-             f"--seed {args.seed}`", "",
+             f"--seed {args.seed}{burn}`", "",
+             f"Machine: {os.cpu_count()} cores; 1-minute load average during the run {load.summary()}.", "",
              f"Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
              f"collisions {result.get('collisions', 0)}.", "",
              f"Resident memory of each node at the start, after the warm-up (t = {warm_t:.0f} s) and at "
@@ -74,7 +129,7 @@ def main() -> int:
     lines += ["", f"Largest growth after the warm-up: {worst:+.1f} MiB."]
     text = "\n".join(lines) + "\n"
     print("\n" + text)
-    with open(os.path.join(HERE, f"soak_{args.world}.md"), "w") as f:
+    with open(os.path.join(HERE, f"soak_{args.world}{f'_burn{args.burn}' if args.burn else ''}.md"), "w") as f:
         f.write(text)
     return 0
 
