@@ -13,4 +13,5 @@ base_frame_id: base_link
 max_nan_fraction: 0.9      # a scan with more NaN beams is blind: no data, the robot stops
 near_memory_range: 1.0     # [m] keep near points the Kinect loses in its 0.45 m dead zone
 near_memory_time: 30.0     # [s] ... and points out of view for this long (passing a person takes 5-15 s)
+inf_is_valid: true         # seen floor (blind_reverse false): +Inf = nothing within range, as costmap_common_params
 odom_frame_id: odom

@@ -6,6 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from diffbot_base.kinematics import integrate_arc
+from diffbot_nav_py.costmap.footprint import place, polygon_cells
 from diffbot_nav_py.safety.collision_monitor import (APPROACH, FREE, NO_DATA, SLOWDOWN, STOP,
                                                      CollisionMonitor, CollisionMonitorConfig,
                                                      distance_to_polygon, pad_polygon,
@@ -369,17 +370,47 @@ def test_seen_floor_survives_recentring():
     assert not floor.seen(np.array([0.5]), np.array([0.02]), 0.0).any()
 
 
-def test_seen_floor_from_no_depth_beams_starts_at_range_min():
-    # a depth camera's NaN ("no depth": nothing within reach, or something in the dead zone) frees
-    # the floor from range_min on, not before it
-    m = CollisionMonitor(CollisionMonitorConfig(blind_reverse=False, near_memory_time=30.0))
+def test_seen_floor_follows_the_costmaps_rule_of_what_a_beam_saw():
+    # one notion of "seen" with the costmap (costmap.obstacle.beam_reach): NaN (a depth camera's
+    # "no depth") and -Inf saw nothing; +Inf saw free to range_max only with inf_is_valid
     args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
-    ranges = np.full(160, np.nan)
-    ranges[:20] = np.inf                      # 12.5 % of the beams +Inf (at the right edge): not blind
-    m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.0)
-    ahead = np.linspace(0.1 + 0.5, 0.1 + 2.9, 20)            # along the laser's axis, 0.5-2.9 m out
-    assert m.seen_floor.seen(ahead, np.full(20, -0.02), -1.0).all()
-    # just in front of the footprint, inside the dead zone of the beams that read NaN (not on an +Inf beam)
-    a = KINECT["angle_min"] + KINECT["angle_increment"] * 140
-    near = 0.1 + 0.3 * np.array([math.cos(a)]), -0.02 + 0.3 * np.array([math.sin(a)])
-    assert not m.seen_floor.seen(*near, -1.0).any()
+    ahead = np.linspace(0.1 + 0.5, 0.1 + 2.9, 20), np.full(20, -0.02)   # along the laser's axis, 0.5-2.9 m out
+    for ranges, inf_is_valid, seen in ((np.full(160, np.nan), True, False),
+                                       (np.full(160, -np.inf), True, False),
+                                       (np.full(160, np.inf), False, False),
+                                       (np.full(160, np.inf), True, True),
+                                       (np.full(160, 3.5), False, True)):
+        m = CollisionMonitor(CollisionMonitorConfig(blind_reverse=False, near_memory_time=30.0,
+                                                    max_nan_fraction=1.0, inf_is_valid=inf_is_valid))
+        m.update_scan(ranges, *args, (0.0, 0.0, 0.0), 0.0)
+        assert m.seen_floor.seen(*ahead, -1.0).all() == seen, (ranges[0], inf_is_valid)
+        assert m.seen_floor.seen(*ahead, -1.0).any() == seen, (ranges[0], inf_is_valid)
+    # a reading: free up to SEEN_SHORT before it, not at or beyond it
+    m = CollisionMonitor(CollisionMonitorConfig(blind_reverse=False, near_memory_time=30.0))
+    m.update_scan(np.full(160, 1.5), *args, (0.0, 0.0, 0.0), 0.0)
+    assert m.seen_floor.seen(np.array([0.1 + 1.3]), np.array([-0.02]), -1.0).all()
+    assert not m.seen_floor.seen(np.array([0.1 + 1.6, 0.1 + 2.0]), np.array([-0.02, -0.02]), -1.0).any()
+
+
+def test_seen_floor_counts_only_cells_inside_the_scans_fan():
+    # the costmap's in_fan: a cell an edge ray grazes but whose centre lies outside the 57 deg
+    # view is not seen (as the obstacle layer does not clear it)
+    from diffbot_nav_py.costmap.obstacle import in_fan, scan_fan
+    args = (KINECT["angle_min"], KINECT["angle_increment"], KINECT["range_min"], KINECT["range_max"], LASER_AT)
+    m = CollisionMonitor(CollisionMonitorConfig(blind_reverse=False, near_memory_time=30.0))
+    m.update_scan(np.full(160, 3.5), *args, (0.0, 0.0, 0.0), 0.0)
+    floor = m.seen_floor
+    rows, cols = np.nonzero(floor.time >= 0.0)
+    laser = LASER_AT[:3, 3]
+    footprint_cells = set(zip(*polygon_cells(floor.info, place(m._floor_footprint, 0.0, 0.0, 0.0))[::-1]))
+    n = 160
+    fan = scan_fan(LASER_AT, KINECT["angle_min"], KINECT["angle_min"] + KINECT["angle_increment"] * (n - 1),
+                   KINECT["angle_increment"])
+    outside = ~in_fan(floor.info, rows, cols, laser[:2], fan)
+    stray = [rc for rc, out in zip(zip(rows, cols), outside) if out and rc not in footprint_cells]
+    assert not stray
+    # and the fan itself is seen: both edges at 2 m
+    half = 0.5 * 159 * KINECT["angle_increment"] - 0.01
+    mid = KINECT["angle_min"] + 0.5 * 159 * KINECT["angle_increment"]
+    for a in (mid - half, mid + half):
+        assert floor.seen(np.array([laser[0] + 2.0 * math.cos(a)]), np.array([laser[1] + 2.0 * math.sin(a)]), -1.0).all()

@@ -39,8 +39,12 @@ Two guards against a sensor that cannot see (:meth:`CollisionMonitor.update_scan
 - **seen floor** (``blind_reverse: false``): a forward-looking sensor never sees what is behind
   the robot, and a planner allowed to back up (the thesis's ``min_vel_x: -0.15``) can reverse a
   long way, blind. The monitor keeps, in the odometry frame, the floor the scan has seen free
-  (each beam's ray short of its reading, to range_max for +Inf, from range_min on for NaN) and
-  the floor under the footprint, for ``near_memory_time``; a command that backs up is reduced to
+  and the floor under the footprint, for ``near_memory_time``. What a beam saw is the costmap's
+  rule (``costmap.obstacle.beam_reach``, with ``inf_is_valid`` as the costmap's observation
+  source: NaN, -Inf and readings outside [range_min, range_max) saw nothing), its ray ends
+  SEEN_SHORT before the reading and at SEEN_REACH, and only cells inside the scan's fan count
+  (``costmap.obstacle.in_fan``): one notion of "seen" with the costmap and the local planner's
+  seen floor (docs/move_base.md, "Costmap memory"). A command that backs up is reduced to
   its turn on the spot while the footprint's outline along the command
   (``time_before_collision``) leaves that floor. The default ``true`` checks reversing against
   the known points only (config/collision_monitor.yaml keeps it: docs/safety.md says why).
@@ -57,6 +61,7 @@ from diffbot_base.kinematics import integrate_arc
 from diffbot_base.params import check_ranges, frame_field, param_error, ranged
 
 from ..costmap.costmap2d import shift_grid
+from ..costmap.obstacle import beam_reach, in_fan, scan_fan
 from ..costmap.footprint import outline_points, place, polygon_cells
 from ..grid import GridInfo, trace_rays
 
@@ -122,6 +127,7 @@ class CollisionMonitorConfig:
     near_memory_time: float = ranged(2.0, ge=0)   # ... and out of view for at most this long [s]
     odom_frame_id: str = frame_field("odom", required=False)  # frame the near memory is kept in (odometry, no map)
     blind_reverse: bool = True            # False: back up only onto floor seen free (seen floor)
+    inf_is_valid: bool = False            # seen floor: +Inf saw free to range_max (as the costmap's source)
 
     def __post_init__(self) -> None:
         check_ranges(self)
@@ -195,11 +201,15 @@ class SeenFloor:
         """Keep the grid round (x, y): re-centred once that is SEEN_RECENTRE off its centre."""
         self._centre(float(x), float(y))
 
-    def mark_rays(self, x0, y0, x1: np.ndarray, y1: np.ndarray, stamp: float) -> None:
-        """Cells crossed by the segments (x0, y0) -> (x1, y1) seen free at ``stamp``."""
+    def mark_rays(self, x0, y0, x1: np.ndarray, y1: np.ndarray, stamp: float, fan=None) -> None:
+        """Cells crossed by the segments (x0, y0) -> (x1, y1) seen free at ``stamp``; with ``fan``
+        (``costmap.obstacle.scan_fan``, from (x0, y0)) only those whose centre is inside it."""
         if self.info is None:
             self.centre(np.ravel(x0)[0], np.ravel(y0)[0])
         cols, rows, _ = trace_rays(self.info, x0, y0, x1, y1)
+        if fan is not None and cols.size:
+            inside = in_fan(self.info, rows, cols, (float(np.ravel(x0)[0]), float(np.ravel(y0)[0])), fan)
+            cols, rows = cols[inside], rows[inside]
         self.time[rows, cols] = stamp
 
     def mark_polygon(self, polygon: np.ndarray, stamp: float) -> None:
@@ -308,24 +318,23 @@ class CollisionMonitor:
         self.base_in_odom = (ox, oy, oyaw)
         self.seen_floor.centre(ox, oy)
         c, s = np.cos(oyaw), np.sin(oyaw)
+        n = ranges.size
+        lb = np.asarray(laser_to_base, dtype=float)
+        base_odom = np.array([[c, -s, 0.0, ox], [s, c, 0.0, oy], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+        laser_odom = base_odom @ lb
+        fan = scan_fan(laser_odom, angle_min, angle_min + angle_increment * max(n - 1, 0), angle_increment)
         # beams no further apart at SEEN_REACH than a cell (every other Kinect beam)
         stride = max(1, int(SEEN_CELL / max(abs(angle_increment) * SEEN_REACH, 1e-9)))
-        angles = (angle_min + angle_increment * np.arange(ranges.size))[::stride]
-        ranges = ranges[::stride]
-        # a reading: free up to it; +Inf: free to range_max; NaN (a depth camera's "no depth": too
-        # close or too far): free from range_min on, as anything in between would have read
-        reach = np.where(np.isnan(ranges) | np.isposinf(ranges), range_max,
-                         np.where(np.isfinite(ranges) & (ranges >= range_min), np.minimum(ranges, range_max) - SEEN_SHORT, np.nan))
-        start = np.where(np.isnan(ranges), range_min, 0.0)
-        reach = np.minimum(reach, SEEN_REACH)
-        ok = np.isfinite(reach) & (reach > start)
-        ca, sa = np.cos(angles[ok]), np.sin(angles[ok])
-        lb = np.asarray(laser_to_base, dtype=float)
-        ones = np.ones(ok.sum())
-        ends = np.column_stack([reach[ok] * ca, reach[ok] * sa, 0 * ones, ones]) @ lb.T
-        starts = np.column_stack([start[ok] * ca, start[ok] * sa, 0 * ones, ones]) @ lb.T
-        self.seen_floor.mark_rays(ox + c * starts[:, 0] - s * starts[:, 1], oy + s * starts[:, 0] + c * starts[:, 1],
-                                  ox + c * ends[:, 0] - s * ends[:, 1], oy + s * ends[:, 0] + c * ends[:, 1], stamp)
+        angles = (angle_min + angle_increment * np.arange(n))[::stride]
+        # what each beam saw, by the costmap's rule (NaN: nothing), SEEN_SHORT short, within SEEN_REACH
+        reach = np.minimum(beam_reach(ranges, range_min, range_max, self.config.inf_is_valid)[::stride]
+                           - SEEN_SHORT, SEEN_REACH)
+        ok = np.isfinite(reach) & (reach > 0.0)
+        if ok.any():
+            ca, sa = np.cos(angles[ok]), np.sin(angles[ok])
+            ones = np.ones(int(ok.sum()))
+            ends = np.column_stack([reach[ok] * ca, reach[ok] * sa, 0 * ones, ones]) @ laser_odom.T
+            self.seen_floor.mark_rays(laser_odom[0, 3], laser_odom[1, 3], ends[:, 0], ends[:, 1], stamp, fan)
         self.seen_floor.mark_polygon(place(self._floor_footprint, ox, oy, oyaw), stamp)
 
     def reverse_is_blind(self, v: float, omega: float, now: float) -> bool:
