@@ -40,6 +40,7 @@ ROOT = os.path.dirname(HERE)
 NODE = os.path.join(ROOT, "src", "diffbot_nav_py", "nodes", "slam_gmapping")
 LOBBY = os.path.join(ROOT, "tests", "bags", "amcl_lobby_kinect.bag")
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+START_LOAD = ""        # the load average when main() started (for the recorded provenance)
 
 # C++ gmapping (slam_gmapping of ros-perception, 30 particles, upstream defaults), figures of an
 # outside check on the same machine class: bag -> (CPU s, peak RSS MiB, note)
@@ -132,8 +133,9 @@ def measure(bag: str, runs: int, port: int, params: dict) -> list:
         master.setParam("/bench", "/use_sim_time", True)
         for k in range(runs):
             r = run_once(bag, env, master, params, log)
+            r["load"] = os.getloadavg()[0]
             print(f"run {k + 1}: {r['cpu']:.2f} CPU s (start-up {r['startup']:.2f}), peak RSS "
-                  f"{r['rss']:.0f} MiB, bag played in {r['wall']:.0f} s; load {os.getloadavg()[0]:.2f}",
+                  f"{r['rss']:.0f} MiB, bag played in {r['wall']:.0f} s; load {r['load']:.2f}",
                   flush=True)
             results.append(r)
     finally:
@@ -178,6 +180,8 @@ def record(bag: str, label: str, params: dict, best: dict, runs: list) -> None:
     results = bench_run.load_results(bench_run.RESULTS)
     entry = results["modules"].setdefault("slam_node_cpu", {"rows": []})
     entry.update(bench_run.provenance())
+    entry["load"] = (f"load average {START_LOAD} (1, 5, 15 min) at the start; 1-minute load at the end "
+                     "of each run: " + ", ".join(f"{r['load']:.1f}" for r in runs))
     entry["note"] = (f"bench/slam_node_cpu.py: the node's utime+stime and VmHWM, best of {len(runs)} runs "
                      f"of a 1x rosbag play. Rows labelled '{CXX_LABEL}' are not measured here. "
                      "Ratios: half the C++ figure (CPU target) or the C++ figure (RSS target) over ours.")
@@ -223,7 +227,9 @@ def main(argv) -> int:
     for item in args.param:
         k, _, v = item.partition("=")
         params[k] = v
-    print(f"load average at the start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    global START_LOAD
+    START_LOAD = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"load average at the start: {START_LOAD}")
     runs = measure(os.path.abspath(args.bag), args.runs, args.port, params)
     best = min(runs, key=lambda r: r["cpu"])
     print(f"best: {best['cpu']:.2f} CPU s, peak RSS {best['rss']:.0f} MiB")
