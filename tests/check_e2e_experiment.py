@@ -66,6 +66,12 @@ class ExperimentEndToEnd(unittest.TestCase):
         if rospy.get_param("~localize", "auto") == "auto":
             self.assertIsNotNone(self.result.get("convergence_time"),
                                  "not localised: %s" % self.result.get("localize_messages"))
+            # amcl 2 s after taking the place: the place must be where the robot is then, not
+            # where it was when the search began (the robot turns on while the search computes)
+            rospy.loginfo("e2e navigation: localised, amcl then %s", self.result.get("localize_error"))
+            self.assertLessEqual(self.result["localize_error_m"], rospy.get_param("~max_localize_error", 0.3))
+            self.assertLessEqual(self.result["localize_error_deg"],
+                                 rospy.get_param("~max_localize_error_deg", 12.0), self.result["localize_error"])
         for goal in goals:
             rospy.loginfo("e2e navigation: goal %s: %s after %.0f s, %.2f m from its true place (%s)",
                           goal["name"], goal["status"], goal["duration"], goal["final_error"], goal["note"])

@@ -272,6 +272,14 @@ class AutoLocalizerNode:
             self.publish_candidates(session)
         if session.status == LOCALIZED:
             self.cmd_pub.publish(Twist())
+            # the place refers to the odometry pose the search started from; the robot has moved
+            # since (the last turn command runs on while the search computes: 17-31 deg of turn
+            # at 0.4 rad/s in the main job), so hand amcl the place at the latest odometry
+            try:
+                odom = self.odom_pose()
+            except TF_ERRORS as err:
+                rospy.logwarn("auto_localizer: no odometry after the search (%s); the place is handed "
+                              "to amcl as of the search's start", err)
             self.publish_initial_pose(session, odom)
             self.done.set()
         elif session.status == FAILED:

@@ -302,18 +302,18 @@ class NavigationStage(GoalStage):
         self.result["goals"] = goals
 
 
-    def estimate_error(self) -> str:
-        """The latest map -> base_link against the ground truth at the same stamp (for the log: the
-        simulator's truth is what the recording is for; nothing here drives by it)."""
+    def estimate_error(self):
+        """(distance [m], heading error [deg]) of the latest map -> base_link against the ground
+        truth at the same stamp, or None without an estimate (for the record: the simulator's truth
+        is what the recording is for; nothing here drives by it)."""
         with self.lock:
             est = self.estimate[-1] if self.estimate else None
             rows = np.array(self.truth[-200:]).reshape(-1, 4)
         if est is None or len(rows) == 0:
-            return "no estimate yet"
+            return None
         truth = interpolate_poses(rows[:, 0], rows[:, 1:], np.array([est[0]]))[0]
         x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est[1:])
-        return "%.2f m / %.0f deg from the truth" % (math.hypot(x - truth[0], y - truth[1]),
-                                                     abs(math.degrees(wrap_angle(yaw - truth[2]))))
+        return math.hypot(x - truth[0], y - truth[1]), abs(math.degrees(wrap_angle(yaw - truth[2])))
 
     def localize(self) -> None:
         """Global localisation by the auto_localizer node: its ``localize`` service turns, searches
@@ -349,7 +349,12 @@ class NavigationStage(GoalStage):
             rospy.logwarn("experiment: not localised after %d attempt(s)", len(messages))
             return
         rospy.sleep(2.0)                    # amcl takes the pose and its first updates
-        self.result["localize_error"] = self.estimate_error()
+        error = self.estimate_error()
+        if error is None:
+            self.result["localize_error"] = "no estimate yet"
+        else:
+            self.result["localize_error"] = "%.2f m / %.0f deg from the truth" % error
+            self.result["localize_error_m"], self.result["localize_error_deg"] = error
         rospy.loginfo("experiment: localised after %.1f s (%s): %s", self.result["convergence_time"],
                       self.result["localize_error"], messages[-1])
         if self.latest_cloud is not None:
