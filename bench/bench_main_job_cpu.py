@@ -16,6 +16,7 @@ import glob
 import json
 import os
 import pathlib
+import re
 import sys
 
 from diffbot_nav_py.experiments.cpu import (LAPTOP_BUDGET, LAPTOP_SIDE, ROBOT_BUDGET, ROBOT_SIDE, clock_cost,
@@ -47,15 +48,26 @@ def pooled(tables: list[dict]) -> dict[str, tuple[float, float]]:
     return {name: (c, w) for name, (c, w) in out.items()}
 
 
+def report_load() -> str:
+    """The main job's own load statement from its report's first paragraph ('' if absent)."""
+    try:
+        text = (REPORT / "README.md").read_text()
+    except OSError:
+        return ""
+    m = re.search(r"1-minute load average during the stages [0-9.]+-[0-9.]+ \(median [0-9.]+\)", text)
+    return m.group(0) if m else ""
+
+
 def rows():
     rows = []
+    load = report_load()
     for kind in ("mapping", "navigation"):
         tables = stage_cpu(kind)
         if not tables:
             continue
         cpu = pooled(tables)
         idle = clock_cost(cpu)
-        label = f"main job, {kind} ({len(tables)} stage(s))"
+        label = f"main job, {kind} ({len(tables)} stage(s){'; ' + load if load else ''})"
         for side, nodes, budget in (("robot", ROBOT_SIDE, ROBOT_BUDGET), ("laptop", LAPTOP_SIDE, LAPTOP_BUDGET)):
             present = [n for n in cpu if side_of(n) == side]
             for name in sorted(present, key=lambda n: -cpu[n][0]):
