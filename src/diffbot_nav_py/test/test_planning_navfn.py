@@ -216,3 +216,26 @@ def test_plan_steps_are_legal_and_add_up_to_the_potential(seed):
                     assert costs[r0 + dr, c0] < COST_OBS and costs[r0, c0 + dc] < COST_OBS
                 total += math.hypot(dr, dc) * float(costs[r1, c1])
             assert total == r.cost
+
+
+def test_searches_in_a_row_do_not_share_state():
+    # search keeps its grid-sized arrays for the next plan on a grid of the same size: a search
+    # stopped early (cells still open), an A* search and one on another grid size before must
+    # not change a later result
+    rng = np.random.default_rng(7)
+    cm = Costmap2D(GridInfo(0.1, 40, 30))
+    cm.data[...] = rng.integers(0, 253, size=cm.data.shape)
+    cm.data[rng.random(cm.data.shape) < 0.2] = LETHAL_OBSTACLE
+    start = (3, 4)
+    costs = NavfnPlanner().planning_costs(cm, start)
+    ref = scipy_potential(costs, start)
+    first, _ = search(costs, start, None)
+    reach = np.argwhere(np.isfinite(ref))
+    goal = tuple(reach[np.argsort(ref[np.isfinite(ref)])[len(reach) // 2]])   # half the map still open
+    for use_dijkstra in (True, False):
+        search(costs, start, goal, use_dijkstra=use_dijkstra)      # stops with cells still open
+        again, _ = search(costs, start, None)
+        assert np.array_equal(again, ref) and np.array_equal(first, ref)
+        search(np.full((12, 9), COST_OBS - 100, dtype=np.int16), (5, 5), None)   # another size
+        again, _ = search(costs, start, None)
+        assert np.array_equal(again, ref)

@@ -18,6 +18,7 @@ reaches the goal.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -76,10 +77,6 @@ def navfn_costs(costmap_data: np.ndarray, allow_unknown: bool) -> np.ndarray:
     return out
 
 
-# the two straight neighbours (indices into DIRECTIONS) a diagonal step passes between
-DIAG_SIDES = ((0, 2), (0, 3), (1, 2), (1, 3))
-
-
 def padded_costs(costs: np.ndarray) -> np.ndarray:
     """(h+2, w+2) float navfn cost of the cell entered, inf for obstacles and the 1-cell frame."""
     h, w = costs.shape
@@ -88,29 +85,32 @@ def padded_costs(costs: np.ndarray) -> np.ndarray:
     return cf
 
 
-def corner_bits(cf: np.ndarray) -> np.ndarray:
-    """(h+2, w+2) uint8: bit j set where diagonal 4 + j may not be taken from the cell (it would
-    cut the corner of an obstacle: a cell beside the step is not passable)."""
-    blocked = np.isinf(cf)
-    shifted = np.ones((4,) + cf.shape, dtype=bool)          # straight neighbour k is blocked
-    for k, (dr, dc) in enumerate(DIRECTIONS[:4]):
-        h, w = cf.shape
-        shifted[k][max(-dr, 0):h - max(dr, 0), max(-dc, 0):w - max(dc, 0)] = \
-            blocked[max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)]
-    bits = np.zeros(cf.shape, dtype=np.uint8)
-    for j, (a, b) in enumerate(DIAG_SIDES):
-        bits |= ((shifted[a] | shifted[b]).astype(np.uint8) << j)
-    return bits
+def octile_heuristic(h: int, w: int, goal: Tuple[int, int]) -> np.ndarray:
+    """(h+2)*(w+2) flat: COST_NEUTRAL x the octile distance [cells] of each padded cell to ``goal``
+    (row, col): a consistent A* heuristic, every step costs >= COST_NEUTRAL per cell of length."""
+    dr = np.abs(np.arange(h + 2, dtype=float) - 1 - goal[0])[:, None]
+    dc = np.abs(np.arange(w + 2, dtype=float) - 1 - goal[1])[None, :]
+    out = np.maximum(dr, dc)
+    mn = np.minimum(dr, dc)
+    mn *= math.sqrt(2.0) - 1.0
+    out += mn
+    out *= COST_NEUTRAL
+    return out.ravel()
 
 
-# per corner_bits value, the factor of each direction's step: its length, inf where cut
-STEP_FACTORS = np.array([[STEP[k] if k < 4 or not (bits >> (k - 4)) & 1 else np.inf for k in range(8)]
-                         for bits in range(16)])
+SQRT2 = float(STEP[4])
+_workspaces = threading.local()
 
 
-def octile(rows: np.ndarray, cols: np.ndarray, r0: int, c0: int) -> np.ndarray:
-    dr, dc = np.abs(rows - r0), np.abs(cols - c0)
-    return np.maximum(dr, dc) + (math.sqrt(2.0) - 1.0) * np.minimum(dr, dc)
+def _workspace(n: int):
+    """Per thread, the search's grid-sized arrays, kept for the next plan on a grid of the same size:
+    (potential, A* key, open flags (all False between searches), duplicate stamps). Fresh 8 MB
+    arrays per plan cost their page faults every time (several ms on a 1000x1000 map)."""
+    ws = getattr(_workspaces, "arrays", None)
+    if ws is None or ws[0].size != n:
+        ws = (np.empty(n), np.empty(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.intp))
+        _workspaces.arrays = ws
+    return ws
 
 
 def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, int]] = None,
@@ -129,77 +129,98 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     (row, col) the search stops once the goal's potential is no larger than any open key (it
     is then final); cells not final at that moment stay inf. Without one it covers everything
     reachable.
+
+    Layout (the profile's hot spots, history 2026-12-25): the candidates of a pass are an
+    (8, m) array, direction-major, so every numpy operation runs along the m expanded cells
+    (an (m, 8) array made each broadcast and reduction loop over rows of 8); the diagonal
+    steps are scaled by one scalar product; a cut corner is found from the straight
+    neighbours' costs already gathered (their sum is inf where one is an obstacle, and
+    inf - inf = NaN, which is never better); A* keeps its keys (potential + heuristic) in a
+    grid updated where potentials change instead of adding the two over the open list every
+    pass. The passes and the cells each takes are those of the previous implementation.
     """
     h, w = costs.shape
     wp = w + 2
     n = (h + 2) * wp
     cf = padded_costs(costs)
     cflat = cf.ravel()
-    bits = corner_bits(cf).ravel()
-    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.int64)
-    d = np.full(n, np.inf)
+    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.intp)[:, None]
+    d, key, in_open, stamp = _workspace(n)
+    d.fill(np.inf)
     s = (start[0] + 1) * wp + start[1] + 1
     g = -1
     if goal is not None and costs[goal] < COST_OBS:
         g = (goal[0] + 1) * wp + goal[1] + 1
     heur = None
     if g >= 0 and not use_dijkstra:
-        # consistent: every step costs >= COST_NEUTRAL per cell of length
-        rows = np.arange(h + 2)[:, None] - 1
-        cols = np.arange(wp)[None, :] - 1
-        heur = (COST_NEUTRAL * octile(rows, cols, goal[0], goal[1])).ravel()
-    in_open = np.zeros(n, dtype=bool)
-    stamp = np.zeros(n, dtype=np.int64)
+        heur = octile_heuristic(h, w, goal)
+        key.fill(np.inf)
+    else:
+        key = d
     d[s] = 0.0
-    open_ = np.array([s], dtype=np.int64)
+    if heur is not None:
+        key[s] = heur[s]
+    open_ = np.array([s], dtype=np.intp)
     in_open[s] = True
     fmin = np.inf
     # Dijkstra: a band of one cheapest step expands only final cells (each cell once). A*'s
     # reduced step costs can be ~0, so no band is exact; a wider one re-expands a few cells but
     # needs far fewer passes (10 steps: fastest on the benchmark maps)
     band = COST_NEUTRAL if heur is None else 10.0 * COST_NEUTRAL
-    while open_.size:
-        keys = d[open_] if heur is None else d[open_] + heur[open_]
-        fmin = keys.min()
-        if g >= 0 and d[g] <= fmin:
-            break
-        take = keys < fmin + band
-        sel = open_[take]
-        open_ = open_[~take]
-        in_open[sel] = False
-        nbr = sel[:, None] + off
-        cand = cflat.take(nbr)
-        cand *= STEP_FACTORS.take(bits.take(sel), axis=0)
-        cand += d.take(sel)[:, None]
-        better = cand < d.take(nbr)
-        t = nbr[better]
-        if not t.size:
-            continue
-        cv = cand[better]
-        d[t] = cv
-        tt, cc = t, cv
-        while True:                      # a cell reached twice in this pass keeps the smaller value
-            lost = cc < d[tt]
-            if not lost.any():
-                break
-            tt, cc = tt[lost], cc[lost]
-            d[tt] = cc
-        new = t[~in_open[t]]
-        if new.size:                     # open each cell once (the last duplicate wins the stamp)
-            k = np.arange(new.size)
-            stamp[new] = k
-            new = new[stamp[new] == k]
-            in_open[new] = True
-            open_ = np.concatenate([open_, new])
-    if not open_.size:
-        fmin = np.inf
-    if heur is None:
-        final = d <= fmin
-    else:
-        # potential + heuristic <= fmin; the slack absorbs the heuristic's rounding (octile in
-        # floats may exceed the true remaining cost by an ulp along the optimal path itself)
-        final = d + heur <= fmin + 1e-9 * abs(fmin)
-    pot = np.where(final, d, np.inf).reshape(h + 2, wp)[1:-1, 1:-1]
+    try:
+        with np.errstate(invalid="ignore"):       # inf - inf of a cut corner
+            while open_.size:
+                keys = key.take(open_)
+                fmin = keys.min()
+                if g >= 0 and d[g] <= fmin:
+                    break
+                take = keys < fmin + band
+                sel = open_[take]
+                open_ = open_[~take]
+                in_open[sel] = False
+                nbr = off + sel                   # (8, m): direction k's neighbour of each cell
+                cand = cflat.take(nbr)            # cost of the cell entered
+                # diagonal 4 + j passes between straight neighbours (0|1, 2|3): NaN if one is blocked
+                cut = cand[:2, None] + cand[None, 2:4]
+                cut -= cut
+                cand[4:] *= SQRT2
+                cand[4:] += cut.reshape(4, -1)
+                cand += d.take(sel)
+                better = np.flatnonzero(cand < d.take(nbr))
+                if not better.size:
+                    continue
+                t = nbr.ravel().take(better)
+                cv = cand.ravel().take(better)
+                d[t] = cv
+                tt, cc = t, cv
+                while True:              # a cell reached twice in this pass keeps the smaller value
+                    lost = cc < d.take(tt)
+                    if not lost.any():
+                        break
+                    tt, cc = tt[lost], cc[lost]
+                    d[tt] = cc
+                if heur is not None:
+                    key[t] = d.take(t) + heur.take(t)
+                new = t[~in_open.take(t)]
+                if new.size:             # open each cell once (the last duplicate wins the stamp)
+                    k = np.arange(new.size)
+                    stamp[new] = k
+                    new = new[stamp.take(new) == k]
+                    in_open[new] = True
+                    open_ = np.concatenate([open_, new])
+        if not open_.size:
+            fmin = np.inf
+        if heur is None:
+            final = d <= fmin
+        else:
+            # potential + heuristic <= fmin; the slack absorbs the heuristic's rounding (octile in
+            # floats may exceed the true remaining cost by an ulp along the optimal path itself)
+            final = key <= fmin + 1e-9 * abs(fmin)
+        pot = np.where(final, d, np.inf).reshape(h + 2, wp)[1:-1, 1:-1]
+    except BaseException:
+        in_open.fill(False)                      # the workspace's flags all False again
+        raise
+    in_open[open_] = False
     return pot, cf
 
 
