@@ -64,14 +64,24 @@ class PlanResult:
     potential: Optional[np.ndarray] = None   # (h, w) float, inf where not reached
 
 
-def navfn_costs(costmap_data: np.ndarray, allow_unknown: bool) -> np.ndarray:
-    """navfn's cost array (int16 50..253, 254 obstacle) of a costmap byte grid, border obstacle."""
-    c = np.asarray(costmap_data).astype(np.int32)
+def _translate(c: np.ndarray, allow_unknown: bool) -> np.ndarray:
+    c = c.astype(np.int32)
     out = np.full(c.shape, COST_OBS, dtype=np.int16)
     low = c < COST_OBS_ROS
     out[low] = np.minimum((COST_NEUTRAL + COST_FACTOR * c[low]).astype(np.int32), COST_OBS - 1)
     if allow_unknown:
         out[c == COST_UNKNOWN_ROS] = COST_OBS - 1
+    return out
+
+
+# the translation of every byte value, per allow_unknown: a uint8 costmap is one table lookup
+_BYTE_COSTS = {u: _translate(np.arange(256), u) for u in (False, True)}
+
+
+def navfn_costs(costmap_data: np.ndarray, allow_unknown: bool) -> np.ndarray:
+    """navfn's cost array (int16 50..253, 254 obstacle) of a costmap byte grid, border obstacle."""
+    c = np.asarray(costmap_data)
+    out = _BYTE_COSTS[bool(allow_unknown)].take(c) if c.dtype == np.uint8 else _translate(c, allow_unknown)
     out[0, :] = out[-1, :] = COST_OBS
     out[:, 0] = out[:, -1] = COST_OBS
     return out
