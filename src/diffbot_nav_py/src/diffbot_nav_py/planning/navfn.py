@@ -112,15 +112,16 @@ SQRT2 = float(STEP[4])
 _workspaces = threading.local()
 
 
-def _workspace(n: int):
-    """Per thread, the search's grid-sized arrays, kept for the next plan on a grid of the same size:
-    (potential, A* key, open flags (all False between searches), duplicate stamps). Fresh 8 MB
-    arrays per plan cost their page faults every time (several ms on a 1000x1000 map)."""
+def _workspace(n: int, name: str, dtype) -> np.ndarray:
+    """A grid-sized array of this thread's search kept for its next plan on a grid of ``n`` cells
+    (a fresh 8 MB array per plan costs its page faults every time: several ms on a 1000x1000
+    map). Open flags are all False between searches; the other arrays are written before read."""
     ws = getattr(_workspaces, "arrays", None)
-    if ws is None or ws[0].size != n:
-        ws = (np.empty(n), np.empty(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.intp))
-        _workspaces.arrays = ws
-    return ws
+    if ws is None or ws["n"] != n:
+        ws = _workspaces.arrays = {"n": n}
+    if name not in ws:
+        ws[name] = np.zeros(n, dtype=dtype)
+    return ws[name]
 
 
 def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, int]] = None,
@@ -155,8 +156,10 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     cf = padded_costs(costs)
     cflat = cf.ravel()
     off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.intp)[:, None]
-    d, key, in_open, stamp = _workspace(n)
+    d = _workspace(n, "potential", float)
     d.fill(np.inf)
+    in_open = _workspace(n, "open", bool)
+    stamp = _workspace(n, "stamp", np.int32)
     s = (start[0] + 1) * wp + start[1] + 1
     g = -1
     if goal is not None and costs[goal] < COST_OBS:
@@ -164,6 +167,7 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     heur = None
     if g >= 0 and not use_dijkstra:
         heur = octile_heuristic(h, w, goal)
+        key = _workspace(n, "key", float)
         key.fill(np.inf)
     else:
         key = d
