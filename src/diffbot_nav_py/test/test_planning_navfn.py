@@ -239,3 +239,24 @@ def test_searches_in_a_row_do_not_share_state():
         search(np.full((12, 9), COST_OBS - 100, dtype=np.int16), (5, 5), None)   # another size
         again, _ = search(costs, start, None)
         assert np.array_equal(again, ref)
+
+
+def test_corner_cut_bits_mark_exactly_the_diagonals_the_corner_rule_removes():
+    # the search applies the corner rule only where corner_cut_bits says: a passable cell whose
+    # diagonal step enters a passable cell with a blocked cell beside the step
+    from diffbot_nav_py.planning.navfn import corner_cut_bits, padded_costs
+    rng = np.random.default_rng(21)
+    for _ in range(5):
+        costs = np.where(rng.random((17, 23)) < 0.3, COST_OBS, 50).astype(np.int16)
+        cf = padded_costs(costs)
+        bits = corner_cut_bits(cf)
+        blocked = np.isinf(cf)
+        expected = np.zeros_like(bits)
+        for r in range(1, cf.shape[0] - 1):
+            for c in range(1, cf.shape[1] - 1):
+                for j, (dr, dc) in enumerate(DIRECTIONS[4:]):
+                    if (not blocked[r, c] and not blocked[r + dr, c + dc]
+                            and (blocked[r + dr, c] or blocked[r, c + dc])):
+                        expected[r, c] |= 1 << j
+        assert np.array_equal(bits, expected)
+        assert bits.any()

@@ -95,6 +95,29 @@ def padded_costs(costs: np.ndarray) -> np.ndarray:
     return cf
 
 
+def corner_cut_bits(cf: np.ndarray) -> np.ndarray:
+    """(h+2, w+2) uint8 of a padded cost grid: bit j set where diagonal step 4 + j from the cell
+    would enter a passable cell past an obstacle corner (a straight neighbour beside the step is
+    blocked), the only diagonals the corner rule removes: a step into a blocked cell costs inf
+    anyway. Such cells are few (convex obstacle corners), so the search checks them apart."""
+    blocked = np.isinf(cf)
+    h, w = cf.shape
+    bits = np.zeros((h, w), dtype=np.uint8)
+    inner = (slice(1, -1), slice(1, -1))
+    free = ~blocked[inner]                  # a blocked cell is never expanded
+    for j, (dr, dc) in enumerate(DIRECTIONS[4:]):
+        side_r = blocked[1 + dr:h - 1 + dr, 1:-1]
+        side_c = blocked[1:-1, 1 + dc:w - 1 + dc]
+        target = blocked[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc]
+        cut = (side_r | side_c) & ~target & free
+        bits[inner] |= cut.view(np.uint8) << j
+    return bits
+
+
+# per corner_cut_bits value, what the 4 diagonal weights get added: 0, or inf where cut
+CUT_PENALTY = np.array([[np.inf if (b >> j) & 1 else 0.0 for b in range(16)] for j in range(4)])
+
+
 def octile_heuristic(h: int, w: int, goal: Tuple[int, int]) -> np.ndarray:
     """(h+2)*(w+2) flat: COST_NEUTRAL x the octile distance [cells] of each padded cell to ``goal``
     (row, col): a consistent A* heuristic, every step costs >= COST_NEUTRAL per cell of length."""
@@ -144,18 +167,22 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     Layout (the profile's hot spots, history 2026-12-25): the candidates of a pass are an
     (8, m) array, direction-major, so every numpy operation runs along the m expanded cells
     (an (m, 8) array made each broadcast and reduction loop over rows of 8); the diagonal
-    steps are scaled by one scalar product; a cut corner is found from the straight
-    neighbours' costs already gathered (their sum is inf where one is an obstacle, and
-    inf - inf = NaN, which is never better); A* keeps its keys (potential + heuristic) in a
-    grid updated where potentials change instead of adding the two over the open list every
-    pass. The passes and the cells each takes are those of the previous implementation.
+    steps are scaled by one scalar product; the corner rule is applied only to the few cells
+    :func:`corner_cut_bits` marks (a step into an obstacle costs inf anyway, so only convex
+    obstacle corners matter); A* keeps its keys (potential + heuristic) in a grid updated
+    where potentials change instead of adding the two over the open list every pass. The
+    passes and the cells each takes are those of the previous implementation.
     """
     h, w = costs.shape
     wp = w + 2
     n = (h + 2) * wp
     cf = padded_costs(costs)
     cflat = cf.ravel()
-    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS], dtype=np.intp)[:, None]
+    bits = corner_cut_bits(cf).ravel()
+    # the candidates' rows: the 4 diagonals, then the 4 straight steps. A cell reached twice in a
+    # pass keeps the last value written first, and the straight step is usually the cheaper one:
+    # written last, it leaves the duplicate loop below fewer rounds (a third fewer on the benchmark)
+    off = np.array([dr * wp + dc for dr, dc in DIRECTIONS[4:] + DIRECTIONS[:4]], dtype=np.intp)[:, None]
     d = _workspace(n, "potential", float)
     d.fill(np.inf)
     in_open = _workspace(n, "open", bool)
@@ -182,46 +209,45 @@ def search(costs: np.ndarray, start: Tuple[int, int], goal: Optional[Tuple[int, 
     # needs far fewer passes (10 steps: fastest on the benchmark maps)
     band = COST_NEUTRAL if heur is None else 10.0 * COST_NEUTRAL
     try:
-        with np.errstate(invalid="ignore"):       # inf - inf of a cut corner
-            while open_.size:
-                keys = key.take(open_)
-                fmin = keys.min()
-                if g >= 0 and d[g] <= fmin:
+        while open_.size:
+            keys = key.take(open_)
+            fmin = keys.min()
+            if g >= 0 and d[g] <= fmin:
+                break
+            take = keys < fmin + band
+            sel = open_[take]
+            open_ = open_[~take]
+            in_open[sel] = False
+            nbr = off + sel                   # (8, m): each cell's neighbours, diagonals first
+            cand = cflat.take(nbr)            # cost of the cell entered
+            cand[:4] *= SQRT2
+            b = bits.take(sel)                # diagonals past an obstacle corner: inf
+            corner = np.flatnonzero(b)
+            if corner.size:
+                cand[:4, corner] += CUT_PENALTY.take(b.take(corner), axis=1)
+            cand += d.take(sel)
+            better = np.flatnonzero(cand < d.take(nbr))
+            if not better.size:
+                continue
+            t = nbr.ravel().take(better)
+            cv = cand.ravel().take(better)
+            d[t] = cv
+            tt, cc = t, cv
+            while True:              # a cell reached twice in this pass keeps the smaller value
+                lost = cc < d.take(tt)
+                if not lost.any():
                     break
-                take = keys < fmin + band
-                sel = open_[take]
-                open_ = open_[~take]
-                in_open[sel] = False
-                nbr = off + sel                   # (8, m): direction k's neighbour of each cell
-                cand = cflat.take(nbr)            # cost of the cell entered
-                # diagonal 4 + j passes between straight neighbours (0|1, 2|3): NaN if one is blocked
-                cut = cand[:2, None] + cand[None, 2:4]
-                cut -= cut
-                cand[4:] *= SQRT2
-                cand[4:] += cut.reshape(4, -1)
-                cand += d.take(sel)
-                better = np.flatnonzero(cand < d.take(nbr))
-                if not better.size:
-                    continue
-                t = nbr.ravel().take(better)
-                cv = cand.ravel().take(better)
-                d[t] = cv
-                tt, cc = t, cv
-                while True:              # a cell reached twice in this pass keeps the smaller value
-                    lost = cc < d.take(tt)
-                    if not lost.any():
-                        break
-                    tt, cc = tt[lost], cc[lost]
-                    d[tt] = cc
-                if heur is not None:
-                    key[t] = d.take(t) + heur.take(t)
-                new = t[~in_open.take(t)]
-                if new.size:             # open each cell once (the last duplicate wins the stamp)
-                    k = np.arange(new.size)
-                    stamp[new] = k
-                    new = new[stamp.take(new) == k]
-                    in_open[new] = True
-                    open_ = np.concatenate([open_, new])
+                tt, cc = tt[lost], cc[lost]
+                d[tt] = cc
+            if heur is not None:
+                key[t] = d.take(t) + heur.take(t)
+            new = t[~in_open.take(t)]
+            if new.size:             # open each cell once (the last duplicate wins the stamp)
+                k = np.arange(new.size)
+                stamp[new] = k
+                new = new[stamp.take(new) == k]
+                in_open[new] = True
+                open_ = np.concatenate([open_, new])
         if not open_.size:
             fmin = np.inf
         if heur is None:
