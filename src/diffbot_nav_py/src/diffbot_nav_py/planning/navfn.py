@@ -90,8 +90,11 @@ def navfn_costs(costmap_data: np.ndarray, allow_unknown: bool) -> np.ndarray:
 def padded_costs(costs: np.ndarray) -> np.ndarray:
     """(h+2, w+2) float navfn cost of the cell entered, inf for obstacles and the 1-cell frame."""
     h, w = costs.shape
-    cf = np.full((h + 2, w + 2), np.inf)
-    np.copyto(cf[1:-1, 1:-1], costs, where=costs < COST_OBS)
+    cf = np.empty((h + 2, w + 2))
+    cf[0] = cf[-1] = cf[:, 0] = cf[:, -1] = np.inf
+    inner = cf[1:-1, 1:-1]
+    inner[...] = costs                      # a masked copyto took twice as long
+    inner[costs >= COST_OBS] = np.inf
     return cf
 
 
@@ -102,16 +105,21 @@ def corner_cut_bits(cf: np.ndarray) -> np.ndarray:
     anyway. Such cells are few (convex obstacle corners), so the search checks them apart."""
     blocked = np.isinf(cf)
     h, w = cf.shape
-    bits = np.zeros((h, w), dtype=np.uint8)
-    inner = (slice(1, -1), slice(1, -1))
-    free = ~blocked[inner]                  # a blocked cell is never expanded
+    # candidates: passable cells with a blocked straight neighbour (obstacle boundaries), then
+    # the 4 diagonals checked for those only (a tenth of the grid-wide operations)
+    near = np.zeros_like(blocked)
+    inner = near[1:-1, 1:-1]
+    np.logical_or(blocked[:-2, 1:-1], blocked[2:, 1:-1], out=inner)
+    inner |= blocked[1:-1, :-2]
+    inner |= blocked[1:-1, 2:]
+    inner &= ~blocked[1:-1, 1:-1]
+    u = np.flatnonzero(near)
+    flat = blocked.ravel()
+    bits = np.zeros(cf.size, dtype=np.uint8)
     for j, (dr, dc) in enumerate(DIRECTIONS[4:]):
-        side_r = blocked[1 + dr:h - 1 + dr, 1:-1]
-        side_c = blocked[1:-1, 1 + dc:w - 1 + dc]
-        target = blocked[1 + dr:h - 1 + dr, 1 + dc:w - 1 + dc]
-        cut = (side_r | side_c) & ~target & free
-        bits[inner] |= cut.view(np.uint8) << j
-    return bits
+        cut = (flat[u + dr * w] | flat[u + dc]) & ~flat[u + dr * w + dc]
+        bits[u[cut]] |= np.uint8(1 << j)
+    return bits.reshape(h, w)
 
 
 # per corner_cut_bits value, what the 4 diagonal weights get added: 0, or inf where cut
