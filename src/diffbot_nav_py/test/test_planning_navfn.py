@@ -216,3 +216,47 @@ def test_plan_steps_are_legal_and_add_up_to_the_potential(seed):
                     assert costs[r0 + dr, c0] < COST_OBS and costs[r0, c0 + dc] < COST_OBS
                 total += math.hypot(dr, dc) * float(costs[r1, c1])
             assert total == r.cost
+
+
+def test_searches_in_a_row_do_not_share_state():
+    # search keeps its grid-sized arrays for the next plan on a grid of the same size: a search
+    # stopped early (cells still open), an A* search and one on another grid size before must
+    # not change a later result
+    rng = np.random.default_rng(7)
+    cm = Costmap2D(GridInfo(0.1, 40, 30))
+    cm.data[...] = rng.integers(0, 253, size=cm.data.shape)
+    cm.data[rng.random(cm.data.shape) < 0.2] = LETHAL_OBSTACLE
+    start = (3, 4)
+    costs = NavfnPlanner().planning_costs(cm, start)
+    ref = scipy_potential(costs, start)
+    first, _ = search(costs, start, None)
+    reach = np.argwhere(np.isfinite(ref))
+    goal = tuple(reach[np.argsort(ref[np.isfinite(ref)])[len(reach) // 2]])   # half the map still open
+    for use_dijkstra in (True, False):
+        search(costs, start, goal, use_dijkstra=use_dijkstra)      # stops with cells still open
+        again, _ = search(costs, start, None)
+        assert np.array_equal(again, ref) and np.array_equal(first, ref)
+        search(np.full((12, 9), COST_OBS - 100, dtype=np.int16), (5, 5), None)   # another size
+        again, _ = search(costs, start, None)
+        assert np.array_equal(again, ref)
+
+
+def test_corner_cut_bits_mark_exactly_the_diagonals_the_corner_rule_removes():
+    # the search applies the corner rule only where corner_cut_bits says: a passable cell whose
+    # diagonal step enters a passable cell with a blocked cell beside the step
+    from diffbot_nav_py.planning.navfn import corner_cut_bits, padded_costs
+    rng = np.random.default_rng(21)
+    for _ in range(5):
+        costs = np.where(rng.random((17, 23)) < 0.3, COST_OBS, 50).astype(np.int16)
+        cf = padded_costs(costs)
+        bits = corner_cut_bits(cf)
+        blocked = np.isinf(cf)
+        expected = np.zeros_like(bits)
+        for r in range(1, cf.shape[0] - 1):
+            for c in range(1, cf.shape[1] - 1):
+                for j, (dr, dc) in enumerate(DIRECTIONS[4:]):
+                    if (not blocked[r, c] and not blocked[r + dr, c + dc]
+                            and (blocked[r + dr, c] or blocked[r, c + dc])):
+                        expected[r, c] |= 1 << j
+        assert np.array_equal(bits, expected)
+        assert bits.any()
