@@ -125,17 +125,10 @@ def test_distance_field():
 def stepwise_trace_rays(info, x0, y0, x1, y1):
     """The previous trace_rays loop (subset of still-active rays each step, argsort at the end):
     the oracle for the masked, table-based traversal."""
-    from diffbot_nav_py.grid import _dda_setup
-    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
-    ddx, ddy = x1 - x0, y1 - y0
-    length = np.hypot(ddx, ddy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dx = np.where(length > 0, ddx / length, 1.0)
-        dy = np.where(length > 0, ddy / length, 0.0)
-    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
-    end_c, end_r = info.world_to_cell(x1, y1)
+    from diffbot_nav_py.grid import segment_setup
+    x0, (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r), end_c, end_r, remaining = \
+        segment_setup(info, x0, y0, x1, y1)
     ray = np.arange(x0.size)
-    remaining = np.abs(end_c - col) + np.abs(end_r - row)
     out_c, out_r, out_i = [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros(0, int)]
     active = remaining > 0
     while True:

@@ -226,6 +226,24 @@ def raycast_from(occupied: np.ndarray, info: GridInfo, x: float, y: float, angle
     return np.minimum(ranges, max_range).reshape(shape)
 
 
+def segment_setup(info: GridInfo, x0, y0, x1, y1):
+    """The traversal set-up of segments (x0, y0) -> (x1, y1), broadcast and flattened:
+    ``(x0, dda, end_c, end_r, remaining)`` with ``dda`` the eight arrays of :func:`_dda_setup`
+    (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r), the end cells, and the
+    number of cell boundaries each segment crosses at most (|d cols| + |d rows|: a traversal
+    stops there even if rounding differs)."""
+    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
+    ddx, ddy = x1 - x0, y1 - y0
+    length = np.hypot(ddx, ddy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx = np.where(length > 0, ddx / length, 1.0)
+        dy = np.where(length > 0, ddy / length, 0.0)
+    dda = _dda_setup(info, x0, y0, dx, dy)
+    end_c, end_r = info.world_to_cell(x1, y1)
+    remaining = np.abs(end_c - dda[0]) + np.abs(end_r - dda[1])
+    return x0, dda, end_c, end_r, remaining
+
+
 def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cells crossed by the segments (x0, y0) → (x1, y1), the end cell excluded.
 
@@ -234,16 +252,8 @@ def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, 
     flattened inputs). The start cell is included unless it is the end cell. This is what free
     space updates and costmap clearing need: every cell the beam passed through before its hit.
     """
-    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
-    ddx, ddy = x1 - x0, y1 - y0
-    length = np.hypot(ddx, ddy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dx = np.where(length > 0, ddx / length, 1.0)
-        dy = np.where(length > 0, ddy / length, 0.0)
-    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
-    end_c, end_r = info.world_to_cell(x1, y1)
-    # a segment crosses at most |d cols| + |d rows| boundaries; stop there even if rounding differs
-    remaining = np.abs(end_c - col) + np.abs(end_r - row)
+    x0, (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r), end_c, end_r, remaining = \
+        segment_setup(info, x0, y0, x1, y1)
     # one numpy step per boundary over all rays (masked, no per-step subsetting); the cells are
     # kept in (step, ray) tables and read out ray by ray at the end, in chunks of rays that keep
     # the tables small

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..grid import GridInfo, _dda_setup
+from ..grid import GridInfo, segment_setup
 from .scan import PreparedScan
 
 _SATURATE = 250
@@ -23,20 +23,13 @@ def free_cells(info: GridInfo, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y
     """Flat indices ``(ray // B * H + row) * W + col`` of the cells rays (N, B) cross, end cells excluded.
 
     The cells of :func:`diffbot_nav_py.grid.trace_rays` (the same traversal, from its
-    ``_dda_setup``), but as an unordered set over an (N, H, W) stack of maps whose map i holds
+    ``segment_setup``), but as an unordered set over an (N, H, W) stack of maps whose map i holds
     the rays of row i, with the finished rays dropped at every step instead of masked: map
     registration needs only which cells were crossed, not their order along each ray.
     """
     n, b = x1.shape
-    x0, y0, x1, y1 = (np.asarray(v, float).ravel() for v in np.broadcast_arrays(x0, y0, x1, y1))
-    ddx, ddy = x1 - x0, y1 - y0
-    length = np.hypot(ddx, ddy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dx = np.where(length > 0, ddx / length, 1.0)
-        dy = np.where(length > 0, ddy / length, 0.0)
-    col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r = _dda_setup(info, x0, y0, dx, dy)
-    end_c, end_r = info.world_to_cell(x1, y1)
-    remaining = np.abs(end_c - col) + np.abs(end_r - row)
+    _, (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r), end_c, end_r, remaining = \
+        segment_setup(info, x0, y0, x1, y1)
     width, height = info.width, info.height
     base = np.arange(n * b) // b * (height * width)     # offset of each ray's map
     live = remaining > 0
