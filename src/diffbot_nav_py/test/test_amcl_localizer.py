@@ -87,6 +87,37 @@ def test_nomotion_update_forces_one_update():
     assert not loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0))).updated
 
 
+def test_a_scan_function_is_called_only_when_the_filter_updates():
+    loc = make(resample_interval=1)
+    calls = []
+
+    def lazy(pose):
+        def build():
+            calls.append(pose)
+            return scan_at(pose)
+        return build
+    assert loc.process_scan((0.0, 0.0, 0.0), lazy((3.0, 2.2, 0.0))).updated       # first scan
+    assert not loc.process_scan((0.1, 0.0, 0.0), lazy((3.1, 2.2, 0.0))).updated
+    assert loc.process_scan((0.25, 0.0, 0.0), lazy((3.25, 2.2, 0.0))).updated
+    assert calls == [(3.0, 2.2, 0.0), (3.25, 2.2, 0.0)]
+
+
+def test_a_scan_function_that_fails_leaves_the_localizer_as_it_was():
+    loc = make(resample_interval=1)
+    loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0)))
+    loc.request_nomotion_update()
+    particles, updates = loc.filter.particles.copy(), loc.updates
+
+    def bad():
+        raise ValueError("160 ranges but 159 bearings")
+    with pytest.raises(ValueError, match="bearings"):
+        loc.process_scan((0.3, 0.0, 0.0), bad)
+    assert loc.updates == updates and loc.odom_ref == (0.0, 0.0, 0.0)
+    assert_allclose(loc.filter.particles, particles)      # no motion update either
+    assert loc.force_update                                # the requested update is still due
+    assert loc.process_scan((0.0, 0.0, 0.0), scan_at((3.0, 2.2, 0.0))).updated
+
+
 def test_map_odom_puts_the_base_at_the_estimate():
     loc = make(resample_interval=1)
     odom = (1.0, -0.5, 0.8)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -149,8 +149,12 @@ class Localizer:
         return True
 
     # ---------------------------------------------------------------- per scan
-    def process_scan(self, odom_pose: Sequence[float], scan: LaserData) -> ScanOutcome:
-        """One scan with the odometry pose (odom->base) at its stamp."""
+    def process_scan(self, odom_pose: Sequence[float],
+                     scan: Union[LaserData, Callable[[], LaserData]]) -> ScanOutcome:
+        """One scan with the odometry pose (odom->base) at its stamp. ``scan`` may be a function
+        that makes the LaserData: it is called only when the filter updates (upstream builds its
+        LaserData only then), before any state changes, so that an exception it raises (a bad
+        scan) leaves the localizer as it was."""
         out = ScanOutcome(map_odom=self.map_odom)
         if self.filter is None:
             return out
@@ -158,15 +162,19 @@ class Localizer:
         odom_pose = tuple(float(v) for v in odom_pose)
         force_publication = False
         if not self.pf_init:
-            self.odom_ref = odom_pose
-            self.pf_init = True
             do_update = True
-            force_publication = True
-            self.resample_count = 0
         else:
             delta = odometry_delta(self.odom_ref, odom_pose)
             do_update = (abs(delta[0]) > cfg.update_min_d or abs(delta[1]) > cfg.update_min_d
                          or abs(delta[2]) > cfg.update_min_a or self.force_update)
+        if do_update and callable(scan):
+            scan = scan()
+        if not self.pf_init:
+            self.odom_ref = odom_pose
+            self.pf_init = True
+            force_publication = True
+            self.resample_count = 0
+        else:
             self.force_update = False
             if do_update:
                 self.last_noise_scale = self.odom_noise_peak

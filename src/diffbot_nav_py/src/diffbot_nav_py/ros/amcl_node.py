@@ -15,21 +15,24 @@ import math
 import struct
 import threading
 import time
+import xmlrpc.client
 from typing import Dict, Optional, Tuple
 
 import numpy as np
+import rosgraph
 import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.srv import GetMap, SetMap, SetMapResponse
+from rospy.numpy_msg import numpy_msg
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
 from diffbot_base.geometry import compose, matrix_to_yaw, quaternion_to_matrix, relative, strip_frame
-from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d
+from diffbot_base.ros.tf import TF_ERRORS, OthersTransformListener, lookup_pose2d, transform_to_pose2d
 from diffbot_base.ros import load_config
 
 from ..amcl.config import AmclConfig
@@ -41,22 +44,34 @@ NO_SCAN_WARNING = 15.0  # [s] as upstream's check_laser_timer
 
 
 class PackedPoseArray(PoseArray):
-    """A geometry_msgs/PoseArray whose poses are serialised from one numpy array.
+    """A geometry_msgs/PoseArray of particles (N, 3) [x, y, yaw], serialised from numpy.
 
     genpy serialises PoseArray with a Python loop over Pose objects (tens of ms for 5000
     particles); this writes the same wire format (header, uint32 count, count x 7 float64
-    position/orientation) in one ``tobytes``. Subscribers receive an ordinary PoseArray.
+    position/orientation) in one ``tobytes``, and only when it is serialised: rospy keeps a
+    latched message unserialised until someone subscribes. Subscribers receive an ordinary
+    PoseArray.
     """
 
-    __slots__ = ("packed",)
+    __slots__ = ("particles",)
 
-    def __init__(self, packed: np.ndarray) -> None:
+    def __init__(self, particles: np.ndarray) -> None:
         super().__init__()
-        self.packed = np.ascontiguousarray(packed, dtype="<f8")
+        self.particles = particles
+
+    @property
+    def packed(self) -> np.ndarray:
+        """(N, 7) little-endian float64: x, y, z = 0, qx = qy = 0, qz, qw."""
+        p = self.particles
+        packed = np.zeros((p.shape[0], 7), dtype="<f8")
+        packed[:, 0], packed[:, 1] = p[:, 0], p[:, 1]
+        half = 0.5 * p[:, 2]
+        packed[:, 5], packed[:, 6] = np.sin(half), np.cos(half)
+        return packed
 
     def serialize(self, buff) -> None:
         self.header.serialize(buff)
-        buff.write(struct.pack("<I", self.packed.shape[0]))
+        buff.write(struct.pack("<I", self.particles.shape[0]))
         buff.write(self.packed.tobytes())
 
 
@@ -79,16 +94,21 @@ class AmclNode:
         self.localizer = Localizer(cfg)
         self.lock = threading.RLock()
         self.tf_buffer = tf2_ros.Buffer(rospy.Duration(30.0))
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        # amcl looks up odom -> base and base -> laser only: its own map -> odom broadcasts
+        # (one per scan) are dropped undecoded
+        self.tf_listener = OthersTransformListener(self.tf_buffer)
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.laser_poses: Dict[str, Tuple[Tuple[float, float, float], np.ndarray]] = {}
+        self.laser_tf: Dict[str, tuple] = {}   # the laser transform each pose was computed from
+        self.bearings: Dict[tuple, np.ndarray] = {}  # base-frame bearings per scan geometry
         self.latest_odom: Optional[Tuple[float, float, float]] = None
         self.last_pose_msg: Optional[PoseWithCovarianceStamped] = None
         self.last_scan_stamp = rospy.Time(0)
         self.last_scan_wall = rospy.Time.now()
-        self.last_cloud_time = rospy.Time(0)
-        self.last_save_time = rospy.Time.now()
-        self.last_diag_time = rospy.Time(0)
+        self.last_cloud_time = -math.inf  # [s] ROS time
+        self.last_save_time = rospy.get_time()
+        self.last_diag_time = -math.inf
+        self.master_uri = rosgraph.get_master_uri()
         self.sent_first_transform = False
         self.map_received = False
         self.pose_pub = rospy.Publisher("amcl_pose", PoseWithCovarianceStamped, queue_size=2, latch=True)
@@ -110,8 +130,9 @@ class AmclNode:
             rospy.loginfo("amcl: use_odom_covariance: motion noise follows the pose covariance on %s "
                           "(nominal %g m^2, at most %gx)", rospy.resolve_name("odom"),
                           cfg.odom_covariance_nominal, cfg.odom_covariance_max_scale)
-        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=1, buff_size=1 << 22)
-        rospy.Timer(rospy.Duration(NO_SCAN_WARNING), self.check_scans, reset=True)
+        # numpy_msg: the ranges arrive as one float32 array, not a tuple of floats
+        rospy.Subscriber("scan", numpy_msg(LaserScan), self.on_scan, queue_size=1, buff_size=1 << 22)
+        threading.Thread(target=self.watch_scans, daemon=True).start()
 
     # ------------------------------------------------------------------ map
     def request_map(self) -> None:
@@ -234,12 +255,17 @@ class AmclNode:
     def laser_pose(self, frame: str):
         """Laser pose in the base frame (x, y, yaw) and its 3x3 rotation; refreshed, else cached."""
         try:
-            t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
-                                                rospy.Duration(0.0 if frame in self.laser_poses else 0.5)).transform
-            q = t.rotation
-            rot = quaternion_to_matrix(q.x, q.y, q.z, q.w)
-            pose = (t.translation.x, t.translation.y, matrix_to_yaw(rot))
-            self.laser_poses[frame] = (pose, rot)
+            if frame in self.laser_poses:     # the latest, without waiting
+                t = self.tf_buffer.lookup_transform_core(self.config.base_frame_id, frame, rospy.Time(0)).transform
+            else:
+                t = self.tf_buffer.lookup_transform(self.config.base_frame_id, frame, rospy.Time(0),
+                                                    rospy.Duration(0.5)).transform
+            p, q = t.translation, t.rotation
+            key = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+            if self.laser_tf.get(frame) != key:   # (a fixed mount: computed once)
+                rot = quaternion_to_matrix(q.x, q.y, q.z, q.w)
+                self.laser_poses[frame] = ((p.x, p.y, matrix_to_yaw(rot)), rot)
+                self.laser_tf[frame] = key
         except TF_ERRORS as err:
             if frame not in self.laser_poses:
                 rospy.logwarn_throttle(5.0, "amcl: no transform from laser frame '%s' to '%s' (%s); "
@@ -247,13 +273,35 @@ class AmclNode:
                 return None
         return self.laser_poses[frame]
 
+    def odom_pose_at_scan(self, stamp: rospy.Time) -> Tuple[float, float, float]:
+        """odom -> base at a scan's stamp: at once when the buffer has it (the usual case), else
+        waiting up to ~tf_timeout (lookup_pose2d); raises one of TF_ERRORS."""
+        cfg = self.config
+        try:
+            return transform_to_pose2d(self.tf_buffer.lookup_transform_core(
+                cfg.odom_frame_id, cfg.base_frame_id, stamp))
+        except TF_ERRORS:
+            return self.odom_pose(stamp, cfg.tf_timeout)
+
+    def scan_bearings(self, frame: str, msg, count: int, rot: np.ndarray) -> np.ndarray:
+        """Base-frame bearings of a scan's beams, computed once per scan geometry and mount."""
+        key = (frame, msg.angle_min, msg.angle_increment, count, rot.tobytes())
+        bearings = self.bearings.get(key)
+        if bearings is None:
+            bearings = beam_bearings(msg.angle_min, msg.angle_increment, count, rot)
+            bearings.flags.writeable = False
+            if len(self.bearings) > 16:
+                self.bearings.clear()
+            self.bearings[key] = bearings
+        return bearings
+
     def on_scan(self, msg: LaserScan) -> None:
         cfg = self.config
         self.last_scan_wall = rospy.Time.now()
         if self.localizer.filter is None:
             rospy.logwarn_throttle(10.0, "amcl: no map received yet; scan ignored")
             return
-        stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time.now()
+        stamp = msg.header.stamp if not msg.header.stamp.is_zero() else self.last_scan_wall
         if stamp + rospy.Duration(1.0) < self.last_scan_stamp:
             rospy.logwarn("amcl: scan time jumped back by %.1f s (bag loop or simulator reset); "
                           "restarting from the current cloud", (self.last_scan_stamp - stamp).to_sec())
@@ -273,33 +321,38 @@ class AmclNode:
         if laser is None:
             return
         try:
-            odom = self.odom_pose(stamp, cfg.tf_timeout)
+            odom = self.odom_pose_at_scan(stamp)
         except TF_ERRORS as err:
             rospy.logwarn_throttle(5.0, "amcl: couldn't determine the robot's pose (%s -> %s) for the "
                                    "scan at %.3f: %s", cfg.odom_frame_id, cfg.base_frame_id,
                                    stamp.to_sec(), err)
             return
         pose, rot = laser
-        try:
-            bearings = beam_bearings(msg.angle_min, msg.angle_increment, count, rot)
-            scan = prepare_scan(np.asarray(msg.ranges, dtype=float), bearings, msg.range_min,
-                                msg.range_max, cfg.laser_min_range, cfg.laser_max_range, pose)
-        except ValueError as err:
-            rospy.logwarn_throttle(5.0, "amcl: bad scan ignored: %s", err)
-            return
-        if not np.any(np.isfinite(scan.ranges)):
-            rospy.logwarn_throttle(10.0, "amcl: scan has no finite range (all NaN/Inf)")
+
+        def laser_data():
+            """The scan as the filter takes it: built only when the filter updates (upstream)."""
+            bearings = self.scan_bearings(frame, msg, count, rot)
+            scan = prepare_scan(msg.ranges, bearings, msg.range_min, msg.range_max,
+                                cfg.laser_min_range, cfg.laser_max_range, pose)
+            if not np.any(np.isfinite(scan.ranges)):
+                rospy.logwarn_throttle(10.0, "amcl: scan has no finite range (all NaN/Inf)")
+            return scan
         with self.lock:
             self.latest_odom = odom
-            out = self.localizer.process_scan(odom, scan)
+            try:
+                out = self.localizer.process_scan(odom, laser_data)
+            except ValueError as err:
+                rospy.logwarn_throttle(5.0, "amcl: bad scan ignored: %s", err)
+                return
             estimate = out.estimate
         if out.publish_pose and estimate is not None:
             self.publish_pose(estimate, stamp)
         if out.updated:
             self.publish_cloud()
         self.resend_transform(stamp)
-        self.maybe_save_pose()
-        self.publish_diagnostics()
+        now = self.last_scan_wall.to_sec()
+        self.maybe_save_pose(now)
+        self.publish_diagnostics(now)
 
     def resend_transform(self, stamp: rospy.Time) -> None:
         map_odom = self.localizer.map_odom
@@ -333,25 +386,25 @@ class AmclNode:
     def publish_cloud(self, force: bool = False) -> None:
         now = rospy.Time.now()
         rate = self.config.gui_publish_rate
-        if not force and rate > 0.0 and (now - self.last_cloud_time).to_sec() < 1.0 / rate:
+        if not force and rate > 0.0 and now.to_sec() - self.last_cloud_time < 1.0 / rate:
             return
         with self.lock:
             if self.localizer.filter is None:
                 return
+            # the filter replaces its particle array on resampling and moves it in place in
+            # the motion update: a copy (the poses are built only if someone subscribes)
             particles = self.localizer.filter.particles.copy()
-        self.last_cloud_time = now
-        packed = np.zeros((particles.shape[0], 7))
-        packed[:, 0], packed[:, 1] = particles[:, 0], particles[:, 1]
-        packed[:, 5], packed[:, 6] = np.sin(0.5 * particles[:, 2]), np.cos(0.5 * particles[:, 2])
-        msg = PackedPoseArray(packed)
+        self.last_cloud_time = now.to_sec()
+        msg = PackedPoseArray(particles)
         msg.header.stamp = now
         msg.header.frame_id = self.config.global_frame_id
         self.cloud_pub.publish(msg)
 
-    def maybe_save_pose(self) -> None:
+    def maybe_save_pose(self, now: float) -> None:
+        """Every 1 / ~save_pose_rate s of ROS time: the pose and covariance to ~initial_pose_*
+        and ~initial_cov_* (one XML-RPC round trip for the six: a multicall)."""
         rate = self.config.save_pose_rate
-        now = rospy.Time.now()
-        if rate <= 0.0 or (now - self.last_save_time).to_sec() < 1.0 / rate:
+        if rate <= 0.0 or now - self.last_save_time < 1.0 / rate:
             return
         with self.lock:
             pose = self.localizer.pose_in_map(self.latest_odom) if self.latest_odom else None
@@ -359,16 +412,21 @@ class AmclNode:
             return
         self.last_save_time = now
         c = self.last_pose_msg.pose.covariance
-        rospy.set_param("~initial_pose_x", float(pose[0]))
-        rospy.set_param("~initial_pose_y", float(pose[1]))
-        rospy.set_param("~initial_pose_a", float(pose[2]))
-        rospy.set_param("~initial_cov_xx", float(c[0]))
-        rospy.set_param("~initial_cov_yy", float(c[7]))
-        rospy.set_param("~initial_cov_aa", float(c[35]))
+        values = (("initial_pose_x", pose[0]), ("initial_pose_y", pose[1]), ("initial_pose_a", pose[2]),
+                  ("initial_cov_xx", c[0]), ("initial_cov_yy", c[7]), ("initial_cov_aa", c[35]))
+        try:
+            calls = xmlrpc.client.MultiCall(xmlrpc.client.ServerProxy(self.master_uri))
+            caller = rospy.get_caller_id()
+            for name, value in values:
+                calls.setParam(caller, rospy.resolve_name("~" + name), float(value))
+            for code, message, _ in calls():
+                if code != 1:
+                    raise rospy.ROSException(message)
+        except (OSError, xmlrpc.client.Error, rospy.ROSException) as err:
+            rospy.logwarn_throttle(60.0, "amcl: could not save the pose to the parameter server: %s", err)
 
-    def publish_diagnostics(self) -> None:
-        now = rospy.Time.now()
-        if self.last_pose_msg is None or (now - self.last_diag_time).to_sec() < 1.0:
+    def publish_diagnostics(self, now: float) -> None:
+        if self.last_pose_msg is None or now - self.last_diag_time < 1.0:
             return
         self.last_diag_time = now
         cfg = self.config
@@ -386,9 +444,23 @@ class AmclNode:
         if cfg.use_odom_covariance:
             status.values.append(KeyValue("odom_noise_scale", f"{self.localizer.last_noise_scale:g}"))
         msg = DiagnosticArray()
-        msg.header.stamp = now
+        msg.header.stamp = rospy.Time.from_sec(now)
         msg.status = [status]
         self.diag_pub.publish(msg)
+
+    def watch_scans(self) -> None:
+        """check_scans every NO_SCAN_WARNING s of ROS time, as upstream's timer. Polled once a
+        wall second: a rospy.Timer in simulated time wakes on every /clock message (100 Hz
+        from rosbag play), which cost more CPU than the rest of the idle node."""
+        last = rospy.get_time()
+        while not rospy.is_shutdown():
+            time.sleep(1.0)
+            now = rospy.get_time()
+            if now < last:                   # time jumped back (bag loop, simulator reset)
+                last = now
+            elif now - last >= NO_SCAN_WARNING:
+                last = now
+                self.check_scans()
 
     def check_scans(self, _event=None) -> None:
         idle = (rospy.Time.now() - self.last_scan_wall).to_sec()
