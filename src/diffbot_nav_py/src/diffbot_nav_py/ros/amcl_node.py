@@ -31,6 +31,7 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Empty, EmptyResponse
 
 from diffbot_base.conversions import quaternion_to_yaw, yaw_to_quaternion
+from diffbot_base import geometry
 from diffbot_base.geometry import compose, matrix_to_yaw, quaternion_to_matrix, relative, strip_frame
 from diffbot_base.ros.tf import TF_ERRORS, OthersTransformListener, lookup_pose2d, transform_to_pose2d
 from diffbot_base.ros import load_config
@@ -108,7 +109,11 @@ class AmclNode:
         self.last_cloud_time = -math.inf  # [s] ROS time
         self.last_save_time = rospy.get_time()
         self.last_diag_time = -math.inf
-        self.master_uri = rosgraph.get_master_uri()
+        self.master = None              # XML-RPC proxy of the master, for saving the pose
+        self.map_odom_tf = TransformStamped()   # re-sent on every scan: fields filled in place
+        self.map_odom_tf.header.frame_id = cfg.global_frame_id
+        self.map_odom_tf.child_frame_id = cfg.odom_frame_id
+        self.tolerance = rospy.Duration(cfg.transform_tolerance)
         self.sent_first_transform = False
         self.map_received = False
         self.pose_pub = rospy.Publisher("amcl_pose", PoseWithCovarianceStamped, queue_size=2, latch=True)
@@ -358,12 +363,11 @@ class AmclNode:
         map_odom = self.localizer.map_odom
         if map_odom is None or not self.config.tf_broadcast:
             return
-        t = TransformStamped()
-        t.header.stamp = stamp + rospy.Duration(self.config.transform_tolerance)
-        t.header.frame_id = self.config.global_frame_id
-        t.child_frame_id = self.config.odom_frame_id
+        t = self.map_odom_tf      # (publish serialises it at once: reusing it is safe)
+        t.header.stamp = stamp + self.tolerance
         t.transform.translation.x, t.transform.translation.y = map_odom[0], map_odom[1]
-        t.transform.rotation = yaw_to_quaternion(map_odom[2])
+        q = t.transform.rotation
+        q.x, q.y, q.z, q.w = geometry.yaw_to_quaternion(map_odom[2])
         self.tf_broadcaster.sendTransform(t)
         self.sent_first_transform = True
 
@@ -415,7 +419,9 @@ class AmclNode:
         values = (("initial_pose_x", pose[0]), ("initial_pose_y", pose[1]), ("initial_pose_a", pose[2]),
                   ("initial_cov_xx", c[0]), ("initial_cov_yy", c[7]), ("initial_cov_aa", c[35]))
         try:
-            calls = xmlrpc.client.MultiCall(xmlrpc.client.ServerProxy(self.master_uri))
+            if self.master is None:
+                self.master = xmlrpc.client.ServerProxy(rosgraph.get_master_uri())
+            calls = xmlrpc.client.MultiCall(self.master)
             caller = rospy.get_caller_id()
             for name, value in values:
                 calls.setParam(caller, rospy.resolve_name("~" + name), float(value))
@@ -423,6 +429,7 @@ class AmclNode:
                 if code != 1:
                     raise rospy.ROSException(message)
         except (OSError, xmlrpc.client.Error, rospy.ROSException) as err:
+            self.master = None
             rospy.logwarn_throttle(60.0, "amcl: could not save the pose to the parameter server: %s", err)
 
     def publish_diagnostics(self, now: float) -> None:
