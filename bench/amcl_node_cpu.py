@@ -1,26 +1,36 @@
 #!/usr/bin/python3
-"""CPU seconds of the amcl *node* (process, all threads) over a bag replayed with ``rosbag play``.
+"""CPU seconds of the amcl *node* (process, all threads) over a bag replayed with ``rosbag play``, against the C++ amcl's on the same bag and settings (by hand, needs ROS).
 
 The filter benchmarks (bench_amcl.py) time the library; this one runs the whole node as a user
 does: a roscore on its own port, map_server with the bag's world, the amcl node with the given
 parameters, and ``rosbag play -r RATE --clock BAG`` (sim time; before the bag /clock is held
 just before its first message until amcl has its map, since map_server waits for a clock). The
 figure is the amcl process's utime + stime (/proc/PID/stat) from its start to the end of the
-bag (plus a short settling time); best (min) of --runs runs, each with a fresh node. The
-amcl_pose messages are recorded and compared with the bag's /base_pose_ground_truth.
+bag (plus a short settling time), start-up (imports, map) included; best (min) of --runs runs,
+each with a fresh node. The amcl_pose messages are recorded and compared with the bag's
+/base_pose_ground_truth.
 
     source scripts/env.sh
     /usr/bin/python3 bench/amcl_node_cpu.py tests/bags/amcl_lobby_kinect.bag --map maps/lobby.yaml
         [--runs 3] [--rate 5] [--port 11343] [--particles 5000] [-p name=value ...]
-        [--poses FILE.npy] [--wrap 'py-spy record -o out.svg --idle --']
+        [--tree DIR ...] [--floor] [--record] [--poses FILE.npz]
+        [--wrap 'py-spy record --gil -r 200 -f raw -o prof.txt --']
     /usr/bin/python3 bench/amcl_node_cpu.py --make-drive-bag FILE
         # the synthetic stand-in for the 238 s real drive: 720-beam 360 deg laser at 7 Hz,
         # odom -> base_link on /tf at 90 Hz, in the lobby (simulator + /tf rewritten)
 
+``--tree DIR`` also runs the node of another checkout (``git worktree add DIR COMMIT``: the
+before of a before/after), ``--floor`` a rospy node with amcl's subscriptions (/clock, /tf,
+/tf_static, scan) that does nothing with them: what rospy alone costs over the replay. The
+trees' runs alternate. ``--record`` stores one row per tree under ``amcl_node_cpu`` in
+bench/results.json with bench/run.py's provenance, beside the outside check's C++ figure of
+the same bag and settings (CXX below), which this machine cannot measure.
+
 Default parameters are the outside check's: upstream defaults except min_particles =
 max_particles (--particles), laser_max_beams 30, laser_model_type likelihood_field (and our
-``seed``, so that runs draw the same random numbers). --wrap runs the node under a command
-(a profiler); the CPU is then that of the wrapped process tree's python child.
+``seed``, so that runs draw the same random numbers; the message timing still varies between
+runs). --wrap runs the node under a command (a profiler); the CPU is then that of the wrapped
+process tree's python child.
 """
 from __future__ import annotations
 
@@ -343,6 +353,15 @@ def trajectory_difference(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.hypot(a[keep, 1] - bx, a[keep, 2] - by))) if keep.any() else float("nan")
 
 
+def spread(tracks, others=None) -> float:
+    """Largest trajectory_difference between two of ``tracks`` (or between one of ``tracks`` and
+    one of ``others``)."""
+    pairs = ([(a, b) for i, a in enumerate(tracks) for b in tracks[i + 1:]] if others is None
+             else [(a, b) for a in tracks for b in others])
+    values = [trajectory_difference(a, b) for a, b in pairs]
+    return max((v for v in values if v == v), default=float("nan"))
+
+
 def tree_label(tree) -> str:
     if tree == "floor":
         return "rospy floor (a node with amcl's subscriptions that does nothing with them)"
@@ -350,8 +369,8 @@ def tree_label(tree) -> str:
     try:
         commit = subprocess.run(["git", "-C", where, "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no", "--",
+                                "src"], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return tree or "this checkout"
     return f"commit {commit}{' + uncommitted changes' if dirty else ''}"
@@ -360,7 +379,7 @@ def tree_label(tree) -> str:
 def record(bag: str, params: dict, rate: float, trees, results) -> None:
     """Rows in bench/results.json under amcl_node_cpu (bench/run.py's provenance): per tree its
     CPU over the bag, the ratio against the C++ figure of the same bag and settings (0.5x
-    target; 5000 particles) or, for other particle counts, against the first tree's; and the
+    target; 5000 particles) or else against the before's (the first --tree); and the
     C++ reference row. Earlier rows of the same bag, settings and tree label are replaced."""
     sys.path.insert(0, HERE)
     import run as bench_run
@@ -371,13 +390,16 @@ def record(bag: str, params: dict, rate: float, trees, results) -> None:
                      f"end of a rosbag play -r {rate:g} --clock (start-up included), best of the runs "
                      "(the trees' runs alternate). Rows labelled '" + CXX_LABEL + "' are not measured "
                      "here. Ratios at 5000 particles: half the C++ figure of the same bag and "
-                     "settings over ours (the <= 0.5x target, > 1 = met); at other counts: the "
-                     "first-named tree's figure over this one's (>= 1: no slower).")
+                     "settings over ours (the <= 0.5x target, > 1 = met); at other counts and on bags "
+                     "without a C++ figure: the before's (the other checkout's) figure over this "
+                     "one's (>= 1: no slower).")
     name = os.path.basename(bag)
     n = params.get("max_particles")
     setting = (f"{n} particles x {params.get('laser_max_beams')} beams, {params.get('laser_model_type')}, "
                f"rosbag play -r {rate:g}")
     cxx = CXX.get(name) if n == 5000 else None
+    # the before of a before/after: the first other checkout (--tree), else the first tree
+    before = next((t for t in trees if t not in (None, "floor")), trees[0])
     rows = entry["rows"]
     for tree, r in zip(trees, results):
         tag = f"{name} ({setting}); {tree_label(tree)}"
@@ -386,9 +408,11 @@ def record(bag: str, params: dict, rate: float, trees, results) -> None:
                                              f"{r['final_error']:.2f} m, ")
         if cxx:
             ratio, meaning = 0.5 * cxx[0] / r["cpu"], "of the <= 0.5x C++ target (>1 = met)"
+        elif tree == before:
+            ratio, meaning = 1.0, "reference (the before)"
         else:
-            ratio = results[0]["cpu"] / r["cpu"]
-            meaning = f"{tree_label(trees[0])} / this (>= 1: no slower)"
+            ratio = results[trees.index(before)]["cpu"] / r["cpu"]
+            meaning = f"{tree_label(before)} / this (>= 1: no slower than before)"
         runs = ", ".join(f"{c:.2f}" for c in r["runs"])
         rows.append([f"amcl node: CPU (best of {runs}; start-up {r['cpu_startup']:.2f}){errors} over {tag}",
                      round(r["cpu"], 2), "CPU s", round(ratio, 2), meaning])
@@ -465,8 +489,8 @@ def main() -> None:
     ap.add_argument("--port", type=int, default=11343)
     ap.add_argument("--particles", type=int, default=5000)
     ap.add_argument("-p", action="append", default=[], help="name=value: an amcl parameter")
-    ap.add_argument("--poses", help="save the best runs' amcl_pose rows (t, x, y, yaw, cov_xx) as "
-                                    ".npy (with --tree or --floor: one file per tree, suffixed _0, _1 ...)")
+    ap.add_argument("--poses", help="save every run's amcl_pose rows (t, x, y, yaw, cov_xx) in this "
+                                    ".npz (arrays tree<k>_run<i>, trees in the order run)")
     ap.add_argument("--wrap", help="run the node under this command (e.g. a profiler)")
     ap.add_argument("--play-args", default="", help="more rosbag play arguments (e.g. '--topics /tf')")
     ap.add_argument("--logs", help="keep the nodes' logs in this directory")
@@ -500,13 +524,16 @@ def main() -> None:
               f"{r['median_error']:.2f} m (runs: {', '.join(f'{e:.2f}' for e in r['median_errors'])}), "
               f"final {r['final_error']:.2f} m / {r['final_yaw_error']:.2f} rad; load average "
               f"{', '.join(f'{x:.1f}' for x in r['load'])} at the start")
-        if k and tree != "floor" and trees[0] != "floor":
-            print(f"  largest position difference between the two trees' best-run amcl_pose tracks: "
-                  f"{trajectory_difference(results[0]['poses'], r['poses']):.3f} m; between runs of "
-                  f"the first tree: {max((trajectory_difference(results[0]['all_poses'][0], p) for p in results[0]['all_poses'][1:]), default=float('nan')):.3f} m")
-        if args.poses:
-            path = args.poses if len(trees) == 1 else args.poses.replace(".npy", "") + f"_{k}.npy"
-            np.save(path, r["poses"])
+        if tree != "floor":
+            print(f"  largest position difference between this tree's runs' amcl_pose tracks: "
+                  f"{spread(r['all_poses']):.3f} m", end="")
+            if k and trees[0] != "floor":
+                print(f"; between its runs and the first tree's: "
+                      f"{spread(r['all_poses'], results[0]['all_poses']):.3f} m", end="")
+            print()
+    if args.poses:
+        np.savez(args.poses, **{f"tree{k}_run{i}": p for k, r in enumerate(results)
+                                for i, p in enumerate(r["all_poses"])})
     if args.record:
         record(args.bag, params, args.rate, trees, results)
 

@@ -10,8 +10,10 @@ amcl_bag_eval.run) with config/amcl.yaml, once as configured (KLD between 500 an
 particles) and once pinned at 5000 particles throughout; the bag is read before timing.
 Times are CPU time of this process (best of several runs, bench/timing.py), so other users of a
 shared machine inflate them less than wall time would. Ratios: the 33 ms a 30 Hz Kinect scan
-stream allows per update, and the project targets (5000 particles x 30 beams in <= 5 ms; less
-CPU than the C++ amcl's ~5 CPU-s per 238 s drive at 5000 particles).
+stream allows per update, the project target (5000 particles x 30 beams in <= 5 ms), and for
+the replays the bag's length over the CPU (> 1 = faster than real time). These are the
+library's figures; the node's, against the C++ amcl's on the same bag and settings, are
+bench/amcl_node_cpu.py's.
 """
 from __future__ import annotations
 
@@ -31,7 +33,6 @@ BAG = os.path.join(HERE, "..", "tests", "bags", "amcl_test_room_kinect.bag")
 WORLD = os.path.join(HERE, "..", "maps", "test_room.yaml")
 SCAN_BUDGET = 1.0 / 30.0          # [s] per scan at the Kinect's 30 Hz
 TARGET = 5e-3                     # [s] issue 6: 5000 particles x 30 beams per update
-UPSTREAM_CPU_PER_S = 5.0 / 238.0  # C++ amcl: ~5 CPU-s over a 238 s drive at 5000 particles
 
 
 def _update_time(n: int, beams: int, model: str, repeats: int, free_space_weight: float = 0.0) -> float:
@@ -93,8 +94,7 @@ def rows():
         cpu, error, mean_n = _replay_bag(bag, repeats, **overrides)
         out.append((f"amcl: CPU seconds over a replayed bag ({os.path.basename(BAG)}, "
                     f"{length:.0f} s, global localisation), {label} (mean {mean_n:.0f}; final error {error:.2f} m)", cpu,
-                    "CPU s", UPSTREAM_CPU_PER_S / (cpu / length),
-                    "C++ amcl's CPU per drive-second (5 CPU-s / 238 s) / ours"))
+                    "CPU s", length / cpu, "of real time (bag seconds / CPU seconds)"))
     return out
 
 

@@ -129,8 +129,13 @@ def markdown(results: dict) -> str:
            "Times are the best of several runs (`bench/timing.py`), CPU time where the module "
            "says so, else wall time, so a loaded machine inflates them.", ""]
     recorded = results["modules"]
-    for path in modules([]):
-        out += [f"## {path.stem[len('bench_'):]} (`bench/{path.name}`)", "", summary(path), ""]
+    # the bench_*.py modules, then the by-hand scripts that record rows themselves (e.g.
+    # amcl_node_cpu.py --record: they need ROS and minutes, so bench/run.py does not run them)
+    by_hand = [HERE / f"{stem}.py" for stem in sorted(recorded)
+               if not stem.startswith("bench_") and (HERE / f"{stem}.py").exists()]
+    for path in modules([]) + by_hand:
+        title = path.stem[len('bench_'):] if path.stem.startswith("bench_") else path.stem
+        out += [f"## {title} (`bench/{path.name}`)", "", summary(path), ""]
         entry = recorded.get(path.stem)
         if entry is None:
             out += [f"No recorded result: `bench/run.py --record {path.stem[len('bench_'):]}` "
