@@ -453,7 +453,8 @@ def make_drive_bag(path: str, duration: float = 238.0, beams: int = 720, scan_ra
     tmp = path + ".sim.bag"
     counts, last = R.write_bag(scenario, tmp)
     odom = []
-    with rosbag.Bag(tmp) as src, rosbag.Bag(path, "w", compression=rosbag.Compression.BZ2) as dst:
+    out = []     # (time, topic, msg, connection header): written in time order at the end
+    with rosbag.Bag(tmp) as src:
         for topic, msg, t, header in src.read_messages(return_connection_header=True):
             if topic == "/tf":
                 tr = msg.transforms[0]
@@ -461,20 +462,26 @@ def make_drive_bag(path: str, duration: float = 238.0, beams: int = 720, scan_ra
                 odom.append((tr.header.stamp.to_sec(), tr.transform.translation.x,
                              tr.transform.translation.y, 2.0 * math.atan2(q.z, q.w)))
                 continue
-            dst.write(topic, msg, t, connection_header=header if topic == "/tf_static" else None)
-        o = np.array(odom)
-        o[:, 3] = np.unwrap(o[:, 3])
-        n_tf = 0
-        for ts in np.arange(o[0, 0], o[-1, 0], 1.0 / tf_rate):
-            ts = round(float(ts), 6)
-            x, y, a = (float(np.interp(ts, o[:, 0], o[:, k])) for k in (1, 2, 3))
-            tr = TransformStamped()
-            tr.header.stamp = rospy.Time.from_sec(ts)
-            tr.header.frame_id, tr.child_frame_id = "odom", "base_link"
-            tr.transform.translation.x, tr.transform.translation.y = x, y
-            tr.transform.rotation = yaw_to_quaternion(a)
-            dst.write("/tf", TFMessage([tr]), tr.header.stamp)
-            n_tf += 1
+            out.append((t, topic, msg, header if topic == "/tf_static" else None))
+    o = np.array(odom)
+    o[:, 3] = np.unwrap(o[:, 3])
+    n_tf = 0
+    for ts in np.arange(o[0, 0], o[-1, 0], 1.0 / tf_rate):
+        ts = round(float(ts), 6)
+        x, y, a = (float(np.interp(ts, o[:, 0], o[:, k])) for k in (1, 2, 3))
+        tr = TransformStamped()
+        tr.header.stamp = rospy.Time.from_sec(ts)
+        tr.header.frame_id, tr.child_frame_id = "odom", "base_link"
+        tr.transform.translation.x, tr.transform.translation.y = x, y
+        tr.transform.rotation = yaw_to_quaternion(a)
+        out.append((tr.header.stamp, "/tf", TFMessage([tr]), None))
+        n_tf += 1
+    # in time order and uncompressed: rosbag play reads a bag by time, and with the 90 Hz tf
+    # in chunks of their own it would decompress a chunk for nearly every message
+    out.sort(key=lambda m: m[0])
+    with rosbag.Bag(path, "w") as dst:
+        for t, topic, msg, header in out:
+            dst.write(topic, msg, t, connection_header=header)
     os.remove(tmp)
     counts["tf"] = n_tf
     return {"duration": last, "counts": counts}
