@@ -386,6 +386,11 @@ def record(bag: str, params: dict, rate: float, trees, results) -> None:
     results_file = bench_run.load_results(bench_run.RESULTS)
     entry = results_file["modules"].setdefault("amcl_node_cpu", {"rows": []})
     entry.update(bench_run.provenance())
+    # the load when this bag's runs began (provenance() reads it now, at their end), kept per
+    # bag and setting since the rows of several recordings share one entry
+    load = ", ".join(f"{x:.1f}" for x in results[0]["load"])
+    entry["load"] = f"load average {load} (1, 5, 15 min) at the start of the last recording"
+    loads = entry.setdefault("loads", {})
     entry["note"] = (f"bench/amcl_node_cpu.py: the amcl process's utime+stime from its start to the "
                      f"end of a rosbag play -r {rate:g} --clock (start-up included), best of the runs "
                      "(the trees' runs alternate). Rows labelled '" + CXX_LABEL + "' are not measured "
@@ -397,6 +402,9 @@ def record(bag: str, params: dict, rate: float, trees, results) -> None:
     n = params.get("max_particles")
     setting = (f"{n} particles x {params.get('laser_max_beams')} beams, {params.get('laser_model_type')}, "
                f"rosbag play -r {rate:g}")
+    loads[f"{name} ({setting})"] = f"{load} at {entry['recorded']}, commit {entry['commit']}"
+    entry["note"] += " Load average (1, 5, 15 min) at the start of each recording: " + "; ".join(
+        f"{k}: {v}" for k, v in sorted(loads.items())) + "."
     cxx = CXX.get(name) if n == 5000 else None
     # the before of a before/after: the first other checkout (--tree), else the first tree
     before = next((t for t in trees if t not in (None, "floor")), trees[0])
@@ -405,9 +413,12 @@ def record(bag: str, params: dict, rate: float, trees, results) -> None:
         tag = f"{name} ({setting}); {tree_label(tree)}"
         rows = [row for row in rows if not row[0].endswith(tag)]
         errors = "" if tree == "floor" else (f", amcl_pose error median {r['median_error']:.2f} m, final "
-                                             f"{r['final_error']:.2f} m, ")
+                                             f"{r['final_error']:.2f} m,")
         if cxx:
             ratio, meaning = 0.5 * cxx[0] / r["cpu"], "of the <= 0.5x C++ target (>1 = met)"
+        elif tree == "floor" and None in trees:
+            ratio = r["cpu"] / results[trees.index(None)]["cpu"]
+            meaning = f"of {tree_label(None)}'s CPU (what rospy alone costs)"
         elif tree == before:
             ratio, meaning = 1.0, "reference (the before)"
         else:
