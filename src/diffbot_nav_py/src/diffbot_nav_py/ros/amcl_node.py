@@ -333,15 +333,16 @@ class AmclNode:
                                    stamp.to_sec(), err)
             return
         pose, rot = laser
+        # on every scan, not only those the filter takes: a blind sensor is said while standing
+        # still (prepare_scan keeps NaN/Inf and makes finite readings at most range_max)
+        if not np.isfinite(msg.ranges).any():
+            rospy.logwarn_throttle(10.0, "amcl: scan has no finite range (all NaN/Inf)")
 
         def laser_data():
             """The scan as the filter takes it: built only when the filter updates (upstream)."""
             bearings = self.scan_bearings(frame, msg, count, rot)
-            scan = prepare_scan(msg.ranges, bearings, msg.range_min, msg.range_max,
+            return prepare_scan(msg.ranges, bearings, msg.range_min, msg.range_max,
                                 cfg.laser_min_range, cfg.laser_max_range, pose)
-            if not np.any(np.isfinite(scan.ranges)):
-                rospy.logwarn_throttle(10.0, "amcl: scan has no finite range (all NaN/Inf)")
-            return scan
         with self.lock:
             self.latest_odom = odom
             try:
