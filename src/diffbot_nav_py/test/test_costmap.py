@@ -251,13 +251,14 @@ def test_tracking_unknown_keeps_unknown_map_cells():
 def reference_footprint_cost(costmap, footprint, x, y, yaw):
     """The previous footprint_cost (polygon case: clip every outline point into a 1-cell frame):
     the oracle for the faster version (wide frame, clamped centres, np.take)."""
+    from diffbot_nav_py.costmap.collision import OUTLINE_SAMPLES_PER_CELL
     from diffbot_nav_py.costmap.footprint import outline_points
     info = costmap.info
     h, w = info.height, info.width
     inv = 1.0 / info.resolution
     gx = (np.asarray(x, dtype=float) - info.origin_x) * inv
     gy = (np.asarray(y, dtype=float) - info.origin_y) * inv
-    outline = (outline_points(np.asarray(footprint, float), info.resolution) * inv).astype(np.float32)
+    outline = (outline_points(np.asarray(footprint, float), info.resolution / OUTLINE_SAMPLES_PER_CELL) * inv).astype(np.float32)
     cos = np.cos(yaw).astype(np.float32)[..., None]
     sin = np.sin(yaw).astype(np.float32)[..., None]
     fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]

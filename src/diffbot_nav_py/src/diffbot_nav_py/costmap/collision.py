@@ -9,11 +9,18 @@ import numpy as np
 from .costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from .footprint import outline_points
 
+# outline samples per cell: at one per cell (upstream's line rasterisation) a diagonal edge can
+# pass a lethal cell between two samples at consecutive poses 2.5 cm apart and leave a corner of
+# it 2.2 cm inside the footprint at a pose judged free (1.2 cm into the robot with the default
+# 1 cm padding); at two per cell 1.0 cm, which the padding covers (test_planning_lethal.py)
+OUTLINE_SAMPLES_PER_CELL = 2
+
 
 def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tuple[np.ndarray, np.ndarray]:
     """(cost, collides) for poses (x, y, yaw) of any (same) shape, as base_local_planner's
     CostmapModel: the footprint **outline** is laid into the grid; a pose collides when an outline
-    cell (outline sampled every cell, like upstream's line rasterisation) is lethal, unknown or off the map (a footprint of < 3 points: the centre cell, where
+    cell (outline sampled ``OUTLINE_SAMPLES_PER_CELL`` times per cell; upstream's line
+    rasterisation: once) is lethal, unknown or off the map (a footprint of < 3 points: the centre cell, where
     inscribed also collides). ``cost`` is the highest outline cost (the centre cost if < 3 points).
     """
     info = costmap.info
@@ -29,7 +36,7 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
         cost = np.where(inside, flat[np.where(inside, ri * w + ci, 0)], NO_INFORMATION)
         return cost.astype(float), (cost >= INSCRIBED_INFLATED_OBSTACLE) | ~inside
     # float32 cell units; +1 then truncation = floor for everything >= -1 (the rest is off the map)
-    outline = (outline_points(fp, info.resolution) * inv).astype(np.float32)
+    outline = (outline_points(fp, info.resolution / OUTLINE_SAMPLES_PER_CELL) * inv).astype(np.float32)
     # the grid is framed by m >= 2·(outline radius + 2) cells of NO_INFORMATION, and centres are
     # clamped to within half that of the map: a clamped pose lies wholly off the map (all its
     # cells are the frame, as before), any other lands in the grid without clipping each point

@@ -93,6 +93,27 @@ def outline_points(footprint: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(out)
 
 
+def penetration(points, footprint, x, y, yaw) -> np.ndarray:
+    """How deep [m] world points (N, 2) lie inside the footprint placed at each pose (x, y, yaw:
+    arrays of one shape P): shape P + (N,), the distance to the nearest edge inside, minus it
+    outside."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    fp = np.asarray(footprint, dtype=float)
+    x, y, yaw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw)))
+    shape = x.shape
+    x, y, yaw = x.reshape(-1, 1), y.reshape(-1, 1), yaw.reshape(-1, 1)
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = pts[None, :, 0] - x, pts[None, :, 1] - y
+    px, py = c * dx + s * dy, -s * dx + c * dy           # (poses, points) in the robot frame
+    dist = np.full(px.shape, np.inf)
+    for (ax, ay), (bx, by) in zip(fp, np.roll(fp, -1, axis=0)):
+        ex, ey = bx - ax, by - ay
+        t = np.clip(((px - ax) * ex + (py - ay) * ey) / max(ex * ex + ey * ey, 1e-300), 0.0, 1.0)
+        dist = np.minimum(dist, np.hypot(px - ax - t * ex, py - ay - t * ey))
+    inside = points_in_polygon(px, py, fp)
+    return np.where(inside, dist, -dist).reshape(shape + (len(pts),))
+
+
 def points_in_polygon(px: np.ndarray, py: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Even-odd test: True where (px, py) lies inside the polygon (vectorised over points)."""
     px, py = np.asarray(px, float), np.asarray(py, float)

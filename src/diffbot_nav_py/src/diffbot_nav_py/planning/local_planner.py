@@ -16,6 +16,7 @@ import numpy as np
 from diffbot_base.geometry import wrap_angle
 
 from ..costmap.costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
+from ..costmap.footprint import pad_footprint, penetration, place, polygon_cells
 from .trajectory import TrajectoryPlanner
 from .trajectory_config import TrajectoryPlannerConfig
 
@@ -160,20 +161,38 @@ class LocalPlanner:
         return Command(True, float(sample[0]), float(sample[1]), float(sample[2]), traj)
 
     def clear_own_footprint(self, costmap: Costmap2D, pose) -> Costmap2D:
-        """A copy of the costmap where lethal cells under the robot's footprint *now* count as
-        inscribed: the obstacle layer clears the footprint at the pose of its last update, and a
-        robot that moved since (or stands flush against an obstacle) must still be allowed to
-        move away; moves into the obstacle still hit the lethal cells beyond the footprint."""
-        if len(self.planner.footprint) < 3:
+        """A copy of the costmap where lethal and unknown cells under the robot's footprint
+        *now* (and lethal cells its outline touches) count as inscribed: the obstacle layer
+        clears the footprint at the pose of its last update, and a robot that moved since (or
+        stands flush against an obstacle) must still be allowed to move away. Beyond upstream,
+        those lethal cells become the planner's ``pressed`` cells: no rollout may bring one
+        deeper into the footprint (so the robot backs off, and never pushes on or turns into
+        what it stands against); moves into the obstacle also hit the lethal cells beyond."""
+        self.planner.pressed = None
+        fp = self.planner.footprint
+        if len(fp) < 3:
             return costmap
         cols, rows = self.planner.footprint_cells(costmap.info, pose)
         under = costmap.data[rows, cols]
-        if not np.any((under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)):
+        hit = (under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)
+        # lethal cells just outside the footprint whose square the outline reaches into (their
+        # centre within half a cell's diagonal): without them every rollout would start in collision
+        res = costmap.info.resolution
+        pcols, prows = polygon_cells(costmap.info, place(pad_footprint(fp, res), *pose))
+        near = costmap.data[prows, pcols] == LETHAL_OBSTACLE
+        pcols, prows = pcols[near], prows[near]
+        centres = np.column_stack(costmap.info.cell_to_world(pcols, prows)).reshape(-1, 2)
+        touch = penetration(centres, fp, *pose) >= -0.5 * math.sqrt(2.0) * res - 1e-9
+        pcols, prows, centres = pcols[touch], prows[touch], centres[touch]
+        if not hit.any() and not len(centres):
             return costmap
         out = Costmap2D(costmap.info, costmap.default_value)
         out.data = costmap.data.copy()
-        hit = (under == LETHAL_OBSTACLE) | (under == NO_INFORMATION)
         out.data[rows[hit], cols[hit]] = INSCRIBED_INFLATED_OBSTACLE
+        out.data[prows, pcols] = INSCRIBED_INFLATED_OBSTACLE
+        if len(centres):
+            self.planner.pressed = centres
+            self.planner.pressed_pose = tuple(float(v) for v in pose)
         return out
 
     def stop_with_acc_limits(self, costmap, pose, vel) -> Command:

@@ -21,7 +21,7 @@ from diffbot_base.geometry import wrap_angle
 
 from ..costmap.costmap2d import LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from ..costmap.collision import footprint_cost
-from ..costmap.footprint import place, polygon_cells
+from ..costmap.footprint import penetration, place, polygon_cells
 from .map_grid import MapGrid, densify
 from .simulation import simulate
 from .trajectory_config import TrajectoryPlannerConfig
@@ -71,6 +71,11 @@ class TrajectoryPlanner:
         # the seen floor (bool grid in the local costmap's geometry; None: nothing seen yet), used
         # by find_best when blind_reverse is false
         self.seen: Optional[np.ndarray] = None
+        # beyond upstream: centres (N, 2) of the lethal cells the robot is pressed against now
+        # (under or touching its footprint; the local planner sets them each cycle). A rollout
+        # that brings any of them deeper into (or nearer to) the footprint collides.
+        self.pressed: Optional[np.ndarray] = None
+        self.pressed_pose = (0.0, 0.0, 0.0)
 
     def reset_oscillation(self) -> None:
         self.stuck_left = self.stuck_right = False
@@ -148,6 +153,13 @@ class TrajectoryPlanner:
             groups = [(valid_step & ~reverse[0][:, None], costmap), (valid_step & reverse[0][:, None], reverse[1])]
         for use, grid in groups:
             fcost[use], hit[use] = footprint_cost(grid, self.footprint, x[use], y[use], th[use])
+        if self.pressed is not None and len(self.pressed) and len(self.footprint) >= 3:
+            # pressed against an obstacle: its cells under the footprint count as passable (the
+            # local planner's copy), so no step may bring one deeper in than it is now
+            use = valid_step & ~hit
+            start = penetration(self.pressed, self.footprint, *self.pressed_pose)
+            depth = penetration(self.pressed, self.footprint, x[use], y[use], th[use])
+            hit[use] |= (depth > start[None, :] + 1e-6).any(axis=1)
         bad = (~inside | hit) & valid_step
         occ = np.where(valid_step, np.maximum(fcost, centre), 0.0).max(1)
         n_cells = costmap.data.size

@@ -1,0 +1,110 @@
+"""move_base never drives its footprint into a cell it knows is lethal (issue 18, item 2).
+
+Each test is one way the footprint could enter a lethal cell: a robot pressed against an
+obstacle (lethal cells under its footprint) pushing on or turning into it, backing up blind, a
+recovery that forgets what the robot stands against, a footprint outline that slips between
+cells. Pure library, no master.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from diffbot_nav_py.costmap.costmap2d import LETHAL_OBSTACLE
+from diffbot_nav_py.costmap.footprint import footprint_radii, place, polygon_cells
+from diffbot_nav_py.planning.local_planner import LocalPlanner
+from diffbot_nav_py.planning.trajectory import TrajectoryPlanner
+from diffbot_nav_py.planning.trajectory_config import TrajectoryPlannerConfig
+
+from planning_fixtures import FOOTPRINT, THESIS, empty_local
+
+GUARDED = TrajectoryPlannerConfig(**{**THESIS.__dict__, "blind_reverse": False})
+
+
+def pressed_costmap(col=53):
+    """An empty local costmap with the face of a box (one column of lethal cells, as the Kinect
+    marks it: only the surface it saw) under the front edge of the robot at (0, 0, 0): the cells
+    of column 53 (x 0.125..0.175) reach into the padded footprint (front at x = 0.16)."""
+    cm = empty_local()
+    cm.data[46:55, col] = LETHAL_OBSTACLE              # y -0.2..0.2
+    return cm
+
+
+def under_footprint(cm, pose):
+    cols, rows = polygon_cells(cm.info, place(FOOTPRINT, *pose))
+    return cm.data[rows, cols] == LETHAL_OBSTACLE
+
+
+def depth_of(cells_xy, pose):
+    """How deep (m) each point lies inside the footprint at pose (< 0: outside)."""
+    from diffbot_nav_py.costmap.footprint import penetration
+    return penetration(cells_xy, FOOTPRINT, *pose)
+
+
+def test_a_robot_pressed_against_a_box_does_not_push_on_or_turn_into_it():
+    cm = pressed_costmap()
+    assert under_footprint(cm, (0.0, 0.0, 0.0)).any()          # the face is under the footprint
+    behind = np.zeros(cm.data.shape, dtype=bool)
+    xs, _ = cm.info.cell_to_world(np.arange(cm.info.width), np.arange(cm.info.height))
+    behind[:, xs <= 0.0] = True                                  # its trail: the floor behind it seen
+    plans = {"straight on": np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41), np.zeros(41)]),
+             "to the right": np.column_stack([np.zeros(41), np.linspace(0, -2.0, 41), np.full(41, -math.pi / 2)])}
+    rows, cols = np.nonzero(cm.data == LETHAL_OBSTACLE)
+    face = np.column_stack(cm.info.cell_to_world(cols, rows))
+    start = depth_of(face, (0.0, 0.0, 0.0))
+    for name, plan in plans.items():
+        lp = LocalPlanner(GUARDED, FOOTPRINT, *footprint_radii(FOOTPRINT))
+        lp.set_plan(plan)
+        cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), None, behind)
+        # upstream-like (the own footprint's lethal cells passable): forward or turning into the face
+        assert cmd.ok, (name, cmd.message)
+        assert cmd.vx < 0.0, (name, cmd.vx, cmd.vtheta)          # it backs off, onto its trail
+        traj = cmd.local_plan
+        deeper = np.array([depth_of(face, p) for p in traj]) > start[None, :] + 1e-9
+        assert not deeper.any(), name
+    # nothing behind it seen: it may not back up blind either, and stops (the planner reports)
+    lp = LocalPlanner(GUARDED, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    lp.set_plan(plans["straight on"])
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), None, None)
+    assert not cmd.ok and "no legal trajectory" in cmd.message
+
+
+def test_pressed_rotation_to_the_goal_yaw_is_refused():
+    # within the xy tolerance the local planner turns on the spot to the goal yaw: not into the face
+    cm = pressed_costmap()
+    lp = LocalPlanner(GUARDED, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    lp.set_plan(np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.0, math.pi / 2]]))
+    cmd = lp.compute_velocity_commands(cm, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert not cmd.ok and "rotate" in cmd.message
+    # free of the face, the same rotation is fine
+    lp = LocalPlanner(GUARDED, FOOTPRINT, *footprint_radii(FOOTPRINT))
+    lp.set_plan(np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.0, math.pi / 2]]))
+    cmd = lp.compute_velocity_commands(pressed_costmap(col=60), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert cmd.ok and cmd.vtheta > 0
+
+
+def test_no_pose_judged_free_has_the_robot_over_a_lethal_cell():
+    """The footprint check samples the (padded) outline: a diagonal edge passing a lethal cell
+    between two samples at two consecutive poses must not leave part of the cell inside the real
+    (unpadded) robot at a pose judged free. Straight drives past one lethal cell, poses 2.5 cm
+    apart (sim_granularity), every heading and offset: the deepest corner of the cell in the real
+    footprint at any pose before the first collision."""
+    from diffbot_nav_py.costmap.collision import footprint_cost
+    from diffbot_nav_py.costmap.footprint import penetration
+    robot = FOOTPRINT - 0.01 * np.sign(FOOTPRINT)               # without costmap_2d's 1 cm padding
+    cm = empty_local()
+    cm.data[50, 50] = LETHAL_OBSTACLE
+    cx, cy = cm.info.cell_to_world(50, 50)
+    h = 0.5 * cm.resolution
+    square = np.array([[cx - h, cy - h], [cx + h, cy - h], [cx + h, cy + h], [cx - h, cy + h]])
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for _ in range(2000):
+        th, lateral, phase = rng.uniform(-math.pi, math.pi), rng.uniform(-0.2, 0.2), rng.uniform(0, 0.025)
+        s = np.arange(-0.6, 0.3, 0.025) + phase
+        x, y = cx + s * math.cos(th) - lateral * math.sin(th), cy + s * math.sin(th) + lateral * math.cos(th)
+        _, hit = footprint_cost(cm, FOOTPRINT, x, y, np.full(x.shape, th))
+        k = int(np.argmax(hit)) if hit.any() else len(x)
+        if k:
+            worst = max(worst, float(penetration(square, robot, x[:k], y[:k], np.full(k, th)).max()))
+    assert worst <= 0.003, worst        # one sample per cell (upstream): 0.012 m
