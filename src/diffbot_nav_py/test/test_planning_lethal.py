@@ -108,3 +108,38 @@ def test_no_pose_judged_free_has_the_robot_over_a_lethal_cell():
         if k:
             worst = max(worst, float(penetration(square, robot, x[:k], y[:k], np.full(k, th)).max()))
     assert worst <= 0.003, worst        # one sample per cell (upstream): 0.012 m
+
+
+@pytest.mark.parametrize("forget", ["clear_around", "decay"])
+def test_a_forgotten_mark_is_not_seen_floor(forget):
+    """The seen floor (what the robot may back onto with blind_reverse false) is floor seen
+    free: a mark that clear_costmap_recovery or out_of_view_decay_time forgets was never seen
+    free, so its cell leaves the seen floor (it stays for cells a ray cleared)."""
+    from diffbot_nav_py.costmap.layered import build_costmap
+    params = {"global_frame": "odom", "rolling_window": True, "width": 6.0, "height": 6.0,
+              "resolution": 0.05, "observation_sources": "scan", "footprint": FOOTPRINT.tolist(),
+              "scan": {"data_type": "LaserScan", "marking": True, "clearing": True}}
+    if forget == "decay":
+        params["out_of_view_decay_time"] = 1.0
+    costmap, _ = build_costmap(params)
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    layer = costmap.layers_of("obstacle")[0]
+    sensor = np.eye(4)
+    sensor[2, 3] = 0.3
+    a0 = math.radians(-28.5)
+    # an arc of wall 1.2 m round the sensor, seen across the 57 deg fan
+    layer.add_scan("scan", np.full(57, 1.2), a0, -2 * a0 / 56, 0.45, 4.0, sensor, 0.0, 0.0)
+    costmap.update_map(0.0, 0.0, 0.0, 0.0)
+    mark = costmap.master.world_to_map(1.2, 0.0)
+    free = costmap.master.world_to_map(0.8, 0.0)
+    assert costmap.master.data[mark[1], mark[0]] == LETHAL_OBSTACLE
+    assert costmap.seen()[mark[1], mark[0]] and costmap.seen()[free[1], free[0]]
+    layer.buffers["scan"].observations = []                          # turned away: nothing in view
+    if forget == "clear_around":
+        costmap.clear_around(0.0, 0.0, 1.0, ["obstacles"])          # keeps the 1 m square only
+        costmap.update_map(0.0, 0.0, math.pi, 0.1)
+    else:
+        costmap.update_map(0.0, 0.0, math.pi, 2.0)
+    assert costmap.master.data[mark[1], mark[0]] != LETHAL_OBSTACLE  # forgotten ...
+    assert not costmap.seen()[mark[1], mark[0]]                       # ... and not floor to back onto
+    assert costmap.seen()[free[1], free[0]]

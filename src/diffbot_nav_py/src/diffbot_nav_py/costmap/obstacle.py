@@ -280,8 +280,12 @@ class ObstacleLayer:
     def clear_outside(self, mask_keep: np.ndarray) -> None:
         """Set every cell outside ``mask_keep`` to NO_INFORMATION (clear_costmap_recovery).
 
-        ``seen`` is kept: the recovery forgets obstacles that may have gone, not the floor."""
+        ``seen`` is kept for the floor: the recovery forgets obstacles that may have gone, not
+        the floor; but a forgotten mark was never seen free, so its cell is no longer seen (the
+        local planner must not back onto it)."""
         if self.grid is not None and self.grid.shape == mask_keep.shape:
+            if self.seen is not None and self.seen.shape == mask_keep.shape:
+                self.seen[~mask_keep & (self.grid == LETHAL_OBSTACLE)] = False
             self.grid[~mask_keep] = NO_INFORMATION
 
     def _see(self, rows: np.ndarray, cols: np.ndarray) -> None:
@@ -353,6 +357,8 @@ class ObstacleLayer:
                 self.in_view_time[rows[view], cols[view]] = now
         stale = now - self.in_view_time[rows, cols] > self.config.out_of_view_decay_time
         self.grid[rows[stale], cols[stale]] = self.default_value
+        if self.seen is not None:           # a decayed mark was never seen free
+            self.seen[rows[stale], cols[stale]] = False
 
     def update_costs(self, master: Costmap2D, now: float = 0.0, footprint_world=None, **_) -> None:
         self._match(master)
