@@ -20,7 +20,8 @@ Scenarios (obstacles unknown to the map; boxes 1.0 m high, above the scan line):
 
 - ``box<S>@<D>``: a box of side S m placed on the planned path D m (arc length) ahead of the
   moving robot;
-- ``person``: a person (cylinder r 0.2 m) crossing the path 2.5 m ahead at 0.6 m/s;
+- ``person``: a person (cylinder r 0.2 m) crossing the path 1.8 m ahead of the robot's front at
+  0.6 m/s, from 1.2 m beside it (it stays 8 s, walking off to 1.6 m on the other side);
 - ``turn``: the goal lies behind the robot; while it turns in place a 0.4 m box appears on the
   plan 0.9 m away, beside it;
 - ``gap``: two 1.2 x 0.2 m boards across the path leave a gap 0.1 m wider than the robot
@@ -42,6 +43,7 @@ import math
 import pathlib
 import sys
 import time
+import zlib
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
@@ -137,7 +139,7 @@ class Battery:
     def __init__(self, world_name: str, scenario: str, seed: int, monitor: bool, timeout: float = 150.0,
                  beams: int = BEAMS, verbose: bool = False) -> None:
         self.world_name, self.scenario, self.seed, self.monitor_on = world_name, scenario, seed, monitor
-        self.rng = np.random.default_rng(seed * 7919 + hash(world_name) % 1000 + hash(scenario) % 1000)
+        self.rng = np.random.default_rng([seed, zlib.crc32(world_name.encode()), zlib.crc32(scenario.encode())])
         occ = load_map(str(MAPS / f"{world_name}.yaml"))
         self.world = World.from_map(occ)
         self.map = occ
@@ -158,13 +160,14 @@ class Battery:
         keys = CollisionMonitorConfig.__dataclass_fields__
         self.monitor = CollisionMonitor(CollisionMonitorConfig(**{k: v for k, v in cm.items() if k in keys})) \
             if monitor else None
-        start, goal = self.route()
-        self.robot = SimulatedRobot(self.world, self.rc, start, rng=np.random.default_rng(seed))
-        self.goal = goal
         self.t = 0.0
         self.battery_ids: List[str] = []
         self.closest = math.inf
         self.note = ""
+        self.person = None
+        start, goal = self.route()
+        self.robot = SimulatedRobot(self.world, self.rc, start, rng=np.random.default_rng(seed))
+        self.goal = goal
 
     # scenario set-up --------------------------------------------------------------------------
     def route(self):
@@ -232,7 +235,7 @@ class Battery:
         elif sc == "person":
             if not self.battery_ids:
                 if abs(s.v) > 0.1 and self.t > 1.0:
-                    p = self.plan_point_ahead(2.5)
+                    p = self.plan_point_ahead(1.8 + 0.15)
                     if p is not None:
                         side = float(self.rng.choice([-1.0, 1.0]))
                         self.person = (p[0], p[1], p[2] + side * math.pi / 2, self.t)
@@ -243,7 +246,7 @@ class Battery:
 
     def person_at(self, t: float) -> Obstacle:
         cx, cy, heading, t0 = self.person
-        d = -1.6 + 0.6 * (t - t0)
+        d = -1.2 + 0.6 * (t - t0)
         d = min(d, 1.6)
         return Obstacle("battery/person", "cylinder", cx + d * math.cos(heading), cy + d * math.sin(heading),
                         0.0, 0.4, 0.4, 1.7)
@@ -307,7 +310,6 @@ class Battery:
     # the loop ---------------------------------------------------------------------------------
     def run(self) -> Result:
         wall0 = time.process_time()
-        self.person = None
         self.mb.set_goal(self.goal, 0.0)
         cmd_prev = (0.0, 0.0, 0.0)
         cmd = (0.0, 0.0, 0.0)

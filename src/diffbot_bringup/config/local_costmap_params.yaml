@@ -11,3 +11,12 @@ local_costmap:
   height: 10.0
   resolution: 0.05
   transform_tolerance: 0.5
+  # not in the thesis (upstream default true): the local costmap keeps the marks under the
+  # footprint. It lives in the odometry frame, where a mark cannot come under the robot unless the
+  # robot touches the obstacle (or odometry counts wheels spinning against it); clearing it then
+  # erased the box the robot stood against, and the Kinect, blind within 0.45 m, never saw it
+  # again, so the planner pushed on (docs/move_base.md, "Pressed against an obstacle"). The
+  # global costmap (map frame, where amcl's corrections move the robot over marks) keeps
+  # upstream's clearing.
+  obstacle_layer:
+    footprint_clearing_enabled: false

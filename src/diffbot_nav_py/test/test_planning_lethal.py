@@ -143,3 +143,42 @@ def test_a_forgotten_mark_is_not_seen_floor(forget):
     assert costmap.master.data[mark[1], mark[0]] != LETHAL_OBSTACLE  # forgotten ...
     assert not costmap.seen()[mark[1], mark[0]]                       # ... and not floor to back onto
     assert costmap.seen()[free[1], free[0]]
+
+
+def test_the_local_costmap_keeps_the_box_the_robot_stands_against():
+    """With the project's local costmap (footprint_clearing_enabled false, config/
+    local_costmap_params.yaml), a box face that came under the footprint (the robot touched it,
+    or odometry counted its wheels spinning against it) stays lethal at the next update, and the
+    planner still refuses to push on; upstream's footprint clearing (the default) erases it, and
+    the planner, with the Kinect blind within 0.45 m, would drive on into the box."""
+    import pathlib
+    import yaml
+    from diffbot_nav_py.costmap.layered import build_costmap
+    config = pathlib.Path(__file__).resolve().parents[2] / "diffbot_bringup/config"
+    common = yaml.safe_load((config / "costmap_common_params.yaml").read_text())
+    local = yaml.safe_load((config / "local_costmap_params.yaml").read_text())["local_costmap"]
+    plan = np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41), np.zeros(41)])
+    forward = {}
+    for name, params in (("project", dict(common, **local)),
+                         ("upstream", dict(common, **{k: v for k, v in local.items() if k != "obstacle_layer"}))):
+        costmap, warnings = build_costmap(params)
+        assert not warnings
+        costmap.update_map(-0.2, 0.0, 0.0, 0.0)
+        sensor = np.eye(4)
+        sensor[:3, 3] = (-1.1, 0.0, 0.3)                          # seen from 1.0 m further back
+        a0 = math.radians(-10.0)
+        layer = costmap.layers_of("obstacle")[0]
+        layer.add_scan("scan", np.full(21, 1.2), a0, -2 * a0 / 20, 0.45, 4.0, sensor, 0.0, 0.0)
+        costmap.update_map(-0.2, 0.0, 0.0, 0.0)                   # the face at x ~ 0.1 m
+        layer.buffers["scan"].observations = []                   # now within 0.45 m: the Kinect sees nothing
+        costmap.update_map(0.0, 0.0, 0.0, 1.0)                    # the robot pressed against it
+        info = costmap.master.info
+        cx, cy = info.cell_to_world(*np.meshgrid(np.arange(info.width), np.arange(info.height)))
+        front = (cx > 0.0) & (cx < 0.2) & (np.abs(cy) < 0.15)          # the face under the front edge
+        lp = LocalPlanner(GUARDED, FOOTPRINT, *footprint_radii(FOOTPRINT))
+        lp.set_plan(plan)
+        cmd = lp.compute_velocity_commands(costmap.master, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                           None, costmap.seen())
+        forward[name] = (int((costmap.master.data[front] == LETHAL_OBSTACLE).sum()), cmd.ok and cmd.vx > 0)
+    assert forward["project"][0] >= 3 and not forward["project"][1], forward
+    assert forward["upstream"][0] == 0 and forward["upstream"][1], forward

@@ -129,6 +129,11 @@ def plugin_specs(params: Dict[str, Any]) -> List[Tuple[str, str, Dict[str, Any]]
     for source in str(params.get("observation_sources", "") or "").split():
         if source in params:
             p[source] = params[source]
+    # the layer's own namespace (as upstream, whose flat style names the layer obstacle_layer and
+    # reads <costmap>/obstacle_layer/..., e.g. footprint_clearing_enabled)
+    own = params.get("obstacle_layer")
+    if isinstance(own, dict):
+        p.update(own)
     specs.append(("obstacle_layer", "obstacle", p))
     p = {k: params[k] for k in ("cost_scaling_factor", "inflation_radius") if k in params}
     specs.append(("inflation_layer", "inflation", p))

@@ -376,10 +376,11 @@ class ObstacleLayer:
             if buf.config.marking:
                 for obs in buf.observations:
                     marked.append(self.mark(info, obs))
-        if self.config.footprint_clearing_enabled and footprint_world is not None:
+        if footprint_world is not None:
             cols, rows = polygon_cells(info, footprint_world)
-            self.grid[rows, cols] = FREE_SPACE
-            self._see(rows, cols)
+            if self.config.footprint_clearing_enabled:
+                self.grid[rows, cols] = FREE_SPACE
+            self._see(rows, cols)          # where the robot stands is floor, cleared or not
         if self.config.out_of_view_decay_time > 0.0:
             self._decay(info, marked, now)
         method = self.config.combination_method
