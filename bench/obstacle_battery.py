@@ -22,8 +22,10 @@ Scenarios (obstacles unknown to the map; boxes 1.0 m high, above the scan line):
   moving robot;
 - ``person``: a person (cylinder r 0.2 m) crossing the path 1.8 m ahead of the robot's front at
   0.6 m/s, from 1.2 m beside it (it stays 8 s, walking off to 1.6 m on the other side);
-- ``turn``: the goal lies behind the robot; while it turns in place a 0.4 m box appears on the
-  plan 0.9 m away, beside it;
+- ``turn``: the goal lies behind the robot (108 deg off its heading); while it turns (in place or on
+  an arc) a 0.4 m box appears on the plan 0.9 m away once that point comes into the Kinect's fan
+  (within 26 deg of its axis, at least 0.7 m from the camera: one appearing in the 0.45 m dead zone beside the robot is invisible to
+  any planner on this sensor); the turn goes on past it and it leaves the view;
 - ``gap``: two 1.2 x 0.2 m boards across the path leave a gap 0.1 m wider than the robot
   (0.35 m), a 0.4 m box 0.7 m behind it, offset 0.15 m (present from the start).
 
@@ -227,8 +229,14 @@ class Battery:
                     self.add(Obstacle("battery/box", "box", p[0], p[1], p[2], size, size, 1.0))
                     self.note = f"box at ({p[0]:.2f}, {p[1]:.2f}) t={self.t:.1f}"
         elif sc == "turn" and not self.battery_ids:
-            if abs(s.omega) > 0.15 and abs(s.v) < 0.03 and self.t > 1.0:
+            if abs(s.omega) > 0.1 and self.t > 1.0:
                 p = self.plan_point_ahead(0.9)
+                cam = transform_points(np.array([CAMERA[:2]]), (s.x, s.y, s.yaw))[0]
+                # it appears where the turning Kinect sees it: in its fan, beyond its 0.45 m (one
+                # appearing in the dead zone beside the robot is invisible to any planner on it)
+                if p is not None and (abs(wrap_angle(math.atan2(p[1] - cam[1], p[0] - cam[0]) - s.yaw)) > 0.45
+                                      or math.hypot(p[0] - cam[0], p[1] - cam[1]) < 0.7):
+                    p = None
                 if p is not None:
                     self.add(Obstacle("battery/box", "box", p[0], p[1], p[2], 0.4, 0.4, 1.0))
                     self.note = f"box at ({p[0]:.2f}, {p[1]:.2f}) t={self.t:.1f}"
@@ -307,6 +315,30 @@ class Battery:
             best = min(best, float(distance_to_polygon(rel, self.footprint).min()) - pad)
         return best
 
+    def dump(self, cmd, sent) -> None:
+        """On a contact: the pose, the command, and the local costmap round the robot (# lethal,
+        + inscribed, o seen but free, . unseen free; X the true obstacles; R the footprint)."""
+        s = self.robot.state
+        print(f"CONTACT t={self.t:.1f} pose ({s.x:.3f}, {s.y:.3f}, {s.yaw:.3f}) planner cmd {cmd} sent {sent} "
+              f"pressed {None if self.lp.planner.pressed is None else len(self.lp.planner.pressed)}")
+        m = self.lcm.master
+        seen = self.lcm.seen()
+        c0, r0 = m.info.world_to_cell(s.x, s.y)
+        fp = transform_points(self.footprint, (s.x, s.y, s.yaw))
+        from diffbot_nav_py.costmap.footprint import points_in_polygon
+        for r in range(int(r0) + 12, int(r0) - 13, -1):
+            line = ""
+            for c in range(int(c0) - 12, int(c0) + 13):
+                x, y = m.info.cell_to_world(c, r)
+                v = m.data[r, c]
+                ch = "#" if v == 254 else "+" if v == 253 else ("o" if seen is not None and seen[r, c] else ".")
+                if self.world.obstacle_at(np.array([x]), np.array([y])) is not None:
+                    ch = "X" if ch in ".o" else ch.lower() if ch != "#" else "@"
+                if points_in_polygon(np.array([x]), np.array([y]), fp)[0]:
+                    ch = "R" if ch in ".o+" else "!"
+                line += ch
+            print("   " + line)
+
     # the loop ---------------------------------------------------------------------------------
     def run(self) -> Result:
         wall0 = time.process_time()
@@ -347,10 +379,13 @@ class Battery:
                 verdict = self.monitor.check(v, w, self.t)
                 v, w = verdict.v, verdict.omega
             rpm = wheel_rpm(v, w, self.rc)
+            before = self.robot.state.collisions
             for _ in range(steps_per_control):
                 self.robot.step(rpm[0], rpm[1], DT_SIM)
                 self.t += DT_SIM
                 self.closest = min(self.closest, self.approach())
+            if self.verbose and self.robot.state.collisions > before:
+                self.dump(cmd, (v, w))
             k += 1
             if self.scenario == "person" and self.person is not None and self.t - self.person[3] > 8.0:
                 self.world.remove("battery/person")

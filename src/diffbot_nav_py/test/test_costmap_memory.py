@@ -244,3 +244,43 @@ def test_beam_reach_is_what_a_beam_saw():
     for inf_is_valid, inf_reach in ((False, np.nan), (True, 4.0 - 1e-4)):
         expected = [1.0, np.nan, np.nan, inf_reach, np.nan, np.nan, np.nan, 0.45]
         np.testing.assert_array_equal(beam_reach(ranges, 0.45, 4.0, inf_is_valid), expected)
+
+
+def test_shadow_depth_marks_the_unseen_inside_of_a_box_and_a_later_ray_clears_it():
+    """shadow_depth (ours, default 0): the cells behind each return along its beam are lethal
+    unless a ray of the same scan crossed them. A 0.4 m box seen face-on: its inside (never seen)
+    is lethal with 0.4, free with 0 (upstream); the floor beside the box, which the scan's other
+    beams crossed, stays free; seen from the side later, rays through the shadow to the wall
+    beyond clear it."""
+    info = GridInfo(0.05, 120, 120, -3.0, -3.0)
+    occ = np.zeros(info.shape, dtype=bool)
+    cx, cy = info.cell_to_world(*np.meshgrid(np.arange(info.width), np.arange(info.height)))
+    box = (cx >= 1.0) & (cx < 1.4) & (np.abs(cy) < 0.2)
+    occ[box] = True
+    occ[:, -3:] = True                                  # a wall at x = 2.85
+    occ[-3:, :] = True                                  # and one at y = 2.85
+    inside = _cell(info, 1.25, 0.0)
+    beside = _cell(info, 1.25, 0.35)
+    out = {}
+    for depth in (0.0, 0.4):
+        s = ObservationSourceConfig(name="scan", data_type="LaserScan", clearing=True, marking=True,
+                                    obstacle_range=2.5, raytrace_range=3.0)
+        layer = ObstacleLayer("obstacle_layer", ObstacleLayerConfig(sources=(s,), shadow_depth=depth))
+        cm = Costmap2D(info)
+        r, a0, inc = _kinect_scan(occ, info, 0.0, 0.0, 0.0)
+        _scan_into(layer, r, 0.0, 0.0, 0.0, 0.0, a0, inc)
+        layer.update_costs(cm, now=0.0)
+        out[depth] = (layer.grid[inside], layer.grid[beside],
+                      bool(layer.seen[inside]))
+        if depth:
+            # from (1.2, -1.5) looking north (the box not in the way of every beam): the beams
+            # to the wall at y = 2.85 that pass x = 1.25 beside the box clear what they cross
+            layer.grid[box] = FREE_SPACE                  # the box has gone
+            occ2 = occ & ~box
+            r, a0, inc = _kinect_scan(occ2, info, 1.25, -1.5, math.pi / 2)
+            _scan_into(layer, r, 1.25, -1.5, math.pi / 2, 1.0, a0, inc)
+            layer.buffers["scan"].purge(1.0)
+            layer.update_costs(cm, now=1.0)
+            assert layer.grid[inside] == FREE_SPACE
+    assert out[0.0] == (FREE_SPACE, FREE_SPACE, False)          # upstream: the inside looks like floor
+    assert out[0.4] == (LETHAL_OBSTACLE, FREE_SPACE, False)     # shadowed, not seen; beside: free

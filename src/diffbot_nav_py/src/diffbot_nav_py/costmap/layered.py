@@ -124,7 +124,7 @@ def plugin_specs(params: Dict[str, Any]) -> List[Tuple[str, str, Dict[str, Any]]
                                     "track_unknown_space") if k in params}
         specs.append(("static_layer", "static", p))
     keys = ["max_obstacle_height", "raytrace_range", "obstacle_range", "track_unknown_space",
-            "observation_sources", "out_of_view_decay_time"]
+            "observation_sources", "out_of_view_decay_time", "shadow_depth"]
     p = {k: params[k] for k in keys if k in params}
     for source in str(params.get("observation_sources", "") or "").split():
         if source in params:
@@ -272,7 +272,7 @@ def build_costmap(params: Optional[Dict[str, Any]]) -> Tuple[LayeredCostmap, Lis
     known = ({f.name for f in fields(CostmapConfig)} | FLAT_KEYS
              | {"observation_sources", "obstacle_range", "raytrace_range", "max_obstacle_height",
                 "cost_scaling_factor", "inflation_radius", "map_topic", "unknown_cost_value",
-                "lethal_cost_threshold", "out_of_view_decay_time"}
+                "lethal_cost_threshold", "out_of_view_decay_time", "shadow_depth"}
              | {n for n, _, _ in plugin_specs(params)}
              | set(str(params.get("observation_sources", "") or "").split()))
     for key in sorted(set(params) - known):

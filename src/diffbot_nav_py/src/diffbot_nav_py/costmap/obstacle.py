@@ -69,6 +69,11 @@ class ObstacleLayerConfig:
     # ours, not upstream: a mark out of every observation's view (fan and range) for this long
     # is forgotten [s]; 0 (default): marks stay until a valid ray clears them, as upstream
     out_of_view_decay_time: float = ranged(0.0, ge=0)
+    # ours, not upstream: each mark also makes the cells behind it, along its beam, lethal for
+    # this depth [m] (the obstacle's side the sensor cannot see), unless a ray of the same
+    # observation crossed them; a later ray through them clears them as any mark. 0 (default):
+    # only the cell of the return is marked, as upstream
+    shadow_depth: float = ranged(0.0, ge=0)
     sources: Tuple[ObservationSourceConfig, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
@@ -294,7 +299,7 @@ class ObstacleLayer:
             self.seen = np.zeros(self.grid.shape, dtype=bool)
         self.seen[rows, cols] = True
 
-    def raytrace(self, info: GridInfo, obs: Observation) -> None:
+    def raytrace(self, info: GridInfo, obs: Observation, cleared: Optional[np.ndarray] = None) -> None:
         """Clear the cells crossed by the rays from the sensor to each point (end cell kept),
         within the observation's fan."""
         ox, oy = float(obs.origin[0]), float(obs.origin[1])
@@ -325,6 +330,8 @@ class ObstacleLayer:
             cols, rows = cols[keep], rows[keep]
         self.grid[rows, cols] = FREE_SPACE
         self._see(rows, cols)
+        if cleared is not None:
+            cleared[rows, cols] = True
 
     def mark(self, info: GridInfo, obs: Observation) -> Tuple[np.ndarray, np.ndarray]:
         """Mark the returns within obstacle_range lethal; (rows, cols) of the marked cells."""
@@ -338,6 +345,38 @@ class ObstacleLayer:
         self.grid[rows[ok], cols[ok]] = LETHAL_OBSTACLE
         self._see(rows[ok], cols[ok])
         return rows[ok], cols[ok]
+
+    def shadow(self, info: GridInfo, obs: Observation, cleared: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """``shadow_depth``: the cells behind each marked return along its beam (to the depth,
+        within the map) become lethal unless a ray of this update crossed them; they are not
+        seen (occluded). (rows, cols) of the cells marked."""
+        empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        if obs.points.size == 0:
+            return empty
+        ox, oy = float(obs.origin[0]), float(obs.origin[1])
+        d2 = (obs.points[:, 0] - ox) ** 2 + (obs.points[:, 1] - oy) ** 2
+        pts = obs.points[(d2 < obs.obstacle_range ** 2) & (d2 > 0.0)
+                         & (obs.points[:, 2] <= self.config.max_obstacle_height)]
+        if not len(pts):
+            return empty
+        d = np.hypot(pts[:, 0] - ox, pts[:, 1] - oy)
+        ux, uy = (pts[:, 0] - ox) / d, (pts[:, 1] - oy) / d
+        depth = self.config.shadow_depth
+        # clipped to the map along the beam (a shadow never bends)
+        eps = 1e-6 * info.resolution
+        end = np.full(len(pts), depth)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for p, u, lo, hi in ((pts[:, 0], ux, info.origin_x + eps, info.origin_x + info.size_x - eps),
+                                 (pts[:, 1], uy, info.origin_y + eps, info.origin_y + info.size_y - eps)):
+                limit = np.where(u > 0, (hi - p) / u, np.where(u < 0, (lo - p) / u, np.inf))
+                end = np.minimum(end, np.maximum(limit, 0.0))
+        x1, y1 = pts[:, 0] + ux * end, pts[:, 1] + uy * end
+        inside = info.in_bounds(*info.world_to_cell(pts[:, 0], pts[:, 1]))
+        cols, rows, _ = grid.trace_rays(info, pts[inside, 0], pts[inside, 1], x1[inside], y1[inside])
+        keep = ~cleared[rows, cols]
+        rows, cols = rows[keep], cols[keep]
+        self.grid[rows, cols] = LETHAL_OBSTACLE
+        return rows, cols
 
     def _decay(self, info: GridInfo, marked: List[Tuple[np.ndarray, np.ndarray]], now: float) -> None:
         """out_of_view_decay_time: forget the marks out of every current view for that long."""
@@ -367,15 +406,18 @@ class ObstacleLayer:
         info = master.info
         for buf in self.buffers.values():
             buf.purge(now)
+        cleared = np.zeros(self.grid.shape, dtype=bool) if self.config.shadow_depth > 0 else None
         for buf in self.buffers.values():       # clearing first, then marking, as upstream
             if buf.config.clearing:
                 for obs in buf.observations:
-                    self.raytrace(info, obs)
+                    self.raytrace(info, obs, cleared)
         marked = []
         for buf in self.buffers.values():
             if buf.config.marking:
                 for obs in buf.observations:
                     marked.append(self.mark(info, obs))
+                    if cleared is not None:
+                        marked.append(self.shadow(info, obs, cleared))
         if footprint_world is not None:
             cols, rows = polygon_cells(info, footprint_world)
             if self.config.footprint_clearing_enabled:
