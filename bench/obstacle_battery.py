@@ -27,7 +27,7 @@ Scenarios (obstacles unknown to the map; boxes 1.0 m high, above the scan line):
   (within 26 deg of its axis, at least 0.7 m from the camera: one appearing in the 0.45 m dead zone beside the robot is invisible to
   any planner on this sensor); the turn goes on past it and it leaves the view;
 - ``gap``: two 1.2 x 0.2 m boards across the path leave a gap 0.1 m wider than the robot
-  (0.35 m), a 0.4 m box 0.7 m behind it, offset 0.15 m (present from the start).
+  (0.35 m), a 0.4 m box 1.2 m behind it, offset 0.3 m (present from the start).
 
 Per run: contacts (the simulator's refused moves), outcome (succeeded / aborted / timeout),
 closest approach (footprint edge to the nearest battery obstacle, ground truth), time.
@@ -200,7 +200,7 @@ class Battery:
         off = 0.5 * gap + 0.5 * board
         for k, s in (("gap/left", 1.0), ("gap/right", -1.0)):
             self.add(Obstacle(k, "box", cx - s * off * uy, cy + s * off * ux, yaw, 0.2, board, 1.0))
-        bx, by = cx + 0.7 * ux - 0.15 * uy, cy + 0.7 * uy + 0.15 * ux
+        bx, by = cx + 1.2 * ux - 0.3 * uy, cy + 1.2 * uy + 0.3 * ux
         self.add(Obstacle("gap/box", "box", bx, by, yaw, 0.4, 0.4, 1.0))
 
     def plan_point_ahead(self, dist: float) -> Optional[Tuple[float, float, float]]:

@@ -12,3 +12,9 @@ map_type: costmap
 # cost = 252·exp(-cost_scaling_factor·(d - inscribed_radius)))
 inflation_radius: 0.55
 cost_scaling_factor: 10.0
+# not in the thesis (ours, default 0 = upstream): each mark also makes the 0.4 m behind it along
+# its beam lethal, unless the same scan saw through there (docs/move_base.md, choice 20). The
+# Kinect sees only the faces turned towards it; without this the plans bent round a box's face
+# and cut back across its unseen inside, and the robot clipped the unseen back of a board in a
+# narrow gap (bench/obstacle_battery.py, docs/history/2026-12-25-obstacle-battery.md)
+shadow_depth: 0.4

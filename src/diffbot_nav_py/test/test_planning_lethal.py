@@ -159,6 +159,7 @@ def test_the_local_costmap_keeps_the_box_the_robot_stands_against():
     local = yaml.safe_load((config / "local_costmap_params.yaml").read_text())["local_costmap"]
     plan = np.column_stack([np.linspace(0, 2.0, 41), np.zeros(41), np.zeros(41)])
     forward = {}
+    common["shadow_depth"] = 0.0                 # the face alone (the box's inside unmarked)
     for name, params in (("project", dict(common, **local)),
                          ("upstream", dict(common, **{k: v for k, v in local.items() if k != "obstacle_layer"}))):
         costmap, warnings = build_costmap(params)
