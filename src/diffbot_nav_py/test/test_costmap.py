@@ -248,17 +248,14 @@ def test_tracking_unknown_keeps_unknown_map_cells():
     assert costmap.inscribed_radius == costmap.circumscribed_radius == 0.2
 
 
-def reference_footprint_cost(costmap, footprint, x, y, yaw):
-    """The previous footprint_cost (polygon case: clip every outline point into a 1-cell frame):
-    the oracle for the faster version (wide frame, clamped centres, np.take)."""
-    from diffbot_nav_py.costmap.collision import OUTLINE_SAMPLES_PER_CELL
-    from diffbot_nav_py.costmap.footprint import outline_points
+def _reference_outline_max(costmap, outline_m, x, y, yaw):
+    """The previous footprint_cost's lookup (clip every outline point into a 1-cell frame)."""
     info = costmap.info
     h, w = info.height, info.width
     inv = 1.0 / info.resolution
     gx = (np.asarray(x, dtype=float) - info.origin_x) * inv
     gy = (np.asarray(y, dtype=float) - info.origin_y) * inv
-    outline = (outline_points(np.asarray(footprint, float), info.resolution / OUTLINE_SAMPLES_PER_CELL) * inv).astype(np.float32)
+    outline = (outline_m * inv).astype(np.float32)
     cos = np.cos(yaw).astype(np.float32)[..., None]
     sin = np.sin(yaw).astype(np.float32)[..., None]
     fx = (gx.astype(np.float32) + 1.0)[..., None] + cos * outline[:, 0] - sin * outline[:, 1]
@@ -267,20 +264,46 @@ def reference_footprint_cost(costmap, footprint, x, y, yaw):
     with np.errstate(invalid="ignore"):
         oc = np.clip(fx.astype(np.int32), 0, w + 1)
         orr = np.clip(fy.astype(np.int32), 0, h + 1)
-    ocost = padded[orr * (w + 2) + oc]
-    return ocost.max(-1).astype(float), ((ocost == LETHAL_OBSTACLE) | (ocost == NO_INFORMATION)).any(-1)
+    return padded[orr * (w + 2) + oc].max(-1)
 
 
-@pytest.mark.parametrize("seed", range(5))
+def reference_footprint_cost(costmap, footprint, x, y, yaw):
+    """The oracle for footprint_cost (polygon case): the previous version's per-point clipped
+    lookup, for the cost on the once-per-cell outline and for collisions on the outline with
+    OUTLINE_SAMPLES_PER_CELL samples per cell (the once-per-cell points and the ones between)."""
+    from diffbot_nav_py.costmap.collision import OUTLINE_SAMPLES_PER_CELL
+    from diffbot_nav_py.costmap.footprint import outline_points
+    coarse = outline_points(np.asarray(footprint, float), costmap.info.resolution)
+    k = OUTLINE_SAMPLES_PER_CELL
+    nxt = np.roll(coarse, -1, axis=0)
+    fine = np.concatenate([coarse] + [coarse + (j / k) * (nxt - coarse) for j in range(1, k)])
+    c = _reference_outline_max(costmap, coarse, x, y, yaw)
+    f = _reference_outline_max(costmap, fine, x, y, yaw)
+    hit = f >= LETHAL_OBSTACLE
+    cost = np.where(hit & (c < LETHAL_OBSTACLE), f, c)
+    return cost.astype(float), hit
+
+
+@pytest.mark.parametrize("seed", range(7))
 def test_footprint_cost_equals_the_previous_implementation(seed):
     from diffbot_nav_py.costmap.collision import footprint_cost
     rng = np.random.default_rng(seed)
     cm = Costmap2D(GridInfo(0.05, 80 + seed, 60 + 2 * seed, origin_x=-1.3 * seed, origin_y=0.7))
-    cm.data[...] = rng.integers(0, 256, size=cm.data.shape)
+    if seed < 5:
+        cm.data[...] = rng.integers(0, 256, size=cm.data.shape)
+    else:
+        # an inflated costmap (253 beside every lethal cell): the finer outline samples are looked
+        # up only near lethal cells, which must still find every collision
+        cm.data[...] = 0
+        cm.data[rng.integers(0, cm.data.shape[0], 60), rng.integers(0, cm.data.shape[1], 60)] = LETHAL_OBSTACLE
+        InflationLayer("i", InflationLayerConfig(inflation_radius=0.3)).update_costs(cm, inscribed_radius=0.1)
     footprint = ([[-0.16, -0.135], [-0.16, 0.135], [0.16, 0.135], [0.16, -0.135]] if seed % 2
                  else [[0.1, 0.0], [0.4, 0.2], [0.4, -0.2]])         # one that does not hold the centre
     x = rng.uniform(-8, 8, 4000) + cm.info.origin_x + 2             # many poses partly or far off the map
     y = rng.uniform(-6, 8, 4000)
+    if seed >= 5:                                                   # most on the map
+        x = rng.uniform(0, cm.info.size_x, 4000) + cm.info.origin_x
+        y = rng.uniform(0, cm.info.size_y, 4000) + cm.info.origin_y
     yaw = rng.uniform(-7, 7, 4000)
     x[:3], y[3], yaw[4] = np.nan, np.nan, np.nan
     x[5], y[6] = np.inf, -np.inf
@@ -290,6 +313,10 @@ def test_footprint_cost_equals_the_previous_implementation(seed):
     assert_array_equal(hit, ref_hit)
     assert hit[:7].all() and (cost[:7] == NO_INFORMATION).all()
     assert 0 < hit.mean() < 1
+    if seed >= 5:       # the finer samples matter: some poses collide only through them
+        coarse_only = _reference_outline_max(cm, __import__("diffbot_nav_py.costmap.footprint", fromlist=["x"])
+                                             .outline_points(np.asarray(footprint, float), 0.05), x, y, yaw)
+        assert (hit & (coarse_only < LETHAL_OBSTACLE)).sum() > 10
 
 
 def _kinect_cone(yaw, n=57, reach=2.0):

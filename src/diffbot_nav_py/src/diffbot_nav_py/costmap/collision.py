@@ -9,10 +9,11 @@ import numpy as np
 from .costmap2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from .footprint import outline_points
 
-# outline samples per cell: at one per cell (upstream's line rasterisation) a diagonal edge can
-# pass a lethal cell between two samples at consecutive poses 2.5 cm apart and leave a corner of
-# it 2.2 cm inside the footprint at a pose judged free (1.2 cm into the robot with the default
-# 1 cm padding); at two per cell 1.0 cm, which the padding covers (test_planning_lethal.py)
+# outline samples per cell for the collision test: at one per cell (upstream's line
+# rasterisation) a diagonal edge can pass a lethal cell between two samples at consecutive poses
+# 2.5 cm apart and leave a corner of it 2.2 cm inside the footprint at a pose judged free (1.2 cm
+# into the robot with the default 1 cm padding); at two per cell 1.0 cm, which the padding covers
+# (test_planning_lethal.py). The finer samples are looked up only for poses near a lethal cell.
 OUTLINE_SAMPLES_PER_CELL = 2
 
 
@@ -21,7 +22,9 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
     CostmapModel: the footprint **outline** is laid into the grid; a pose collides when an outline
     cell (outline sampled ``OUTLINE_SAMPLES_PER_CELL`` times per cell; upstream's line
     rasterisation: once) is lethal, unknown or off the map (a footprint of < 3 points: the centre cell, where
-    inscribed also collides). ``cost`` is the highest outline cost (the centre cost if < 3 points).
+    inscribed also collides). ``cost`` is the highest outline cost at the once-per-cell samples
+    (upstream's), or the colliding cost (>= 254) where only a finer sample collides (the centre
+    cost if < 3 points).
     """
     info = costmap.info
     h, w = info.height, info.width
@@ -36,7 +39,8 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
         cost = np.where(inside, flat[np.where(inside, ri * w + ci, 0)], NO_INFORMATION)
         return cost.astype(float), (cost >= INSCRIBED_INFLATED_OBSTACLE) | ~inside
     # float32 cell units; +1 then truncation = floor for everything >= -1 (the rest is off the map)
-    outline = (outline_points(fp, info.resolution / OUTLINE_SAMPLES_PER_CELL) * inv).astype(np.float32)
+    coarse = outline_points(fp, info.resolution)
+    outline = (coarse * inv).astype(np.float32)
     # the grid is framed by m >= 2·(outline radius + 2) cells of NO_INFORMATION, and centres are
     # clamped to within half that of the map: a clamped pose lies wholly off the map (all its
     # cells are the frame, as before), any other lands in the grid without clipping each point
@@ -50,6 +54,52 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
         gx, gy, yaw = np.where(nan, -half, gx), np.where(nan, -half, gy), np.where(nan, 0.0, yaw)
     gx = np.minimum(np.maximum(gx, -half), w + half)     # = np.clip, without its overhead
     gy = np.minimum(np.maximum(gy, -half), h + half)
+    framed = np.pad(costmap.data, m, constant_values=NO_INFORMATION).ravel()
+    cost = _outline_max(framed, w, m, outline, gx, gy, yaw)
+    hit = cost >= LETHAL_OBSTACLE
+    if OUTLINE_SAMPLES_PER_CELL > 1:
+        # the finer samples between the once-per-cell ones decide collisions only. A finer sample
+        # in a lethal/unknown cell has its neighbouring coarse samples (< 1/2 cell away) in that
+        # cell or one of its 8 neighbours, whose cost is at least ``near`` (the lowest cost next
+        # to a lethal or unknown cell: 253 with an inflation layer): only poses whose coarse
+        # maximum reaches it, or that come within a cell of the map's edge, need the finer look
+        near = _lowest_cost_beside_lethal(costmap.data)
+        edge = half + 1
+        look = ~hit & ((cost >= near) | (gx < edge) | (gy < edge) | (gx > w - edge) | (gy > h - edge))
+        if look.any():
+            k = OUTLINE_SAMPLES_PER_CELL
+            nxt = np.roll(coarse, -1, axis=0)
+            t = (np.arange(1, k) / k)[:, None, None]
+            extra = ((coarse[None] + t * (nxt - coarse)[None]).reshape(-1, 2) * inv).astype(np.float32)
+            idx = np.flatnonzero(look)
+            fine = _outline_max(framed, w, m, extra, gx[idx], gy[idx], yaw[idx])
+            cost[idx] = np.maximum(cost[idx], np.where(fine >= LETHAL_OBSTACLE, fine, 0))
+            hit[idx] |= fine >= LETHAL_OBSTACLE
+    # lethal (254) or unknown (255) anywhere on the outline <=> the highest outline cost >= 254
+    return cost.reshape(shape).astype(float), hit.reshape(shape)
+
+
+def _lowest_cost_beside_lethal(data: np.ndarray) -> int:
+    """The lowest cost of a cell that is not lethal/unknown and has a lethal/unknown 8-neighbour
+    (256 when there is none)."""
+    bad = data >= LETHAL_OBSTACLE
+    if not bad.any():
+        return 256
+    beside = np.zeros_like(bad)
+    beside[1:, :] |= bad[:-1, :]
+    beside[:-1, :] |= bad[1:, :]
+    beside[:, 1:] |= bad[:, :-1]
+    beside[:, :-1] |= bad[:, 1:]
+    beside[1:, 1:] |= bad[:-1, :-1]
+    beside[:-1, :-1] |= bad[1:, 1:]
+    beside[1:, :-1] |= bad[:-1, 1:]
+    beside[:-1, 1:] |= bad[1:, :-1]
+    beside &= ~bad
+    return int(data[beside].min()) if beside.any() else 256
+
+
+def _outline_max(framed: np.ndarray, w: int, m: int, outline: np.ndarray, gx, gy, yaw) -> np.ndarray:
+    """Highest framed-grid value under the outline points (cell units, float32) at each pose."""
     cos = np.cos(yaw).astype(np.float32)
     sin = np.sin(yaw).astype(np.float32)
     ox, oy = outline[:, 0:1], outline[:, 1:2]
@@ -61,12 +111,9 @@ def footprint_cost(costmap: Costmap2D, footprint: np.ndarray, x, y, yaw) -> Tupl
     fy = ox * sin
     fy += gy.astype(np.float32) + 1.0
     fy += oy * cos
-    framed = np.pad(costmap.data, m, constant_values=NO_INFORMATION).ravel()
     # truncation toward zero: (+1 padded) column t is map column t - 1, frame for t <= 0 or t > w
     idx = fy.astype(np.int32)
     idx *= w + 2 * m
     idx += fx.astype(np.int32)
     idx += (m - 1) * (w + 2 * m) + (m - 1)
-    cost = np.take(framed, idx, mode="clip").max(0).reshape(shape)
-    # lethal (254) or unknown (255) anywhere on the outline <=> the highest outline cost >= 254
-    return cost.astype(float), cost >= LETHAL_OBSTACLE
+    return np.take(framed, idx, mode="clip").max(0)
