@@ -36,6 +36,7 @@ closest approach (footprint edge to the nearest battery obstacle, ground truth),
     /usr/bin/python3 bench/obstacle_battery.py                 # the whole battery, both modes
     /usr/bin/python3 bench/obstacle_battery.py --worlds test_room --scenarios box0.4@2.3 --modes bare
     /usr/bin/python3 bench/obstacle_battery.py --markdown      # the table as markdown
+    /usr/bin/python3 bench/obstacle_battery.py --json runs.jsonl; ... --table runs.jsonl
 """
 from __future__ import annotations
 
@@ -423,7 +424,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="append each result as a JSON line to this file")
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--table", metavar="JSONL", help="print the markdown table of recorded results (runs nothing)")
     a = ap.parse_args(argv)
+    if a.table:
+        rows = [Result(**json.loads(line)) for line in open(a.table) if line.strip()]
+        print(markdown(rows))
+        return 0
     results = []
     for world in a.worlds:
         for sc in a.scenarios:

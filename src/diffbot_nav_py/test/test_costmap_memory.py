@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from diffbot_nav_py import grid
-from diffbot_nav_py.costmap.costmap2d import FREE_SPACE, LETHAL_OBSTACLE, Costmap2D
+from diffbot_nav_py.costmap.costmap2d import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.costmap.layers import (ObservationSourceConfig, ObstacleLayer, ObstacleLayerConfig,
                                            in_fan, scan_fan)
@@ -47,13 +47,14 @@ def _scan_into(layer, ranges, x, y, yaw, t, angle_min=-FOV / 2, inc=None, angle_
                    angle_max=angle_max)
 
 
-def _marked_layer(cells, **kw):
-    """An obstacle layer on a 6 x 6 m grid at 0.05 m with the given (row, col) cells lethal."""
+def _marked_layer(cells, value=LETHAL_OBSTACLE, **kw):
+    """An obstacle layer on a 6 x 6 m grid at 0.05 m with the given (row, col) cells lethal (or
+    ``value``)."""
     layer = _layer(**kw)
     cm = Costmap2D(GridInfo(0.05, 120, 120, -3.0, -3.0))
     layer.update_costs(cm, now=0.0)           # makes the layer's grid
     for r, c in cells:
-        layer.grid[r, c] = LETHAL_OBSTACLE
+        layer.grid[r, c] = value
     return layer, cm
 
 
@@ -130,8 +131,9 @@ def test_the_edge_rays_do_not_clear_cells_outside_the_fan_they_graze():
     _scan_into(layer, ranges, 0.0, 0.0, 0.0, 1.0, inc=inc)
     layer.update_costs(cm, now=1.0)
     assert all(layer.grid[rc] == LETHAL_OBSTACLE for rc in grazed)
-    # the same returns as a point cloud (no fan): the edge rays clear them
-    layer, cm = _marked_layer(grazed)
+    # the same returns as a point cloud (no fan): the edge rays clear them (as unknown cells: a
+    # lethal one only a ray through its middle clears, test_a_ray_clears_a_mark_only_through_its_middle)
+    layer, cm = _marked_layer(grazed, NO_INFORMATION)
     a = -FOV / 2 + inc * np.arange(160)
     pts = np.column_stack([3.5 * np.cos(a), 3.5 * np.sin(a), np.full(160, 0.3)])
     layer.add_observation("scan", (0.0, 0.0, 0.3), pts, 1.0, 1.0)
@@ -144,7 +146,7 @@ def test_a_ray_leaving_the_map_is_shortened_along_itself():
     layer = _layer()
     cm = Costmap2D(info)
     layer.update_costs(cm, now=0.0)
-    layer.grid[...] = LETHAL_OBSTACLE
+    layer.grid[...] = NO_INFORMATION
     ox, oy, px, py = 0.5, 1.0, 5.0, 3.0                 # the point lies off the map, up and right
     layer.add_observation("scan", (ox, oy, 0.3), [[px, py, 0.3]], 1.0, 1.0)
     layer.update_costs(cm, now=1.0)
@@ -284,3 +286,22 @@ def test_shadow_depth_marks_the_unseen_inside_of_a_box_and_a_later_ray_clears_it
             assert layer.grid[inside] == FREE_SPACE
     assert out[0.0] == (FREE_SPACE, FREE_SPACE, False)          # upstream: the inside looks like floor
     assert out[0.4] == (LETHAL_OBSTACLE, FREE_SPACE, False)     # shadowed, not seen; beside: free
+
+
+def test_a_ray_clears_a_mark_only_through_its_middle():
+    """Beyond upstream: a ray clears a lethal cell only when it passes within a quarter cell of
+    its centre; one that clips the cell's corner passes beside the obstacle in it (the end of a
+    thin board, whose rays beside it erased it once its end face was out of view). Unknown and
+    free cells clear wherever a ray crosses them, as before."""
+    info = GridInfo(0.05, 120, 120, -3.0, -3.0)
+    target = (60, 80)                                   # row, col: centre (1.0, 0.0)
+    cx, cy = info.cell_to_world(target[1], target[0])
+    for offset, cleared in ((0.0, True), (0.01, True), (0.02, False), (0.024, False)):
+        for value in (LETHAL_OBSTACLE, NO_INFORMATION):
+            layer, cm = _marked_layer([target], value)
+            # a ray from the origin to (2.5, y) passing the cell centre ``offset`` to its side
+            y = (cy + offset) * 2.5 / cx
+            layer.add_observation("scan", (0.0, 0.0, 0.3), [[2.5, y, 0.3]], 1.0, 1.0)
+            layer.update_costs(cm, now=1.0)
+            expect = cleared or value != LETHAL_OBSTACLE
+            assert (layer.grid[target] == FREE_SPACE) == expect, (offset, value)

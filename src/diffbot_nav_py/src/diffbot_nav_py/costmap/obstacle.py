@@ -324,9 +324,22 @@ class ObstacleLayer:
                 limit = np.where(end < lo, (lo - o) / dv, np.where(end > hi, (hi - o) / dv, np.inf))
                 scale = np.minimum(scale, np.maximum(limit, 0.0))
         x1, y1 = ox + dx * scale, oy + dy * scale
-        cols, rows, _ = grid.trace_rays(info, ox, oy, x1, y1)
+        cols, rows, ray = grid.trace_rays(info, ox, oy, x1, y1)
         if obs.fan is not None:
             keep = in_fan(info, rows, cols, obs.origin, obs.fan)
+            cols, rows, ray = cols[keep], rows[keep], ray[keep]
+        # beyond upstream: a ray clears a lethal cell only through its middle (its centre within
+        # a quarter cell of the ray). A ray that clips the corner of a marked cell passes beside
+        # the obstacle in it: the end of a thin board, seen from the front, was erased so by the
+        # rays passing beside it once its end was out of view (bench/obstacle_battery.py).
+        # Other cells clear as before (every cell a ray crosses)
+        lethal = self.grid[rows, cols] == LETHAL_OBSTACLE
+        if lethal.any():
+            cx, cy = info.cell_to_world(cols[lethal], rows[lethal])
+            ux, uy = (x1 - ox)[ray[lethal]], (y1 - oy)[ray[lethal]]
+            off = np.abs((cx - ox) * uy - (cy - oy) * ux) / np.maximum(np.hypot(ux, uy), 1e-12)
+            keep = np.ones(len(rows), dtype=bool)
+            keep[np.flatnonzero(lethal)[off > 0.25 * info.resolution]] = False
             cols, rows = cols[keep], rows[keep]
         self.grid[rows, cols] = FREE_SPACE
         self._see(rows, cols)
