@@ -399,18 +399,31 @@ class Battery:
 
 
 def markdown(results: List[Result]) -> str:
-    lines = ["| world | scenario | seed | safety layer | outcome | contacts | closest [m] | sim s |",
-             "| --- | --- | ---: | --- | --- | ---: | ---: | ---: |"]
+    """One row per route (world, scenario, seed): outcome, contacts and closest approach [m]
+    without and with the safety layer; then the totals per mode."""
+    def cell(r: Optional[Result]) -> str:
+        return "–" if r is None else f"{r.outcome}, {r.contacts}, {r.closest:.3f}"
+    keys = []
+    by = {}
     for r in results:
-        lines.append(f"| {r.world} | {r.scenario} | {r.seed} | {'yes' if r.mode == 'monitor' else 'no'} | "
-                     f"{r.outcome} | {r.contacts} | {r.closest:.3f} | {r.seconds:.0f} |")
-    n = len(results)
-    ok = sum(r.outcome == "succeeded" for r in results)
-    contacts = sum(r.contacts for r in results)
-    runs_hit = sum(r.contacts > 0 for r in results)
+        k = (r.world, r.scenario, r.seed)
+        if k not in by:
+            keys.append(k)
+            by[k] = {}
+        by[k][r.mode] = r
+    lines = ["| world | scenario | seed | without the safety layer: outcome, contacts, closest [m] | with it |",
+             "| --- | --- | ---: | --- | --- |"]
+    for k in keys:
+        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {cell(by[k].get('bare'))} | {cell(by[k].get('monitor'))} |")
     lines.append("")
-    lines.append(f"{n} runs: {ok} goals reached ({100.0 * ok / max(n, 1):.0f} %), {contacts} contacts in "
-                 f"{runs_hit} runs; closest approach {min(r.closest for r in results):.3f} m.")
+    for mode, name in (("bare", "without the safety layer"), ("monitor", "with it")):
+        rs = [r for r in results if r.mode == mode]
+        if not rs:
+            continue
+        ok = sum(r.outcome == "succeeded" for r in rs)
+        lines.append(f"- {name}: {len(rs)} runs, {ok} goals reached ({100.0 * ok / len(rs):.0f} %), "
+                     f"{sum(r.contacts for r in rs)} contacts in {sum(r.contacts > 0 for r in rs)} runs, "
+                     f"closest approach {min(r.closest for r in rs):.3f} m")
     return "\n".join(lines)
 
 
