@@ -12,9 +12,10 @@ map_type: costmap
 # cost = 252·exp(-cost_scaling_factor·(d - inscribed_radius)))
 inflation_radius: 0.55
 cost_scaling_factor: 10.0
-# not in the thesis (ours, default 0 = upstream): each mark also makes the 0.4 m behind it along
+# not in the thesis (ours, default 0 = upstream): each mark also makes the 0.2 m behind it along
 # its beam lethal, unless the same scan saw through there (docs/move_base.md, choice 20). The
-# Kinect sees only the faces turned towards it; without this the plans bent round a box's face
-# and cut back across its unseen inside, and the robot clipped the unseen back of a board in a
-# narrow gap (bench/obstacle_battery.py, docs/history/2026-12-25-obstacle-battery.md)
-shadow_depth: 0.4
+# Kinect sees only the faces turned towards it; without this the robot clipped the unseen back of
+# a board in a narrow gap (bench/obstacle_battery.py, docs/history/2026-12-25-obstacle-battery.md).
+# 0.2 m: deeper shadows reach past the far side of a person or a small box (0.4 m put 11-17 % of
+# the lethal cells of costmap_test_room_kinect.test more than a cell from any obstacle)
+shadow_depth: 0.2
