@@ -199,3 +199,15 @@ def test_chain_excludes_the_own_trail_and_short_chains():
     cfg = KartoConfig(use_scan_matching=False, do_loop_closing=False, loop_match_minimum_chain_size=10)
     slam = build_chain(world, [[x, 4.0, 0.0] for x in np.arange(1.5, 5.0, 0.25)], LIDAR, cfg)
     assert slam.loop_chains(len(slam.nodes) - 1) == []
+
+
+def test_covariance_floor_keeps_a_diagonal_ridge_invertible():
+    """Best cells on a diagonal line (a wall at 45°) give a rank-one moment matrix; the floor
+    lifts its short axis to (resolution / 2)² and keeps the long one."""
+    from diffbot_nav_py.slam.karto.matcher import _floored
+    a = 0.01
+    cov = _floored(np.array([[a, a, 0.0], [a, a, 0.0], [0.0, 0.0, 0.0]]), 0.02, 0.04)
+    w = np.linalg.eigvalsh(cov[:2, :2])
+    assert np.isclose(w[0], 0.01 ** 2) and np.isclose(w[1], 2 * a)
+    assert np.isclose(cov[2, 2], 0.02 ** 2)
+    np.linalg.inv(cov)                         # the fusion inverts it

@@ -52,6 +52,7 @@ log = logging.getLogger(__name__)
 MIN_STD_XY = 0.01      # m, floor of an odometry step's position std
 MIN_STD_YAW = 0.005    # rad
 YAW_PER_M = 0.01       # rad of heading std per m travelled
+RESPONSE_POWER = 1     # a match's covariance is divided by its response to this power (see process)
 
 
 @dataclass
@@ -147,7 +148,13 @@ class KartoSlam:
             match = self.sequential.match_window(points, reference, rays, predicted)
             self.last_match = match
             if match is not None and match.response > 0:
-                pose, cov = self._fuse(predicted, cov_o, match.pose, match.covariance)
+                # the surface's covariance says how sharp the best fit is, not whether it is
+                # right: a fit of few of the points (a turn into an unseen part of the room) is
+                # trusted the less. Kinect lobby tour (bench/slam_worlds.py lobby, seed 1): RMSE
+                # 1.12 m as the surface says, 0.72 m / response, 0.46 m / response²; the lidar
+                # room loop of test_karto_mapper 0.092, 0.084, 0.1005 m (2026-12-25-karto-worlds.md)
+                cov_m = match.covariance / max(match.response, 0.05) ** RESPONSE_POWER
+                pose, cov = self._fuse(predicted, cov_o, match.pose, cov_m)
         index = self.graph.add_node(pose)
         self.nodes.append(_Node(scan.stamp, odom, prepared, points))
         self.graph.add_edge(prev, index, relative(prev_pose, pose), _rotate_cov(cov, -prev_pose[2]))

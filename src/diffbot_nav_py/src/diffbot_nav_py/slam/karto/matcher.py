@@ -47,6 +47,17 @@ _COV_DROP = 0.1         # poses within this response of the best enter the covar
 _MIN_KNOWN = 0.5        # masked mean: divided by at least this share of the points
 
 
+def _floored(cov: np.ndarray, resolution: float, angle_resolution: float) -> np.ndarray:
+    """The covariance with its position part's eigenvalues floored at (resolution / 2)² (the
+    best cells on a diagonal line give a singular moment matrix, flooring only its diagonal
+    leaves it singular) and the heading variance at (angle step / 2)²."""
+    out = cov.copy()
+    w, v = np.linalg.eigh(cov[:2, :2])
+    out[:2, :2] = (v * np.maximum(w, (resolution / 2) ** 2)) @ v.T
+    out[2, 2] = max(cov[2, 2], (angle_resolution / 2) ** 2)
+    return out
+
+
 @dataclass(frozen=True)
 class Match:
     pose: np.ndarray          # (3,) robot pose in the map frame
@@ -163,10 +174,7 @@ class CorrelativeMatcher:
         sa = search.score(points, sweep)
         wa = np.where(sa >= sa.max() - _COV_DROP, sa, 0.0)
         cov[2, 2] = (wa * da * da).sum() / wa.sum() if wa.sum() > 0 else self.angle_offset ** 2
-        cov[0, 0] = max(cov[0, 0], (res / 2) ** 2)
-        cov[1, 1] = max(cov[1, 1], (res / 2) ** 2)
-        cov[2, 2] = max(cov[2, 2], (self.angle_resolution / 2) ** 2)
-        return cov
+        return _floored(cov, res, self.angle_resolution)
 
     @staticmethod
     def known_mask(search: GlobalSearch, rays) -> np.ndarray:
@@ -275,10 +283,7 @@ class CorrelativeMatcher:
         wa = np.where(s_a >= score[a, y, x] - _COV_DROP, s_a, 0.0)
         da = poses[:, y, x, 2] - coarse[2]
         cov[2, 2] = (wa * da * da).sum() / wa.sum()
-        res = self.resolution
-        cov[0, 0] = max(cov[0, 0], (res / 2) ** 2)
-        cov[1, 1] = max(cov[1, 1], (res / 2) ** 2)
-        cov[2, 2] = max(cov[2, 2], (self.angle_resolution / 2) ** 2)
+        cov = _floored(cov, self.resolution, self.angle_resolution)
         response = float(self._masked_interpolated(search, known, pts, pose[None])[0])
         self.last_search = search
         return Match(pose, response, cov, float(score.ravel()[i]))
