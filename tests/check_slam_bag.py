@@ -7,7 +7,9 @@ ground-truth stamp and checks the position RMSE (~max_rmse, 0.10 m) and worst er
 (~max_error), and compares the last map with the world the bag was recorded in (~world, a
 map_server yaml; the robot started at its origin, so the SLAM map frame is the world's):
 occupied-cell precision and recall within 2 cells, restricted to the walls near cells the map
-has observed, >= ~min_precision / ~min_recall (0.9).
+has observed, >= ~min_precision / ~min_recall (0.9). With ~min_loop_closures > 0 (slam_karto)
+the node's last visualization_marker_array must show at least that many loop-closure edges
+(the red line list, namespace karto_edges, id 2).
 """
 import math
 import time
@@ -18,6 +20,7 @@ import rospy
 import rostest
 import tf2_ros
 from nav_msgs.msg import OccupancyGrid, Odometry
+from visualization_msgs.msg import MarkerArray
 
 from diffbot_nav_py.conversions import msg_to_occupancy_map
 from diffbot_nav_py.evaluation import map_precision_recall, rmse
@@ -30,12 +33,13 @@ class SlamBagTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("check_slam_bag")
-        cls.truth, cls.maps = [], []
+        cls.truth, cls.maps, cls.graphs = [], [], []
         cls.last_truth_wall = None
         cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(300.0))
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         rospy.Subscriber("base_pose_ground_truth", Odometry, cls.on_truth, queue_size=100)
         rospy.Subscriber("map", OccupancyGrid, cls.maps.append, queue_size=2)
+        rospy.Subscriber("visualization_marker_array", MarkerArray, cls.graphs.append, queue_size=2)
         timeout, idle = rospy.get_param("~timeout", 80.0), rospy.get_param("~idle", 4.0)
         deadline = time.time() + timeout
         while time.time() < deadline and not rospy.is_shutdown():
@@ -75,6 +79,15 @@ class SlamBagTest(unittest.TestCase):
         self.assertGreaterEqual(score.precision, rospy.get_param("~min_precision", 0.9))
         self.assertGreaterEqual(score.recall, rospy.get_param("~min_recall", 0.9))
         self.assertGreater(score.truth_cells, 1000)
+
+    def test_loops_closed(self):
+        wanted = rospy.get_param("~min_loop_closures", 0)
+        if wanted <= 0:
+            return
+        self.assertTrue(self.graphs, "no pose graph published")
+        loops = sum(len(m.points) // 2 for m in self.graphs[-1].markers if m.ns == "karto_edges" and m.id == 2)
+        rospy.loginfo("check_slam_bag: %d loop-closure edges in the last graph", loops)
+        self.assertGreaterEqual(loops, wanted)
 
 
 if __name__ == "__main__":

@@ -71,6 +71,15 @@ SCENARIOS = {
         waypoints=[[2.7, 0.5], [2.5, -0.7], [2.5, -2.0], [2.5, -3.2], [6.5, -3.2], [2.5, -3.1],
                    [2.5, -2.0], [2.5, -0.7], [0.3, 0.4], [0.0, 0.0]],
         operator=OPERATOR, seed=11),
+    # SLAM with loop closure (slam_karto): the lobby with the Kinect, once round both pillars
+    # (anticlockwise) and on along the first leg again, so the last scans see what the first
+    # ones saw after 20 m of drifting odometry; at 0.25 m/s to keep the bag short.
+    "slam_lobby_loop_kinect": Scenario(
+        "slam_lobby_loop_kinect", world("lobby"), URDF, sensor="kinect", scan_rate=5.0,
+        depth_to_scan=kinect_scan_config(),
+        waypoints=[[6.5, -0.4, 6.283], [6.6, 2.9, 6.283], [-0.5, 2.9, 6.283], [-0.6, 0.0, 6.283],
+                   [3.5, -0.3]],
+        operator=OperatorConfig(waypoints=[[0.0, 0.0]], max_speed=0.2), seed=81),
     # AMCL (and odometry): the elevator lobby of thesis environment 1 with the Kinect: a full turn
     # on the spot (for global localisation), then a tour.
     "amcl_lobby_kinect": Scenario(

@@ -19,19 +19,22 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import rospy
 import tf2_ros
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, TransformStamped
 from nav_msgs.msg import MapMetaData, OccupancyGrid
-from nav_msgs.srv import GetMap, GetMapResponse
+from nav_msgs.srv import GetMap
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
+from diffbot_base.ros.tf import OthersTransformListener
 
 from ..slam.karto import KartoConfig, KartoSlam
 from ..slam.scan import LaserGeometry, Scan
-from .slam_gmapping_node import LOOKUP_ERRORS, SlamGmappingNode
+from .slam_gmapping_node import (LOOKUP_ERRORS, NumpyGetMapResponse, NumpyLaserScan, NumpyOccupancyGrid,
+                                 SlamGmappingNode)
 
 NODE = "slam_karto"
 
@@ -42,9 +45,14 @@ class SlamKartoNode(SlamGmappingNode):
         self.lock = threading.Lock()
         self.slam = KartoSlam(self.config)
         self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
-        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
-        self.map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+        # as slam_gmapping's adapter, whose publish_transform and publish_map this node uses
+        self.tf_listener = OthersTransformListener(self.tf_buffer)
+        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
+        t = TransformStamped()
+        t.header.frame_id = self.config.map_frame
+        t.child_frame_id = self.config.odom_frame
+        self.tf_msg = TFMessage([t])
+        self.map_pub = rospy.Publisher("map", NumpyOccupancyGrid, queue_size=1, latch=True)
         self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
         self.marker_pub = rospy.Publisher("visualization_marker_array", MarkerArray, queue_size=1, latch=True)
         self.map_msg: Optional[OccupancyGrid] = None
@@ -57,7 +65,7 @@ class SlamKartoNode(SlamGmappingNode):
         self.map_thread: Optional[threading.Thread] = None
         self.last_tf_stamp: Optional[rospy.Time] = None
         rospy.Service("dynamic_map", GetMap, self.on_dynamic_map)
-        rospy.Subscriber("scan", LaserScan, self.on_scan, queue_size=5)
+        rospy.Subscriber("scan", NumpyLaserScan, self.on_scan, queue_size=5)
         if self.config.transform_publish_period > 0:
             self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
                                         self.publish_transform, reset=True)
@@ -151,7 +159,7 @@ class SlamKartoNode(SlamGmappingNode):
             msg = self.map_msg
         if msg is None:
             raise rospy.ServiceException("slam_karto has no map yet")
-        return GetMapResponse(map=msg)
+        return NumpyGetMapResponse(map=msg)
 
 
 def main() -> None:
