@@ -64,8 +64,10 @@ def map_message(occupancy_map, frame_id: str, stamp) -> OccupancyGrid:
 
 
 class SlamGmappingNode:
+    name = NODE      # in the log lines and the parameter namespace; slam_karto's adapter sets its own
+
     def __init__(self) -> None:
-        self.config: GmappingConfig = load_config(GmappingConfig, NODE)
+        self.config: GmappingConfig = load_config(GmappingConfig, self.name)
         self.lock = threading.Lock()
         self.slam = GridSlam(self.config)
         self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
@@ -108,7 +110,7 @@ class SlamGmappingNode:
         tr, q = t.transform.translation, t.transform.rotation
         pose = ((tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w))
         self.laser_poses[frame] = pose
-        rospy.loginfo("%s: laser frame '%s' at (%.3f, %.3f, %.3f) in '%s'", NODE, frame, tr.x, tr.y, tr.z, base)
+        rospy.loginfo("%s: laser frame '%s' at (%.3f, %.3f, %.3f) in '%s'", self.name, frame, tr.x, tr.y, tr.z, base)
         return pose
 
     def _geometry(self, msg: LaserScan, frame: str) -> LaserGeometry:
@@ -121,9 +123,9 @@ class SlamGmappingNode:
             if geometry.tilt > TILT_WARN:
                 rospy.logwarn("%s: laser '%s' is tilted by %.1f deg; its beams are projected on the "
                               "ground plane (upstream gmapping refuses a laser that is not level)",
-                              NODE, frame, np.degrees(geometry.tilt))
+                              self.name, frame, np.degrees(geometry.tilt))
             if geometry.upside_down:
-                rospy.loginfo("%s: laser '%s' is mounted upside down", NODE, frame)
+                rospy.loginfo("%s: laser '%s' is mounted upside down", self.name, frame)
             if len(self.geometries) > 16:
                 self.geometries.clear()
             self.geometries[key] = geometry
@@ -142,54 +144,63 @@ class SlamGmappingNode:
         self.last_stamp = self.last_map_stamp = None
         self.map_to_odom = np.zeros(3)
 
-    def on_scan(self, msg: LaserScan) -> None:
+    def scan_input(self, msg: LaserScan):
+        """(scan, odom pose, stamp) of a LaserScan for the mapper, or None (throttled, malformed,
+        older than the last one, or no transform: logged). A jump back in time by more than 1 s
+        (a bag restarted) resets the mapper first."""
         self.scan_count += 1
         if (self.scan_count - 1) % self.config.throttle_scans:
-            return
+            return None
         frame = strip_frame(msg.header.frame_id)
         if not frame:
-            rospy.logwarn_throttle(5.0, "%s: scan without frame_id ignored", NODE)
-            return
+            rospy.logwarn_throttle(5.0, "%s: scan without frame_id ignored", self.name)
+            return None
         n = len(msg.ranges)
         if n == 0 or not all(np.isfinite([msg.angle_min, msg.angle_increment])) or \
                 (n > 1 and msg.angle_increment == 0.0):
             rospy.logwarn_throttle(5.0, "%s: malformed scan ignored (%d ranges, angle_min %r, increment %r)",
-                                   NODE, n, msg.angle_min, msg.angle_increment)
-            return
+                                   self.name, n, msg.angle_min, msg.angle_increment)
+            return None
         stamp = msg.header.stamp
         # only this callback touches the filter's inputs; the lock guards what other threads read
         if self.last_stamp is not None and stamp < self.last_stamp:
             if (self.last_stamp - stamp).to_sec() > 1.0:
                 rospy.logwarn("%s: time jumped back by %.1f s (bag restarted?); starting a new map",
-                              NODE, (self.last_stamp - stamp).to_sec())
+                              self.name, (self.last_stamp - stamp).to_sec())
                 with self.lock:
                     self._reset()
             else:
-                rospy.logwarn_throttle(5.0, "%s: scan older than the last one processed ignored", NODE)
-                return
+                rospy.logwarn_throttle(5.0, "%s: scan older than the last one processed ignored", self.name)
+                return None
         try:
             geometry = self._geometry(msg, frame)
             odom = self._odom_pose(stamp)
         except LOOKUP_ERRORS as err:
             rospy.logwarn_throttle(5.0, "%s: no transform for the scan at %.3f, dropped: %s",
-                                   NODE, stamp.to_sec(), err)
-            return
+                                   self.name, stamp.to_sec(), err)
+            return None
         except ValueError as err:
-            rospy.logwarn_throttle(5.0, "%s: bad laser transform: %s", NODE, err)
+            rospy.logwarn_throttle(5.0, "%s: bad laser transform: %s", self.name, err)
+            return None
+        return Scan.from_geometry(geometry, np.asarray(msg.ranges, dtype=float), stamp.to_sec()), odom, stamp
+
+    def on_scan(self, msg: LaserScan) -> None:
+        inputs = self.scan_input(msg)
+        if inputs is None:
             return
-        scan = Scan.from_geometry(geometry, np.asarray(msg.ranges, dtype=float), stamp.to_sec())
+        scan, odom, stamp = inputs
         with self.lock:
             try:
                 processed = self.slam.process(scan, odom, float(msg.range_min), float(msg.range_max))
             except ValueError as err:
-                rospy.logwarn_throttle(5.0, "%s: scan not used: %s", NODE, err)
+                rospy.logwarn_throttle(5.0, "%s: scan not used: %s", self.name, err)
                 return
             self.last_stamp = stamp
             if not processed:
                 return
             self.map_to_odom = self.slam.map_to_odom()
             entropy = self.slam.entropy
-            rospy.logdebug("%s: update %d, Neff %.1f, entropy %.3f", NODE, self.slam.updates,
+            rospy.logdebug("%s: update %d, Neff %.1f, entropy %.3f", self.name, self.slam.updates,
                            self.slam.neff, entropy)
             publish_map = (self.last_map_stamp is None
                            or (stamp - self.last_map_stamp).to_sec() > self.config.map_update_interval)
@@ -210,7 +221,7 @@ class SlamGmappingNode:
             self.map_msg = msg
         self.meta_pub.publish(msg.info)
         self.map_pub.publish(msg)
-        rospy.logdebug("%s: published a %d x %d map", NODE, msg.info.width, msg.info.height)
+        rospy.logdebug("%s: published a %d x %d map", self.name, msg.info.width, msg.info.height)
 
     def publish_transform(self, _event=None) -> None:
         now = rospy.Time.now()

@@ -27,19 +27,20 @@ from std_msgs.msg import ColorRGBA
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from diffbot_base.geometry import strip_frame
 from diffbot_base.ros import load_config
 from diffbot_base.ros.tf import OthersTransformListener
 
 from ..slam.karto import KartoConfig, KartoSlam
-from ..slam.scan import LaserGeometry, Scan
-from .slam_gmapping_node import (LOOKUP_ERRORS, NumpyGetMapResponse, NumpyLaserScan, NumpyOccupancyGrid,
+from ..slam.scan import LaserGeometry
+from .slam_gmapping_node import (NumpyGetMapResponse, NumpyLaserScan, NumpyOccupancyGrid,
                                  SlamGmappingNode)
 
 NODE = "slam_karto"
 
 
 class SlamKartoNode(SlamGmappingNode):
+    name = NODE
+
     def __init__(self) -> None:       # not the parent's: another config and mapper
         self.config: KartoConfig = load_config(KartoConfig, NODE)
         self.lock = threading.Lock()
@@ -79,40 +80,15 @@ class SlamKartoNode(SlamGmappingNode):
         self.map_to_odom = np.zeros(3)
 
     def on_scan(self, msg: LaserScan) -> None:
-        self.scan_count += 1
-        if (self.scan_count - 1) % self.config.throttle_scans:
+        inputs = self.scan_input(msg)       # slam_gmapping's adapter: checks, time jumps, tf
+        if inputs is None:
             return
-        frame = strip_frame(msg.header.frame_id)
-        n = len(msg.ranges)
-        if not frame or n == 0 or not all(np.isfinite([msg.angle_min, msg.angle_increment])) or \
-                (n > 1 and msg.angle_increment == 0.0):
-            rospy.logwarn_throttle(5.0, "%s: malformed scan ignored (frame '%s', %d ranges)", NODE, frame, n)
-            return
-        stamp = msg.header.stamp
-        if self.last_stamp is not None and stamp < self.last_stamp:
-            if (self.last_stamp - stamp).to_sec() > 1.0:
-                rospy.logwarn("%s: time jumped back (bag restarted?); starting a new map", NODE)
-                with self.lock:
-                    self._reset()
-            else:
-                rospy.logwarn_throttle(5.0, "%s: scan older than the last one processed ignored", NODE)
-                return
-        try:
-            geometry = self._geometry(msg, frame)
-            odom = self._odom_pose(stamp)
-        except LOOKUP_ERRORS as err:
-            rospy.logwarn_throttle(5.0, "%s: no transform for the scan at %.3f, dropped: %s",
-                                   NODE, stamp.to_sec(), err)
-            return
-        except ValueError as err:
-            rospy.logwarn_throttle(5.0, "%s: bad laser transform: %s", NODE, err)
-            return
-        scan = Scan.from_geometry(geometry, np.asarray(msg.ranges, dtype=float), stamp.to_sec())
+        scan, odom, stamp = inputs
         with self.lock:
             try:
                 added = self.slam.process(scan, odom, float(msg.range_min), float(msg.range_max))
             except ValueError as err:
-                rospy.logwarn_throttle(5.0, "%s: scan not used: %s", NODE, err)
+                rospy.logwarn_throttle(5.0, "%s: scan not used: %s", self.name, err)
                 return
             self.last_stamp = stamp
             if not added:
