@@ -11,8 +11,8 @@ with --burn). Not a CI test.
 
 ``--burn N`` starves the stack: N busy-looping processes at normal priority for the whole run
 (N = 2 keeps both cores of the development machine busy), so that scans, odometry and commands
-arrive late as on a loaded robot computer. The load average is sampled through the run and
-reported beside the figures.
+arrive late as on a loaded robot computer. The load average during the run is reported beside
+the figures.
 """
 from __future__ import annotations
 
@@ -22,14 +22,13 @@ import multiprocessing
 import os
 import sys
 import tempfile
-import threading
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 import yaml  # noqa: E402
 
-from diffbot_nav_py.experiments.runner import run_stage  # noqa: E402
+from diffbot_nav_py.experiments.runner import load_summary, run_stage  # noqa: E402
 
 
 def _burn() -> None:
@@ -37,26 +36,6 @@ def _burn() -> None:
     x = 0
     while True:
         x = (x + 1) & 0xFFFF
-
-
-class LoadSampler(threading.Thread):
-    """The 1-minute load average every ``period`` s (wall), for the report."""
-
-    def __init__(self, period: float = 30.0) -> None:
-        super().__init__(daemon=True)
-        self.period = period
-        self.samples = []
-        self.stop = threading.Event()
-
-    def run(self) -> None:
-        while not self.stop.wait(self.period):
-            self.samples.append(os.getloadavg()[0])
-
-    def summary(self) -> str:
-        if not self.samples:
-            return f"{os.getloadavg()[0]:.1f}"
-        s = sorted(self.samples)
-        return f"{s[0]:.1f}-{s[-1]:.1f} (median {s[len(s) // 2]:.1f})"
 
 
 def main() -> int:
@@ -78,8 +57,6 @@ def main() -> int:
                         "duration": args.minutes * 60.0, "goal_timeout": 300.0}, f)
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:11421")
     burners = [multiprocessing.Process(target=_burn, daemon=True) for _ in range(args.burn)]
-    load = LoadSampler()
-    load.start()
     for b in burners:
         b.start()
     try:
@@ -91,7 +68,6 @@ def main() -> int:
         for b in burners:
             b.terminate()
             b.join()
-        load.stop.set()
     if not os.path.exists(out):
         print(f"soak: no recording (see {work}/soak.log)")
         return 1
@@ -109,7 +85,7 @@ def main() -> int:
              + (f", starved by {args.burn} CPU burners" if args.burn else ""), "",
              f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
              f"--seed {args.seed}{burn}`", "",
-             f"Machine: {os.cpu_count()} cores; 1-minute load average during the run {load.summary()}.", "",
+             f"Machine: {load_summary()}.", "",
              f"Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
              f"collisions {result.get('collisions', 0)}.", "",
              f"Resident memory of each node at the start, after the warm-up (t = {warm_t:.0f} s) and at "
