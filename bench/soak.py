@@ -2,12 +2,15 @@
 """Soak benchmark (issue 9): random navigation goals on the simulated robot for N minutes.
 
     source scripts/env.sh && /usr/bin/python3 bench/soak.py [--minutes 30] [--world office_loop]
-                                                            [--burn N]
+                                                            [--localize auto] [--burn N]
 
 Runs experiment_navigation.launch with experiment_stage in its ``soak`` stage on the world's own
 map, then prints goals reached, collisions and each node's CPU and resident memory at the start
-and the end (memory must stay flat), and writes bench/soak_<world>.md (bench/soak_<world>_burnN.md
-with --burn). Not a CI test.
+and the end (memory must stay flat), and writes bench/soak_<world>.md (…_auto with
+``--localize auto``, …_burnN with --burn). Not a CI test.
+
+``--localize auto`` first finds the robot by the auto_localizer's ``localize`` service (global
+localisation, as a user without a pose would); the default trusts amcl's initial pose.
 
 ``--burn N`` starves the stack: N busy-looping processes at normal priority for the whole run
 (N = 2 keeps both cores of the development machine busy), so that scans, odometry and commands
@@ -43,6 +46,10 @@ def main() -> int:
     parser.add_argument("--minutes", type=float, default=30.0)
     parser.add_argument("--world", default="office_loop")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--localize", choices=("initial_pose", "auto"), default="initial_pose",
+                        help="initial_pose: amcl starts from the robot's true start; auto: the "
+                             "auto_localizer's localize service finds the robot first (global localisation)")
+    parser.add_argument("--port", type=int, default=11421, help="the ROS master's port of this run")
     parser.add_argument("--burn", type=int, default=0,
                         help="busy-looping processes at normal priority during the run (starved CPU)")
     args = parser.parse_args()
@@ -54,8 +61,9 @@ def main() -> int:
     params = os.path.join(work, "stage.yaml")
     with open(params, "w") as f:
         yaml.safe_dump({"stage": "soak", "output": out, "world_map": world_map, "seed": args.seed,
-                        "duration": args.minutes * 60.0, "goal_timeout": 300.0}, f)
-    env = dict(os.environ, ROS_MASTER_URI="http://localhost:11421")
+                        "duration": args.minutes * 60.0, "goal_timeout": 300.0,
+                        "localize": args.localize}, f)
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{args.port}")
     burners = [multiprocessing.Process(target=_burn, daemon=True) for _ in range(args.burn)]
     for b in burners:
         b.start()
@@ -81,12 +89,19 @@ def main() -> int:
     warm_t, warm = next(((t, s) for t, s in samples if t >= 0.1 * result.get("duration", 0.0)),
                         (0.0, start))
     burn = f" --burn {args.burn}" if args.burn else ""
+    auto = args.localize == "auto"
+    localized = ""
+    if auto:
+        localized = (f"Localised by `localize` in {result['convergence_time']:.0f} s "
+                     f"({result.get('localize_error', '?')}). " if result.get("convergence_time") is not None
+                     else f"Not localised: {'; '.join(result.get('localize_messages', []))}. ")
     lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})"
+             + (", global localisation first" if auto else "")
              + (f", starved by {args.burn} CPU burners" if args.burn else ""), "",
              f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
-             f"--seed {args.seed}{burn}`", "",
+             f"--seed {args.seed}{' --localize auto' if auto else ''}{burn}`", "",
              f"Machine: {load_summary()}.", "",
-             f"Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
+             f"{localized}Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
              f"collisions {result.get('collisions', 0)}.", "",
              f"Resident memory of each node at the start, after the warm-up (t = {warm_t:.0f} s) and at "
              "the end; growth is end minus warm-up.", "",
@@ -105,7 +120,8 @@ def main() -> int:
     lines += ["", f"Largest growth after the warm-up: {worst:+.1f} MiB."]
     text = "\n".join(lines) + "\n"
     print("\n" + text)
-    with open(os.path.join(HERE, f"soak_{args.world}{f'_burn{args.burn}' if args.burn else ''}.md"), "w") as f:
+    name = f"soak_{args.world}{'_auto' if auto else ''}{f'_burn{args.burn}' if args.burn else ''}.md"
+    with open(os.path.join(HERE, name), "w") as f:
         f.write(text)
     return 0
 

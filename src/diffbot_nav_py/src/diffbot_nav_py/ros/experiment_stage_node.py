@@ -19,7 +19,8 @@ Private parameters:
   ``initial_pose`` (trust amcl's initial_pose_*: the robot starts where amcl.yaml says),
   ``~localize_attempts`` (2: call ``localize`` again after a refusal, from where the robot is then);
 - soak: ``~world_map`` (the map yaml the random goals are drawn on), ``~duration`` [s] (1800),
-  ``~seed`` (1), ``~goal_clearance`` [m] (0.45: goals this far from obstacles and unknown);
+  ``~seed`` (1), ``~goal_clearance`` [m] (0.45: goals this far from obstacles and unknown),
+  ``~localize`` as for navigation (``auto``: localise by the service before the first goal);
 Times are ROS (simulated) seconds; all progress goes to the log. The parameters are
 :class:`~diffbot_nav_py.experiments.stage.StageConfig`; each stage is one class here
 (:class:`MappingStage`, :class:`NavigationStage`, :class:`SoakStage`) on what they share
@@ -240,6 +241,64 @@ class GoalStage(Stage):
         msg.target_pose.pose.orientation = yaw_to_quaternion(float(gyaw))
         return msg
 
+    def estimate_error(self):
+        """(distance [m], heading error [deg]) of the latest map -> base_link against the ground
+        truth at the same stamp, or None without an estimate (for the record: the simulator's truth
+        is what the recording is for; nothing here drives by it)."""
+        with self.lock:
+            est = self.estimate[-1] if self.estimate else None
+            rows = np.array(self.truth[-200:]).reshape(-1, 4)
+        if est is None or len(rows) == 0:
+            return None
+        truth = interpolate_poses(rows[:, 0], rows[:, 1:], np.array([est[0]]))[0]
+        x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est[1:])
+        return math.hypot(x - truth[0], y - truth[1]), abs(math.degrees(wrap_angle(yaw - truth[2])))
+
+    def localize(self) -> None:
+        """Global localisation by the auto_localizer node: its ``localize`` service turns, searches
+        the map, drives legs while the place is ambiguous and hands the place to amcl as
+        ``initialpose``, or refuses; this stage only calls it (``~localize_attempts`` times at most,
+        each attempt from wherever the last one left the robot) and records what happened."""
+        attempts = self.config.localize_attempts
+        rospy.wait_for_service("localize", 120.0)
+        # amcl must hold the map before it can take the initial pose: wait for its first cloud
+        self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
+        if self.latest_cloud is not None:
+            self.clouds.append(self.latest_cloud)
+        call = rospy.ServiceProxy("localize", Trigger)
+        t0 = rospy.get_time()
+        messages = []
+        for attempt in range(1, attempts + 1):
+            rospy.loginfo("experiment: calling localize (attempt %d of %d)", attempt, attempts)
+            try:
+                answer = call()
+            except rospy.ServiceException as err:
+                messages.append(f"localize failed: {err}")
+                rospy.logerr("experiment: %s", messages[-1])
+                break
+            messages.append(answer.message)
+            if answer.success:
+                self.result["convergence_time"] = rospy.get_time() - t0
+                self.result["converged_stamp"] = rospy.get_time()
+                break
+            rospy.logwarn("experiment: localize refused: %s", answer.message)
+        self.result["localize_messages"] = messages
+        self.result["localize_attempts"] = len(messages)
+        if self.result.get("convergence_time") is None:
+            rospy.logwarn("experiment: not localised after %d attempt(s)", len(messages))
+            return
+        rospy.sleep(2.0)                    # amcl takes the pose and its first updates
+        error = self.estimate_error()
+        if error is None:
+            self.result["localize_error"] = "no estimate yet"
+        else:
+            self.result["localize_error"] = "%.2f m / %.0f deg from the truth" % error
+            self.result["localize_error_m"], self.result["localize_error_deg"] = error
+        rospy.loginfo("experiment: localised after %.1f s (%s): %s", self.result["convergence_time"],
+                      self.result["localize_error"], messages[-1])
+        if self.latest_cloud is not None:
+            self.clouds.append(self.latest_cloud)
+
     def run_goal(self, client, goal: dict, map_in_world, during=None) -> dict:
         timeout = self.config.goal_timeout
         with self.lock:
@@ -301,64 +360,6 @@ class NavigationStage(GoalStage):
             goals.append(self.run_obstacle(client, self.config.obstacle_goal, map_in_world))
         self.result["goals"] = goals
 
-
-    def estimate_error(self):
-        """(distance [m], heading error [deg]) of the latest map -> base_link against the ground
-        truth at the same stamp, or None without an estimate (for the record: the simulator's truth
-        is what the recording is for; nothing here drives by it)."""
-        with self.lock:
-            est = self.estimate[-1] if self.estimate else None
-            rows = np.array(self.truth[-200:]).reshape(-1, 4)
-        if est is None or len(rows) == 0:
-            return None
-        truth = interpolate_poses(rows[:, 0], rows[:, 1:], np.array([est[0]]))[0]
-        x, y, yaw = compose(self.result.get("map_in_world", [0.0, 0.0, 0.0]), est[1:])
-        return math.hypot(x - truth[0], y - truth[1]), abs(math.degrees(wrap_angle(yaw - truth[2])))
-
-    def localize(self) -> None:
-        """Global localisation by the auto_localizer node: its ``localize`` service turns, searches
-        the map, drives legs while the place is ambiguous and hands the place to amcl as
-        ``initialpose``, or refuses; this stage only calls it (``~localize_attempts`` times at most,
-        each attempt from wherever the last one left the robot) and records what happened."""
-        attempts = self.config.localize_attempts
-        rospy.wait_for_service("localize", 120.0)
-        # amcl must hold the map before it can take the initial pose: wait for its first cloud
-        self.wait_for("amcl's particle cloud", lambda: self.latest_cloud is not None, 120.0)
-        if self.latest_cloud is not None:
-            self.clouds.append(self.latest_cloud)
-        call = rospy.ServiceProxy("localize", Trigger)
-        t0 = rospy.get_time()
-        messages = []
-        for attempt in range(1, attempts + 1):
-            rospy.loginfo("experiment: calling localize (attempt %d of %d)", attempt, attempts)
-            try:
-                answer = call()
-            except rospy.ServiceException as err:
-                messages.append(f"localize failed: {err}")
-                rospy.logerr("experiment: %s", messages[-1])
-                break
-            messages.append(answer.message)
-            if answer.success:
-                self.result["convergence_time"] = rospy.get_time() - t0
-                self.result["converged_stamp"] = rospy.get_time()
-                break
-            rospy.logwarn("experiment: localize refused: %s", answer.message)
-        self.result["localize_messages"] = messages
-        self.result["localize_attempts"] = len(messages)
-        if self.result.get("convergence_time") is None:
-            rospy.logwarn("experiment: not localised after %d attempt(s)", len(messages))
-            return
-        rospy.sleep(2.0)                    # amcl takes the pose and its first updates
-        error = self.estimate_error()
-        if error is None:
-            self.result["localize_error"] = "no estimate yet"
-        else:
-            self.result["localize_error"] = "%.2f m / %.0f deg from the truth" % error
-            self.result["localize_error_m"], self.result["localize_error_deg"] = error
-        rospy.loginfo("experiment: localised after %.1f s (%s): %s", self.result["convergence_time"],
-                      self.result["localize_error"], messages[-1])
-        if self.latest_cloud is not None:
-            self.clouds.append(self.latest_cloud)
 
     def run_obstacle(self, client, goal: dict, map_in_world) -> dict:
         """Experiment 3: a person steps onto the plan ~1.2 m ahead of the moving robot (once it has
@@ -425,6 +426,11 @@ class SoakStage(GoalStage):
         client = self.move_base()
         if client is None:
             return
+        if cfg.localize == "auto":     # global localisation first, as a user without a pose would
+            self.localize()
+            if self.result.get("convergence_time") is None:
+                self.result["notes"].append("not localised: no goals sent")
+                return
         rospy.sleep(5.0)
         self.result["stats_start"] = node_stats()
         t0 = rospy.get_time()
