@@ -64,12 +64,16 @@ def map_message(occupancy_map, frame_id: str, stamp) -> OccupancyGrid:
 
 
 class SlamGmappingNode:
+    """The adapter of a SLAM mapper; slam_karto's subclasses it with its own ``name``,
+    ``config_class``, ``slam_class``, node-specific outputs (:meth:`_advertise`) and ``on_scan``."""
     name = NODE      # in the log lines and the parameter namespace; slam_karto's adapter sets its own
+    config_class = GmappingConfig     # the private parameters
+    slam_class = GridSlam             # the mapper, built from the config (again at a restart)
 
     def __init__(self) -> None:
-        self.config: GmappingConfig = load_config(GmappingConfig, self.name)
+        self.config = load_config(self.config_class, self.name)
         self.lock = threading.Lock()
-        self.slam = GridSlam(self.config)
+        self.slam = self.slam_class(self.config)
         self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
         # its own map -> odom broadcasts are of no use to its lookups: not decoded again
         self.tf_listener = OthersTransformListener(self.tf_buffer)
@@ -81,7 +85,7 @@ class SlamGmappingNode:
         self.tf_msg = TFMessage([t])
         self.map_pub = rospy.Publisher("map", NumpyOccupancyGrid, queue_size=1, latch=True)
         self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
-        self.entropy_pub = rospy.Publisher("~entropy", Float64, queue_size=1, latch=True)
+        self._advertise()
         self.map_msg: Optional[OccupancyGrid] = None
         self.map_to_odom = np.zeros(3)
         self.geometries: Dict[Tuple, LaserGeometry] = {}
@@ -96,6 +100,10 @@ class SlamGmappingNode:
         if self.config.transform_publish_period > 0:
             self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
                                         self.publish_transform, reset=True)
+
+    def _advertise(self) -> None:
+        """The node's own outputs besides map, map_metadata and tf (before the scans come in)."""
+        self.entropy_pub = rospy.Publisher("~entropy", Float64, queue_size=1, latch=True)
 
     # tf ------------------------------------------------------------------------------------
     def _laser_pose(self, frame: str, stamp: rospy.Time):
@@ -137,7 +145,7 @@ class SlamGmappingNode:
 
     # scans ---------------------------------------------------------------------------------
     def _reset(self) -> None:
-        self.slam = GridSlam(self.config)
+        self.slam = self.slam_class(self.config)
         self.tf_buffer.clear()
         self.laser_poses.clear()
         self.geometries.clear()
@@ -245,7 +253,7 @@ class SlamGmappingNode:
         with self.lock:
             msg = self.map_msg
         if msg is None:
-            raise rospy.ServiceException("slam_gmapping has no map yet")
+            raise rospy.ServiceException("%s has no map yet" % self.name)
         return NumpyGetMapResponse(map=msg)
 
 

@@ -8,76 +8,34 @@ sequential edges blue, loop closures red), serves ``dynamic_map`` (nav_msgs/GetM
 broadcasts tf ``map_frame → odom_frame`` every ``transform_publish_period``. Private
 parameters are slam_karto's (see :class:`diffbot_nav_py.slam.karto.config.KartoConfig`).
 
-The tf and laser handling (rotated / upside-down lasers, late transforms, beam layout changes)
-is slam_gmapping's adapter's (:class:`.slam_gmapping_node.SlamGmappingNode`), reused.
+The set-up (parameters, map / map_metadata / tf outputs, dynamic_map, the tf timer), the restart
+after a time jump, and the tf and laser handling (rotated / upside-down lasers, late transforms,
+beam layout changes) are slam_gmapping's adapter's (:class:`.slam_gmapping_node.SlamGmappingNode`),
+reused with this node's name, config class, mapper and marker output.
 """
 from __future__ import annotations
 
 import threading
-from typing import Dict, Optional, Tuple
 
-import numpy as np
 import rospy
-import tf2_ros
-from geometry_msgs.msg import Point, TransformStamped
-from nav_msgs.msg import MapMetaData, OccupancyGrid
-from nav_msgs.srv import GetMap
+from geometry_msgs.msg import Point
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA
-from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from diffbot_base.ros import load_config
-from diffbot_base.ros.tf import OthersTransformListener
-
 from ..slam.karto import KartoConfig, KartoSlam
-from ..slam.scan import LaserGeometry
-from .slam_gmapping_node import (NumpyGetMapResponse, NumpyLaserScan, NumpyOccupancyGrid,
-                                 SlamGmappingNode)
+from .slam_gmapping_node import SlamGmappingNode
 
 NODE = "slam_karto"
 
 
 class SlamKartoNode(SlamGmappingNode):
     name = NODE
+    config_class = KartoConfig
+    slam_class = KartoSlam
 
-    def __init__(self) -> None:       # not the parent's: another config and mapper
-        self.config: KartoConfig = load_config(KartoConfig, NODE)
-        self.lock = threading.Lock()
-        self.slam = KartoSlam(self.config)
-        self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
-        # as slam_gmapping's adapter, whose publish_transform and publish_map this node uses
-        self.tf_listener = OthersTransformListener(self.tf_buffer)
-        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
-        t = TransformStamped()
-        t.header.frame_id = self.config.map_frame
-        t.child_frame_id = self.config.odom_frame
-        self.tf_msg = TFMessage([t])
-        self.map_pub = rospy.Publisher("map", NumpyOccupancyGrid, queue_size=1, latch=True)
-        self.meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
+    def _advertise(self) -> None:
         self.marker_pub = rospy.Publisher("visualization_marker_array", MarkerArray, queue_size=1, latch=True)
-        self.map_msg: Optional[OccupancyGrid] = None
-        self.map_to_odom = np.zeros(3)
-        self.geometries: Dict[Tuple, LaserGeometry] = {}
-        self.laser_poses: Dict[str, Tuple] = {}
-        self.scan_count = 0
-        self.last_stamp: Optional[rospy.Time] = None
-        self.last_map_stamp: Optional[rospy.Time] = None
-        self.map_thread: Optional[threading.Thread] = None
-        self.last_tf_stamp: Optional[rospy.Time] = None
-        rospy.Service("dynamic_map", GetMap, self.on_dynamic_map)
-        rospy.Subscriber("scan", NumpyLaserScan, self.on_scan, queue_size=5)
-        if self.config.transform_publish_period > 0:
-            self.tf_timer = rospy.Timer(rospy.Duration(self.config.transform_publish_period),
-                                        self.publish_transform, reset=True)
-
-    def _reset(self) -> None:
-        self.slam = KartoSlam(self.config)
-        self.tf_buffer.clear()
-        self.laser_poses.clear()
-        self.geometries.clear()
-        self.last_stamp = self.last_map_stamp = None
-        self.map_to_odom = np.zeros(3)
 
     def on_scan(self, msg: LaserScan) -> None:
         inputs = self.scan_input(msg)       # slam_gmapping's adapter: checks, time jumps, tf
@@ -129,13 +87,6 @@ class SlamKartoNode(SlamGmappingNode):
             m.header.stamp = stamp
             m.pose.orientation.w = 1.0
         return MarkerArray(markers=out)
-
-    def on_dynamic_map(self, _req):
-        with self.lock:
-            msg = self.map_msg
-        if msg is None:
-            raise rospy.ServiceException("slam_karto has no map yet")
-        return NumpyGetMapResponse(map=msg)
 
 
 def main() -> None:
