@@ -39,8 +39,6 @@ import json
 import math
 import os
 import shlex
-import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -49,10 +47,11 @@ import time
 
 import numpy as np
 
+from node_proc import Graph, cpu_seconds, python_child  # bench/ is first on the path: the running script's own directory
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 NODES = os.path.join(ROOT, "src", "diffbot_nav_py", "nodes")
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 SETTLE = 1.5           # [wall s] after rosbag play ends, for the last scan to be processed
 
 # C++ amcl (ros-planning/navigation, noetic) over the same replay (rosbag play -r 5 --clock,
@@ -87,81 +86,6 @@ def outside_check_params(particles: int = 5000) -> dict:
     """The issue's measurement settings: upstream defaults but for these."""
     return {"min_particles": particles, "max_particles": particles, "laser_max_beams": 30,
             "laser_model_type": "likelihood_field", "seed": 1}
-
-
-# ---------------------------------------------------------------------------- processes
-def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process (all its threads) [s]."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def python_child(pid: int) -> int:
-    """The first python process in pid's tree (pid itself if it is one): the node under --wrap."""
-    todo = [pid]
-    while todo:
-        p = todo.pop(0)
-        try:
-            with open(f"/proc/{p}/cmdline", "rb") as f:
-                argv = f.read().split(b"\0")
-            if argv and b"python" in os.path.basename(argv[0]) and any(b"amcl" in a for a in argv):
-                return p
-            with open(f"/proc/{p}/task/{p}/children") as f:
-                todo += [int(c) for c in f.read().split()]
-        except OSError:
-            continue
-    return pid
-
-
-def port_free(port: int) -> bool:
-    with socket.socket() as s:
-        return s.connect_ex(("127.0.0.1", port)) != 0
-
-
-class Graph:
-    """A roscore on its own port and the processes started in it (ended by pid)."""
-
-    def __init__(self, port: int, log_dir: str) -> None:
-        self.uri = f"http://localhost:{port}"
-        self.env = dict(os.environ, ROS_MASTER_URI=self.uri)
-        self.log_dir = log_dir
-        self.procs = []
-        if not port_free(port):
-            raise SystemExit(f"port {port} is in use: pick another --port")
-        self.core = self.start("roscore", ["roscore", "-p", str(port)])
-        import rosgraph
-        self.master = rosgraph.Master("/amcl_node_cpu", master_uri=self.uri)
-        deadline = time.time() + 30.0
-        while True:
-            try:
-                self.master.getPid()
-                break
-            except Exception:  # noqa: BLE001 (connection refused until it is up)
-                if time.time() > deadline:
-                    raise SystemExit("roscore did not come up")
-                time.sleep(0.2)
-
-    def start(self, name: str, argv, env=None) -> subprocess.Popen:
-        log = open(os.path.join(self.log_dir, f"{name}.log"), "w")
-        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env or self.env,
-                                start_new_session=True)
-        proc.log_path = log.name
-        self.procs.append(proc)
-        return proc
-
-    def stop(self, proc: subprocess.Popen, timeout: float = 10.0) -> None:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-
-    def close(self) -> None:
-        for proc in reversed(self.procs):
-            self.stop(proc)
 
 
 # ---------------------------------------------------------------------------- one run
@@ -266,7 +190,7 @@ def run_once(graph: Graph, listener: Listener, bag: str, world: str, params: dic
         listener.publish_clock(bag_start - 1.0 + min(0.9, 0.01 * (time.time() - t0)))
         time.sleep(0.05)
     if wrap:
-        pid = python_child(amcl.pid)
+        pid = python_child(amcl.pid, "amcl")
     time.sleep(0.5)
     listener.take_poses()
     cpu_start = cpu_seconds(pid)
@@ -312,7 +236,7 @@ def measure_many(bag: str, world: str, params: dict, trees, runs: int = 3, rate:
     with tempfile.TemporaryDirectory(prefix="amcl_node_cpu_") as tmp:
         log_dir = keep_logs or tmp
         os.makedirs(log_dir, exist_ok=True)
-        graph = Graph(port, log_dir)
+        graph = Graph(port, log_dir, caller="/amcl_node_cpu")
         try:
             os.environ["ROS_MASTER_URI"] = graph.uri
             graph.master.setParam("/use_sim_time", True)

@@ -29,17 +29,16 @@ import argparse
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
-import xmlrpc.client
+
+from node_proc import Graph, cpu_seconds, peak_rss  # bench/ is first on the path: the running script's own directory
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 NODE = os.path.join(ROOT, "src", "diffbot_nav_py", "nodes", "slam_gmapping")
 LOBBY = os.path.join(ROOT, "tests", "bags", "amcl_lobby_kinect.bag")
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 START_LOAD = ""        # the load average when main() started (for the recorded provenance)
 
 # C++ gmapping (slam_gmapping of ros-perception, 30 particles, upstream defaults), figures of an
@@ -52,70 +51,38 @@ CXX = {
 CXX_LABEL = "C++ gmapping, outside check on the same machine class, same bag and settings"
 
 
-def proc_cpu(pid: int) -> float:
-    """utime + stime [s] of a process (all its threads)."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def proc_hwm(pid: int) -> float:
-    """Peak resident set size (VmHWM) [MiB] of a process."""
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    raise RuntimeError("no VmHWM")
-
-
-def wait_master(master: xmlrpc.client.ServerProxy, timeout: float = 20.0) -> None:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        try:
-            master.getPid("/bench")
-            return
-        except OSError:
-            time.sleep(0.2)
-    raise RuntimeError("roscore did not come up")
-
-
 def subscribed(master, topic: str, node: str) -> bool:
-    _, _, (_, subs, _) = master.getSystemState("/bench")
+    _, subs, _ = master.getSystemState()
     return any(t == topic and node in nodes for t, nodes in subs)
 
 
-def run_once(bag: str, env: dict, master, params: dict, log) -> dict:
+def run_once(bag: str, graph: Graph, params: dict, log) -> dict:
     args = [sys.executable, NODE, "__name:=slam_gmapping"] + [f"_{k}:={v}" for k, v in params.items()]
-    node = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
+    node = graph.start("slam_gmapping", args)
     try:
         deadline = time.time() + 60.0
-        while not subscribed(master, "/scan", "/slam_gmapping"):
+        while not subscribed(graph.master, "/scan", "/slam_gmapping"):
             if node.poll() is not None or time.time() > deadline:
                 raise RuntimeError("slam_gmapping did not start (see the log)")
             time.sleep(0.2)
         time.sleep(0.5)
-        startup = proc_cpu(node.pid)
+        startup = cpu_seconds(node.pid)
         t0 = time.time()
-        subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "1", bag], env=env, check=True,
+        subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "1", bag], env=graph.env, check=True,
                        stdout=log, stderr=subprocess.STDOUT)
         played = time.time() - t0
         # the clock has stopped: wait until the node has worked off its queue
-        last, quiet = proc_cpu(node.pid), 0
+        last, quiet = cpu_seconds(node.pid), 0
         for _ in range(240):
             time.sleep(0.5)
-            now = proc_cpu(node.pid)
+            now = cpu_seconds(node.pid)
             quiet = quiet + 1 if now - last < 0.02 else 0
             last = now
             if quiet >= 4:
                 break
-        result = dict(cpu=proc_cpu(node.pid), startup=startup, rss=proc_hwm(node.pid), wall=played)
+        result = dict(cpu=cpu_seconds(node.pid), startup=startup, rss=peak_rss(node.pid), wall=played)
     finally:
-        node.send_signal(signal.SIGINT)
-        try:
-            node.wait(15.0)
-        except subprocess.TimeoutExpired:
-            node.kill()
-            node.wait()
+        graph.stop(node, timeout=15.0)
     return result
 
 
@@ -125,25 +92,19 @@ def measure(bag: str, runs: int, port: int, params: dict) -> list:
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     log = open(os.path.join(env["ROS_HOME"], "slam_node_cpu.log"), "ab") \
         if os.path.isdir(env["ROS_HOME"]) else subprocess.DEVNULL
-    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=log, stderr=subprocess.STDOUT)
-    master = xmlrpc.client.ServerProxy(env["ROS_MASTER_URI"])
+    graph = Graph(port, env=env, log=log, caller="/bench")
     results = []
     try:
-        wait_master(master)
-        master.setParam("/bench", "/use_sim_time", True)
+        graph.master.setParam("/use_sim_time", True)
         for k in range(runs):
-            r = run_once(bag, env, master, params, log)
+            r = run_once(bag, graph, params, log)
             r["load"] = os.getloadavg()[0]
             print(f"run {k + 1}: {r['cpu']:.2f} CPU s (start-up {r['startup']:.2f}), peak RSS "
                   f"{r['rss']:.0f} MiB, bag played in {r['wall']:.0f} s; load {r['load']:.2f}",
                   flush=True)
             results.append(r)
     finally:
-        core.send_signal(signal.SIGINT)
-        try:
-            core.wait(20.0)
-        except subprocess.TimeoutExpired:
-            core.kill()
+        graph.close()
     return results
 
 
