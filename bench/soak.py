@@ -2,12 +2,12 @@
 """Soak benchmark (issue 9): random navigation goals on the simulated robot for N minutes.
 
     source scripts/env.sh && /usr/bin/python3 bench/soak.py [--minutes 30] [--world office_loop]
-                                                            [--localize auto] [--burn N]
+                                                            [--localize auto] [--no-safety] [--burn N]
 
 Runs experiment_navigation.launch with experiment_stage in its ``soak`` stage on the world's own
 map, then prints goals reached, collisions and each node's CPU and resident memory at the start
 and the end (memory must stay flat), and writes bench/soak_<world>.md (…_auto with
-``--localize auto``, …_burnN with --burn). Not a CI test.
+``--localize auto``, …_nosafety with --no-safety, …_burnN with --burn). Not a CI test.
 
 ``--localize auto`` first finds the robot by the auto_localizer's ``localize`` service (global
 localisation, as a user without a pose would); the default trusts amcl's initial pose.
@@ -49,6 +49,8 @@ def main() -> int:
     parser.add_argument("--localize", choices=("initial_pose", "auto"), default="initial_pose",
                         help="initial_pose: amcl starts from the robot's true start; auto: the "
                              "auto_localizer's localize service finds the robot first (global localisation)")
+    parser.add_argument("--no-safety", action="store_true",
+                        help="move_base drives the base directly (navigation.launch safety:=false)")
     parser.add_argument("--port", type=int, default=11421, help="the ROS master's port of this run")
     parser.add_argument("--burn", type=int, default=0,
                         help="busy-looping processes at normal priority during the run (starved CPU)")
@@ -70,7 +72,8 @@ def main() -> int:
     try:
         run_stage(f"soak: {args.minutes:.0f} min of random goals in '{args.world}'"
                   + (f", {args.burn} CPU burners" if args.burn else ""), "experiment_navigation.launch",
-                  [f"world:={args.world}", f"map:={world_map}", f"stage_params:={params}"],
+                  [f"world:={args.world}", f"map:={world_map}", f"stage_params:={params}"]
+                  + (["safety:=false"] if args.no_safety else []),
                   os.path.join(work, "soak.log"), args.minutes * 60.0 * 3 + 600.0, env)
     finally:
         for b in burners:
@@ -97,9 +100,10 @@ def main() -> int:
                      else f"Not localised: {'; '.join(result.get('localize_messages', []))}. ")
     lines = [f"# Soak: {args.minutes:.0f} min of random goals in `{args.world}` (seed {args.seed})"
              + (", global localisation first" if auto else "")
+             + (", without the safety layer" if args.no_safety else "")
              + (f", starved by {args.burn} CPU burners" if args.burn else ""), "",
              f"Command: `/usr/bin/python3 bench/soak.py --minutes {args.minutes:g} --world {args.world} "
-             f"--seed {args.seed}{' --localize auto' if auto else ''}{burn}`", "",
+             f"--seed {args.seed}{' --localize auto' if auto else ''}{' --no-safety' if args.no_safety else ''}{burn}`", "",
              f"Machine: {load_summary()}.", "",
              f"{localized}Simulated time {result.get('duration', 0.0):.0f} s; goals {len(goals)}, reached {reached}, "
              f"collisions {result.get('collisions', 0)}.", "",
@@ -120,7 +124,8 @@ def main() -> int:
     lines += ["", f"Largest growth after the warm-up: {worst:+.1f} MiB."]
     text = "\n".join(lines) + "\n"
     print("\n" + text)
-    name = f"soak_{args.world}{'_auto' if auto else ''}{f'_burn{args.burn}' if args.burn else ''}.md"
+    name = (f"soak_{args.world}{'_auto' if auto else ''}{'_nosafety' if args.no_safety else ''}"
+            f"{f'_burn{args.burn}' if args.burn else ''}.md")
     with open(os.path.join(HERE, name), "w") as f:
         f.write(text)
     return 0
