@@ -45,6 +45,25 @@ def symmetric_room():
     """A 6 x 4 m room with two pillars placed 180 deg symmetrically: every pose has a twin."""
     return room_with((2.0, 3.0, 2.5, 3.5), (4.5, 1.5, 5.0, 2.0))
 
+def recess_hall():
+    """The symmetric room (walls of solid mass 0.5 m thick) with one asymmetric feature: a recess
+    1 m wide and 0.4 m deep in the north wall at x 4..5. From near the recess, the half-turn twin
+    explains the recess's readings as lying 0.4 m deep inside the south wall's mass."""
+    info, data, x, y = canvas(7.0, 5.0)
+    rect(data, x, y, 0.5, 0.5, 6.5, 4.5, 0)
+    for box in ((2.0, 3.0, 2.5, 3.5), (4.5, 1.5, 5.0, 2.0)):
+        rect(data, x, y, *box, 100)
+    rect(data, x, y, 4.0, 4.5, 5.0, 4.9, 0)
+    return OccupancyMap(data, info)
+
+def turn_scans(omap, pose, rng, steps=40):
+    """A full turn on the spot at ``pose`` (odometry = truth): ``steps`` scans of the 57 deg camera."""
+    out = []
+    for k in range(steps):
+        p = (pose[0], pose[1], pose[2] + k * 2.0 * math.pi / steps)
+        out.append((p, FOV, scan(omap, p, rng)))
+    return out
+
 def twin_room_corridor():
     """Two identical 3 x 3 m rooms (same door, same box in the same corner) north of a 1.6 m
     corridor whose ends differ (west plain, east a bench): from inside a room both rooms look

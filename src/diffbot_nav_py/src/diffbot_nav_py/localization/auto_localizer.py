@@ -94,6 +94,8 @@ class AutoLocalizerConfig:
     free_weight: float = ranged(1.0, ge=0)               # a ray through a wall costs as much as an endpoint on one gains
     free_spacing: float = ranged(0.3, gt=0)              # [m] samples along each ray for the free-space check ...
     free_margin: float = ranged(0.3, ge=0)               # [m] ... up to this short of its reading
+    inside_weight: float = ranged(1.0, ge=0)             # a reading deep inside the wall mass scores by its
+                                                         # distance to the surface (1: as in front of it)
     heading_bins: int = ranged(36, ge=4)                 # leg headings considered (every 10 deg)
     view_beams: int = ranged(72, ge=8)                   # beams of a predicted 360 deg view
     plan_hypotheses: int = 8          # plausible candidates a route must serve (free under all)
