@@ -56,7 +56,7 @@ from . import leg_safety, route_planning
 from .candidates import Candidate
 from .decision import decide, rescore
 from .global_search import GlobalSearch
-from .localizer_map import LocalizerMap
+from .localizer_map import LocalizerMap, wall_surface
 from .scan_stitching import stitch_scans
 
 RUNNING, LOCALIZED, FAILED = "running", "localized", "failed"
@@ -94,8 +94,6 @@ class AutoLocalizerConfig:
     free_weight: float = ranged(1.0, ge=0)               # a ray through a wall costs as much as an endpoint on one gains
     free_spacing: float = ranged(0.3, gt=0)              # [m] samples along each ray for the free-space check ...
     free_margin: float = ranged(0.3, ge=0)               # [m] ... up to this short of its reading
-    inside_weight: float = ranged(1.0, ge=0)             # a reading deep inside the wall mass scores by its
-                                                         # distance to the surface (1: as in front of it)
     heading_bins: int = ranged(36, ge=4)                 # leg headings considered (every 10 deg)
     view_beams: int = ranged(72, ge=8)                   # beams of a predicted 360 deg view
     plan_hypotheses: int = 8          # plausible candidates a route must serve (free under all)
@@ -120,6 +118,17 @@ class AutoLocalizerConfig:
                 raise param_error(name, "a whole number", value)
 
 
+def map_search(occupancy_map: OccupancyMap, config: AutoLocalizerConfig) -> GlobalSearch:
+    """The global search of a map as the localiser uses it: the likelihood field of the walls'
+    surfaces (:func:`.localizer_map.wall_surface`), not of every occupied cell. Over free space
+    the two are the same; inside a solid wall mass the field falls off with the depth, so a
+    place that explains readings as lying inside a wall (the symmetric hall's half-turn twin of
+    the recess, a pose that puts a whole turn into the mass behind a wall) scores what it
+    deserves. On a map whose walls are thin lines (a SLAM map) nothing changes."""
+    return GlobalSearch(wall_surface(occupancy_map.occupied), occupancy_map.free, occupancy_map.info,
+                        sigma=config.sigma, max_dist=config.max_dist)
+
+
 class AutoLocalizer:
     """The turn / search / leg state machine; see the module docstring."""
 
@@ -127,9 +136,7 @@ class AutoLocalizer:
                  search: Optional[GlobalSearch] = None) -> None:
         self.config = config
         self.map = occupancy_map
-        self.search = search if search is not None else GlobalSearch(
-            occupancy_map.occupied, occupancy_map.free, occupancy_map.info, sigma=config.sigma,
-            max_dist=config.max_dist)
+        self.search = search if search is not None else map_search(occupancy_map, config)
         self._map = LocalizerMap(occupancy_map)     # its distance grids and predicted views
         self.status = RUNNING
         self.message = "not started"

@@ -6,8 +6,7 @@ symmetric hall, a long corridor), so :func:`decide` never accepts on the best pl
 it needs the runner-up below ``accept_ratio`` of the best and at least ``min_margin`` readings
 fewer explained. :func:`rescore` drops the candidates that would put the robot's body in a wall
 and subtracts from each score the share of the rays' free-space samples
-(:func:`.scan_stitching.free_samples`) that land inside a wall there, and how much the
-likelihood field overrates the readings that land deep inside the wall mass.
+(:func:`.scan_stitching.free_samples`) that land inside a wall there.
 """
 from __future__ import annotations
 
@@ -77,19 +76,10 @@ def rescore(found: List[Candidate], points: np.ndarray, scans, reference, lmap: 
             config) -> List[Candidate]:
     """The search's candidates (for the robot at odom pose ``reference``) without those where the
     robot's body would overlap a wall (closer than ``min_clearance`` to a non-free cell),
-    re-ranked with two kinds of evidence the endpoint score cannot see:
-
-    - free space: from each score, the share (per endpoint of ``points``, times ``free_weight``)
-      of the points the rays of ``scans`` saw through that land inside a wall there (an
-      occupied cell at least two cells from the nearest free one, so that rays grazing a wall
-      at the true place, off by the search's half-cell steps, do not count);
-    - readings inside the wall mass: the likelihood field scores a reading anywhere inside an
-      occupied cell as a perfect fit, but a reading lies on a surface. From each score,
-      ``inside_weight`` x the mean over the endpoints of
-      :meth:`.localizer_map.LocalizerMap.inside_loss`: with weight 1 the score becomes the mean
-      likelihood of each reading's distance to the nearest wall surface. It tells a place from
-      its twin that explains the readings of a recess as lying deep inside a solid wall.
-
+    re-ranked with the free-space evidence: from each score, the share (per endpoint of
+    ``points``, times ``free_weight``) of the points the rays of ``scans`` saw through that land
+    inside a wall there (an occupied cell at least two cells from the nearest free one, so that
+    rays grazing a wall at the true place, off by the search's half-cell steps, do not count).
     ``config``: an :class:`.auto_localizer.AutoLocalizerConfig`."""
     cfg = config
     if found:
@@ -98,28 +88,18 @@ def rescore(found: List[Candidate], points: np.ndarray, scans, reference, lmap: 
         # at least min_clearance (the search's own error is ~ a cell)
         room, _ = lmap.clearance_at([c.x for c in found], [c.y for c in found])
         found = [c for c, r in zip(found, room) if r >= cfg.min_clearance]
-    if not found or not len(points):
+    if not found or cfg.free_weight == 0:
+        return list(found)
+    free = free_samples(scans, reference, cfg.max_range, cfg.free_spacing, cfg.free_margin)
+    if not len(free):
         return list(found)
     info = lmap.info
     poses = np.array([(c.x, c.y, c.yaw) for c in found])
-    penalty = np.zeros(len(found))
-    if cfg.inside_weight > 0:
-        penalty += cfg.inside_weight * _mean_at(lmap.inside_loss(cfg.sigma, cfg.max_dist), poses, points, info)
-    if cfg.free_weight > 0:
-        free = free_samples(scans, reference, cfg.max_range, cfg.free_spacing, cfg.free_margin)
-        if len(free):
-            deep = (lmap.wall_depth() >= 1.5 * info.resolution).astype(float)
-            penalty += cfg.free_weight * _mean_at(deep, poses, free, info) * len(free) / len(points)
-    out = [replace(c, score=float(c.score - p)) for c, p in zip(found, penalty)]
-    return sorted(out, key=lambda c: -c.score)
-
-
-def _mean_at(grid: np.ndarray, poses: np.ndarray, points: np.ndarray, info) -> np.ndarray:
-    """Per pose (K, 3): the mean of ``grid`` over the cells ``points`` (N, 2, robot frame) fall
-    in (0 off the map)."""
-    world = compose(poses[:, None, :], np.column_stack([points, np.zeros(len(points))])[None, :, :])
+    world = compose(poses[:, None, :], np.column_stack([free, np.zeros(len(free))])[None, :, :])
     col, row = info.world_to_cell(world[..., 0], world[..., 1])
     inside = info.in_bounds(col, row)
-    values = np.zeros(col.shape)
-    values[inside] = grid[row[inside], col[inside]]
-    return values.mean(axis=1)
+    hits = np.zeros(col.shape, dtype=bool)
+    hits[inside] = lmap.wall_depth()[row[inside], col[inside]] >= 1.5 * info.resolution
+    penalty = cfg.free_weight * hits.sum(axis=1) / len(points)
+    out = [replace(c, score=float(c.score - p)) for c, p in zip(found, penalty)]
+    return sorted(out, key=lambda c: -c.score)

@@ -12,10 +12,23 @@ from collections import OrderedDict
 
 import numpy as np
 
+from scipy import ndimage
+
 from ..grid import distance_field, raycast
 from ..mapio import OccupancyMap
 
 _VIEWS: "OrderedDict" = OrderedDict()        # the maps' predicted views (see LocalizerMap.views)
+
+
+def wall_surface(occupied: np.ndarray) -> np.ndarray:
+    """The occupied cells that touch (8-neighbourhood) a cell that is not occupied: where a ray
+    can stop. The search's likelihood field is built on these (:func:`.auto_localizer.map_search`):
+    a reading lies on a surface, so a reading inside a solid wall mass is as far from what a ray
+    could have hit as its depth beyond the surface, not a perfect fit. Beyond the map's edge
+    counts as occupied: solid mass that reaches the edge has no surface there."""
+    occupied = np.asarray(occupied, dtype=bool)
+    inner = ndimage.binary_erosion(occupied, structure=np.ones((3, 3), dtype=bool), border_value=1)
+    return occupied & ~inner
 
 
 class LocalizerMap:
@@ -27,7 +40,6 @@ class LocalizerMap:
         self.blocking = ~occupancy_map.free         # what a predicted view stops at
         self._clearance_grid = None                 # distance to the nearest non-free cell [m]
         self._wall_depth = None                     # in occupied cells: distance to the nearest free one
-        self._inside_loss = {}                      # (sigma, max_dist) -> grid, see inside_loss
 
     def clearance(self) -> np.ndarray:
         """Per cell: the distance [m] to the nearest non-free cell (0 in one)."""
@@ -40,25 +52,6 @@ class LocalizerMap:
         if self._wall_depth is None:
             self._wall_depth = np.where(self.map.occupied, distance_field(self.map.free, self.info.resolution), 0.0)
         return self._wall_depth
-
-    def inside_loss(self, sigma: float, max_dist: float) -> np.ndarray:
-        """Per cell: how much the likelihood field ``exp(-d^2 / 2 sigma^2)`` (d: distance to the
-        nearest occupied cell, 0 beyond ``max_dist``) overrates a reading there, compared with
-        the likelihood of the distance to the nearest wall *surface*. 0 outside occupied cells
-        (there the nearest occupied cell is on a surface) and in the occupied cells that border
-        free space; inside the wall mass, ``1 - exp(-e^2 / 2 sigma^2)`` (1 beyond ``max_dist``)
-        with ``e`` the depth beyond the surface cell (wall_depth less one cell). A reading marks
-        where a ray stopped, on a surface: one 0.3 m inside a solid wall is as far from what the
-        ray could have hit as one 0.3 m in front of it."""
-        key = (float(sigma), float(max_dist))
-        grid = self._inside_loss.get(key)
-        if grid is None:
-            excess = np.maximum(self.wall_depth() - self.info.resolution, 0.0)
-            surface = np.exp(-np.square(excess) / (2.0 * sigma * sigma))
-            surface[excess > max_dist] = 0.0
-            grid = np.where(self.map.occupied, 1.0 - surface, 0.0)
-            self._inside_loss[key] = grid
-        return grid
 
     def clearance_at(self, x, y):
         """The clearance [m] at world points (x, y) (arrays), and whether each is on the map."""

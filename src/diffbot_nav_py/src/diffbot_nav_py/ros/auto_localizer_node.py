@@ -47,8 +47,7 @@ from diffbot_base.ros import load_config
 from diffbot_base.ros.tf import TF_ERRORS, lookup_pose2d, transform_to_matrix
 
 from ..conversions import msg_to_occupancy_map
-from ..localization.auto_localizer import FAILED, LOCALIZED, RUNNING, AutoLocalizer, AutoLocalizerConfig
-from ..localization.global_search import GlobalSearch
+from ..localization.auto_localizer import FAILED, LOCALIZED, RUNNING, AutoLocalizer, AutoLocalizerConfig, map_search
 from ..localization.lost import LostMonitor
 from ..localization.scan_stitching import stitch_scans
 
@@ -111,8 +110,7 @@ class AutoLocalizerNode:
     def on_map(self, msg: OccupancyGrid) -> None:
         try:
             grid = msg_to_occupancy_map(msg)
-            search = GlobalSearch(grid.occupied, grid.free, grid.info, sigma=self.algo_cfg.sigma,
-                                  max_dist=self.algo_cfg.max_dist)
+            search = map_search(grid, self.algo_cfg)
         except ValueError as err:
             rospy.logerr("auto_localizer: map refused: %s", err)
             return
