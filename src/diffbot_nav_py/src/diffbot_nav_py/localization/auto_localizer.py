@@ -5,7 +5,7 @@
 1. **turn** a full turn on the spot at ``turn_rate``, keeping a scan every ``scan_period`` s;
 2. **search**: stitch every scan kept so far (the turns and the legs between them) into one point
    set in the frame of the robot's latest odometry pose (:func:`.scan_stitching.stitch_scans`) and
-   score it against the map's likelihood field over every free cell and heading
+   score it against the likelihood field of the map's wall surfaces over every free cell and heading
    (:class:`.global_search.GlobalSearch`, branch and bound): ranked, distinct candidate places;
 3. **decide** (:func:`.decision.decide`): accept the best place only when it is *clearly ahead of the best
    other place* — its score at least ``min_score`` and the runner-up's below ``accept_ratio`` of
