@@ -1,5 +1,6 @@
 """localization.decision: the decision rule (ratio and margin) and the candidates dropped or
-re-ranked before it."""
+re-ranked before it; the search's field of the walls' surfaces (auto_localizer.map_search), which
+tells a place from a twin that lays readings inside the wall mass."""
 
 import math
 

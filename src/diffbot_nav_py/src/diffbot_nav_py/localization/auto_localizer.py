@@ -124,7 +124,8 @@ def map_search(occupancy_map: OccupancyMap, config: AutoLocalizerConfig) -> Glob
     the two are the same; inside a solid wall mass the field falls off with the depth, so a
     place that explains readings as lying inside a wall (the symmetric hall's half-turn twin of
     the recess, a pose that puts a whole turn into the mass behind a wall) scores what it
-    deserves. On a map whose walls are thin lines (a SLAM map) nothing changes."""
+    deserves. On a map whose walls are a few cells thick with unknown space behind them (a SLAM
+    map) it changes little."""
     return GlobalSearch(wall_surface(occupancy_map.occupied), occupancy_map.free, occupancy_map.info,
                         sigma=config.sigma, max_dist=config.max_dist)
 

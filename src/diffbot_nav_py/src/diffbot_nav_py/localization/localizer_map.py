@@ -11,7 +11,6 @@ import math
 from collections import OrderedDict
 
 import numpy as np
-
 from scipy import ndimage
 
 from ..grid import distance_field, raycast
