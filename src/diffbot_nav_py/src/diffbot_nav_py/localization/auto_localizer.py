@@ -5,7 +5,7 @@
 1. **turn** a full turn on the spot at ``turn_rate``, keeping a scan every ``scan_period`` s;
 2. **search**: stitch every scan kept so far (the turns and the legs between them) into one point
    set in the frame of the robot's latest odometry pose (:func:`.scan_stitching.stitch_scans`) and
-   score it against the map's likelihood field over every free cell and heading
+   score it against the likelihood field of the map's wall surfaces over every free cell and heading
    (:class:`.global_search.GlobalSearch`, branch and bound): ranked, distinct candidate places;
 3. **decide** (:func:`.decision.decide`): accept the best place only when it is *clearly ahead of the best
    other place* — its score at least ``min_score`` and the runner-up's below ``accept_ratio`` of
@@ -56,7 +56,7 @@ from . import leg_safety, route_planning
 from .candidates import Candidate
 from .decision import decide, rescore
 from .global_search import GlobalSearch
-from .localizer_map import LocalizerMap
+from .localizer_map import LocalizerMap, wall_surface
 from .scan_stitching import stitch_scans
 
 RUNNING, LOCALIZED, FAILED = "running", "localized", "failed"
@@ -118,6 +118,18 @@ class AutoLocalizerConfig:
                 raise param_error(name, "a whole number", value)
 
 
+def map_search(occupancy_map: OccupancyMap, config: AutoLocalizerConfig) -> GlobalSearch:
+    """The global search of a map as the localiser uses it: the likelihood field of the walls'
+    surfaces (:func:`.localizer_map.wall_surface`), not of every occupied cell. Over free space
+    the two are the same; inside a solid wall mass the field falls off with the depth, so a
+    place that explains readings as lying inside a wall (the symmetric hall's half-turn twin of
+    the recess, a pose that puts a whole turn into the mass behind a wall) scores what it
+    deserves. On a map whose walls are a few cells thick with unknown space behind them (a SLAM
+    map) it changes little."""
+    return GlobalSearch(wall_surface(occupancy_map.occupied), occupancy_map.free, occupancy_map.info,
+                        sigma=config.sigma, max_dist=config.max_dist)
+
+
 class AutoLocalizer:
     """The turn / search / leg state machine; see the module docstring."""
 
@@ -125,9 +137,7 @@ class AutoLocalizer:
                  search: Optional[GlobalSearch] = None) -> None:
         self.config = config
         self.map = occupancy_map
-        self.search = search if search is not None else GlobalSearch(
-            occupancy_map.occupied, occupancy_map.free, occupancy_map.info, sigma=config.sigma,
-            max_dist=config.max_dist)
+        self.search = search if search is not None else map_search(occupancy_map, config)
         self._map = LocalizerMap(occupancy_map)     # its distance grids and predicted views
         self.status = RUNNING
         self.message = "not started"

@@ -11,11 +11,23 @@ import math
 from collections import OrderedDict
 
 import numpy as np
+from scipy import ndimage
 
 from ..grid import distance_field, raycast
 from ..mapio import OccupancyMap
 
 _VIEWS: "OrderedDict" = OrderedDict()        # the maps' predicted views (see LocalizerMap.views)
+
+
+def wall_surface(occupied: np.ndarray) -> np.ndarray:
+    """The occupied cells that touch (8-neighbourhood) a cell that is not occupied: where a ray
+    can stop. The search's likelihood field is built on these (:func:`.auto_localizer.map_search`):
+    a reading lies on a surface, so a reading inside a solid wall mass is as far from what a ray
+    could have hit as its depth beyond the surface, not a perfect fit. Beyond the map's edge
+    counts as occupied: solid mass that reaches the edge has no surface there."""
+    occupied = np.asarray(occupied, dtype=bool)
+    inner = ndimage.binary_erosion(occupied, structure=np.ones((3, 3), dtype=bool), border_value=1)
+    return occupied & ~inner
 
 
 class LocalizerMap:
