@@ -113,7 +113,9 @@ class CorrelativeMatcher:
 
     # scoring -------------------------------------------------------------------------------
     @staticmethod
-    def _interpolated(search: GlobalSearch, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    def _lookup(search: GlobalSearch, points: np.ndarray, poses: np.ndarray):
+        """The points (N, 2, base frame) at each pose (P, 3): their map coordinates (wx, wy)
+        and the bilinearly interpolated field there, each (P, N)."""
         info = search.info
         poses = np.atleast_2d(poses)
         c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
@@ -124,7 +126,12 @@ class CorrelativeMatcher:
         fr = (wy - info.origin_y) / info.resolution - 0.5
         vals = ndimage.map_coordinates(search.likelihood, [fr.ravel(), fc.ravel()], order=1,
                                        mode="constant", cval=0.0)
-        return vals.reshape(wx.shape).mean(axis=1)
+        return wx, wy, vals.reshape(wx.shape)
+
+    @classmethod
+    def _interpolated(cls, search: GlobalSearch, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Mean interpolated field at the points, per pose."""
+        return cls._lookup(search, points, poses)[2].mean(axis=1)
 
     def _penalty(self, poses: np.ndarray, prior) -> np.ndarray:
         if not self.use_penalty:
@@ -192,15 +199,10 @@ class CorrelativeMatcher:
         return ndimage.binary_dilation(known, iterations=1)
 
     def _masked_interpolated(self, search, known, points, poses):
+        """As :meth:`_interpolated`, the mean over the points on ``known`` cells only (divided
+        by at least half the points)."""
         info = search.info
-        poses = np.atleast_2d(poses)
-        c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
-        wx = poses[:, 0:1] + c * points[:, 0] - s * points[:, 1]
-        wy = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
-        fc = (wx - info.origin_x) / info.resolution - 0.5
-        fr = (wy - info.origin_y) / info.resolution - 0.5
-        vals = ndimage.map_coordinates(search.likelihood, [fr.ravel(), fc.ravel()], order=1,
-                                       mode="constant", cval=0.0).reshape(wx.shape)
+        wx, wy, vals = self._lookup(search, points, poses)
         col, row = info.world_to_cell(wx, wy)
         ok = info.in_bounds(col, row)
         k = np.zeros(wx.shape)
