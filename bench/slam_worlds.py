@@ -99,6 +99,7 @@ def wander_poses(world, frames, rng):
     pose = np.zeros(3)
     out = [pose.copy()]
     omega, v = 0.0, 0.25
+    blocked = 0
     while len(out) < frames:
         ahead = pose[:2] + 0.6 * np.array([np.cos(pose[2]), np.sin(pose[2])])
         if not free(ahead[0], ahead[1], 0.25):
@@ -115,7 +116,12 @@ def wander_poses(world, frames, rng):
         nxt = pose + [v * DT * np.cos(pose[2]), v * DT * np.sin(pose[2]), omega * DT]
         if not free(nxt[0], nxt[1], 0.2):
             omega = -omega
+            blocked += 1
+            if blocked > 20:    # the step's position does not depend on omega: a door post
+                pose = pose + [0.0, 0.0, np.sign(omega or 1.0) * TURN_STEP]   # beside the path
+                out.append(pose.copy())                                       # held it for ever
             continue
+        blocked = 0
         pose = nxt
         out.append(pose.copy())
     return wrap_angle_rows(np.array(out))
