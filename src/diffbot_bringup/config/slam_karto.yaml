@@ -11,8 +11,8 @@ transform_publish_period: 0.05
 use_scan_matching: true
 minimum_travel_distance: 0.2
 minimum_travel_heading: 0.1745
-scan_buffer_size: 20                     # upstream 70: 4 m of trail, the Kinect's reach
-scan_buffer_maximum_scan_distance: 8.0   # upstream 20: ditto
+scan_buffer_size: 70                     # upstream; 20 was flushed by one turn in place (36 nodes)
+scan_buffer_maximum_scan_distance: 20.0  # upstream
 link_match_minimum_response_fine: 0.8
 do_loop_closing: true
 loop_search_maximum_distance: 4.0
@@ -31,3 +31,4 @@ coarse_angle_resolution: 0.0349
 fine_search_angle_offset: 0.00349
 range_threshold: 4.0                     # the Kinect's useful depth
 loop_query_distance: 3.0               # extension: match the last 3 m of scans for a loop (upstream: the scan alone)
+sequential_match_gate: 11.34             # extension (upstream takes every match): chi² 3 dof, 99 %

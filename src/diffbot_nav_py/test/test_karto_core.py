@@ -211,3 +211,40 @@ def test_covariance_floor_keeps_a_diagonal_ridge_invertible():
     assert np.isclose(w[0], 0.01 ** 2) and np.isclose(w[1], 2 * a)
     assert np.isclose(cov[2, 2], 0.02 ** 2)
     np.linalg.inv(cov)                         # the fusion inverts it
+
+
+# mapper: running buffer and the match gate ------------------------------------------------
+def test_running_buffer_keeps_a_turn_in_place_and_drops_by_distance():
+    cfg = KartoConfig(use_scan_matching=False, do_loop_closing=False, scan_buffer_size=70,
+                      scan_buffer_maximum_scan_distance=5.1)
+    scan = Scan(LIDAR.angles, np.full(360, 2.0))
+    slam = KartoSlam(cfg)
+    for k in range(40):                                   # a full turn and more: 40 nodes at 10°
+        assert slam.process(scan, [0.0, 0.0, wrap_angle(k * math.radians(10.5))], 0.1, 6.0)
+    points, _ = slam._running_points(slam.graph.poses[-1])
+    assert len(points) == 40 * 360                         # every node of the turn is still there
+    for k in range(1, 31):                                 # then 7.5 m straight on
+        assert slam.process(scan, compose(slam.nodes[-1].odom, [0.25, 0.0, 0.0]), 0.1, 6.0)
+    points, _ = slam._running_points(slam.graph.poses[-1])
+    # the oldest kept node lies within 5.1 m of the newest (at 2.5 m): the turn's nodes are dropped
+    assert len(points) == 21 * 360
+
+
+def test_a_match_far_from_the_prediction_is_not_fused():
+    world = room_world()
+    start = np.array([4.0, 4.0, 0.3])
+    true = compose(start, [0.2, 0.0, math.radians(12)])   # a slip: the wheels report no turn
+    odom = compose(start, [0.2, 0.0, 0.0])
+    rng = np.random.default_rng(7)
+    ranges = simulate_scans(world, np.array([start, true]), LIDAR.angles, 6.0, (LIDAR.x, LIDAR.y), 0.005, rng)
+    poses = {}
+    for gate in (KartoConfig().sequential_match_gate, 1e9):
+        slam = KartoSlam(KartoConfig(do_loop_closing=False, sequential_match_gate=gate))
+        slam.process(Scan.from_geometry(LIDAR, ranges[0], 0.0), start, 0.1, 6.0)
+        slam.process(Scan.from_geometry(LIDAR, ranges[1], 0.1), odom, 0.1, 6.0)
+        assert slam.last_match is not None and abs(wrap_angle(slam.last_match.pose[2] - true[2])) < 0.02
+        poses[gate] = slam.pose
+        assert slam.last_innovation > KartoConfig().sequential_match_gate
+    gated, fused = poses[KartoConfig().sequential_match_gate], poses[1e9]
+    assert np.allclose(gated, odom)                        # the prediction is kept
+    assert abs(wrap_angle(fused[2] - true[2])) < abs(wrap_angle(fused[2] - odom[2]))

@@ -64,6 +64,8 @@ class KartoConfig:
     odom_rotation_noise: float = ranged(0.05, ge=0)        # std per rad of its yaw (+ 0.005 rad)
     loop_query_distance: float = ranged(0.0, ge=0)        # m of trail matched for a loop; 0: the scan alone (upstream)
     loop_edge_gate: float = ranged(5.0, gt=0)              # whitened residual above which a loop edge is dropped
+    sequential_match_gate: float = ranged(11.34, gt=0)     # squared Mahalanobis distance (chi² 3 dof, 99 %) above
+                                                           # which a sequential match is not fused (mapper)
 
     def __post_init__(self) -> None:
         check_ranges(self)

@@ -7,10 +7,14 @@ stamp):
 2. *Sequential matching* (``use_scan_matching``). The prediction (last node's pose moved by the
    odometry since) is matched (:class:`.matcher.CorrelativeMatcher`, window
    ``correlation_search_space_*``, ± ``coarse_search_angle_offset``) against the running submap:
-   the hits of the last ``scan_buffer_size`` nodes within ``scan_buffer_maximum_scan_distance``.
+   the hits of the last ``scan_buffer_size`` nodes, the oldest dropped while farther than
+   ``scan_buffer_maximum_scan_distance`` from the prediction (open_karto's running scans).
    The match (pose, response-surface covariance) is fused with the prediction (odometry
    covariance ``odom_*_noise``) by their information matrices, so along a corridor, where the
-   match's covariance is long, the odometry keeps the position and the scan the rest. The node
+   match's covariance is long, the odometry keeps the position and the scan the rest. A match
+   whose squared Mahalanobis distance from the prediction (under both covariances) exceeds
+   ``sequential_match_gate`` is not fused: the node keeps the prediction (a 57° view turning in
+   place can fit a wall 10° off with a response of 0.9). The node
    gets that pose and a sequential edge from the previous node with the fused covariance.
 3. *Loop closure* (``do_loop_closing``). Old nodes within ``loop_search_maximum_distance`` of
    the new one, except the run of recent nodes leading to it that stays within that distance
@@ -81,6 +85,7 @@ class KartoSlam:
         self.loop_closures = 0
         self.last_odom: Optional[np.ndarray] = None
         self.last_match: Optional[Match] = None
+        self.last_innovation = 0.0      # squared Mahalanobis distance of the last match from the prediction
         pen = dict(distance_variance_penalty=cfg.distance_variance_penalty,
                    angle_variance_penalty=cfg.angle_variance_penalty,
                    minimum_distance_penalty=cfg.minimum_distance_penalty,
@@ -154,7 +159,12 @@ class KartoSlam:
                 # 1.12 m as the surface says, 0.72 m / response, 0.46 m / response²; the lidar
                 # room loop of test_karto_mapper 0.092, 0.084, 0.1005 m (2026-12-25-karto-worlds.md)
                 cov_m = match.covariance / max(match.response, 0.05) ** RESPONSE_POWER
-                pose, cov = self._fuse(predicted, cov_o, match.pose, cov_m)
+                innovation = match.pose - predicted
+                innovation[2] = wrap_angle(innovation[2])
+                d2 = float(innovation @ np.linalg.solve(cov_o + cov_m, innovation))
+                self.last_innovation = d2     # a match farther than the gate is not fused
+                if d2 <= cfg.sequential_match_gate:
+                    pose, cov = self._fuse(predicted, cov_o, match.pose, cov_m)
         index = self.graph.add_node(pose)
         self.nodes.append(_Node(scan.stamp, odom, prepared, points))
         self.graph.add_edge(prev, index, relative(prev_pose, pose), _rotate_cov(cov, -prev_pose[2]))
@@ -164,9 +174,15 @@ class KartoSlam:
 
     def _running_points(self, around) -> np.ndarray:
         cfg = self.config
-        first = max(0, len(self.nodes) - cfg.scan_buffer_size)
-        keep = [k for k in range(first, len(self.nodes))
-                if np.hypot(*(self.graph.poses[k, :2] - around[:2])) <= cfg.scan_buffer_maximum_scan_distance]
+        # open_karto's running scans: the last scan_buffer_size nodes, dropping the oldest while
+        # it lies farther than scan_buffer_maximum_scan_distance from the newest (a turn in place
+        # adds nodes, not distance)
+        n = len(self.nodes)
+        first = max(0, n - cfg.scan_buffer_size)
+        poses = self.graph.poses
+        while first < n - 1 and np.hypot(*(poses[first, :2] - around[:2])) > cfg.scan_buffer_maximum_scan_distance:
+            first += 1
+        keep = range(first, n)
         origins, ends = [], []
         for k in keep:       # every 4th beam is enough to tell observed cells from unobserved
             scan, pose = self.nodes[k].scan, self.graph.poses[k]

@@ -25,6 +25,9 @@ How
     over the whole window's cells at the found heading, and over the headings at the found
     position; every pose scoring within 0.1 of the best counts, weighted by its response, in
     the second moments about the found pose; floored at (resolution / 2)² and (angle step / 2)².
+    The sequential match's heading variance is then, as open_karto's fine pass computes it,
+    the same moment over headings within ± half a coarse step at ``fine_angle`` steps (floor
+    ``fine_angle``²), unless the coarse sweep was not single-peaked (:meth:`_heading_variance`).
     A wall seen alone (a corridor) leaves the response flat along it: the covariance is long
     along the wall and narrow across. A look-alike place inside the window gives the same.
 No ROS.
@@ -183,6 +186,24 @@ class CorrelativeMatcher:
         cov[2, 2] = (wa * da * da).sum() / wa.sum() if wa.sum() > 0 else self.angle_offset ** 2
         return _floored(cov, res, self.angle_resolution)
 
+    def _heading_variance(self, response, pose, coarse_variance: float) -> float:
+        """open_karto's heading variance (ComputeAngularCovariance of its fine pass): headings
+        within ± half a coarse step of ``pose`` at ``fine_angle`` steps, at its position; the
+        response-weighted second moment about its heading of those within 0.1 of the best,
+        floored at ``fine_angle``². Kept only where the coarse sweep was single-peaked (its
+        variance within one coarse step²): a 57° view that leaves the heading flat over the
+        coarse sweep keeps the coarse variance."""
+        if coarse_variance > self.angle_resolution ** 2:
+            return coarse_variance
+        n = max(int(round(0.5 * self.angle_resolution / self.fine_angle)), 1)
+        da = np.arange(-n, n + 1) * self.fine_angle
+        sweep = np.column_stack([np.full(da.size, pose[0]), np.full(da.size, pose[1]), pose[2] + da])
+        s = response(sweep)
+        w = np.where(s >= s.max() - _COV_DROP, s, 0.0)
+        if not w.sum() > 0:
+            return coarse_variance
+        return max(float((w * da * da).sum() / w.sum()), self.fine_angle ** 2)
+
     @staticmethod
     def known_mask(search: GlobalSearch, rays) -> np.ndarray:
         """Cells of the submap its scans observed: crossed by or ending a ray ((origins (R, 2),
@@ -286,6 +307,8 @@ class CorrelativeMatcher:
         da = poses[:, y, x, 2] - coarse[2]
         cov[2, 2] = (wa * da * da).sum() / wa.sum()
         cov = _floored(cov, self.resolution, self.angle_resolution)
+        cov[2, 2] = self._heading_variance(lambda p: self._masked_interpolated(search, known, pts, p),
+                                           pose, cov[2, 2])
         response = float(self._masked_interpolated(search, known, pts, pose[None])[0])
         self.last_search = search
         return Match(pose, response, cov, float(score.ravel()[i]))
