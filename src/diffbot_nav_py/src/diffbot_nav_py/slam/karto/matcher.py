@@ -25,6 +25,9 @@ How
     over the whole window's cells at the found heading, and over the headings at the found
     position; every pose scoring within 0.1 of the best counts, weighted by its response, in
     the second moments about the found pose; floored at (resolution / 2)² and (angle step / 2)².
+    The sequential match's heading variance is then, as open_karto's fine pass computes it,
+    the same moment over headings within ± half a coarse step at ``fine_angle`` steps (floor
+    ``fine_angle``²), unless the coarse sweep was not single-peaked (:meth:`_heading_variance`).
     A wall seen alone (a corridor) leaves the response flat along it: the covariance is long
     along the wall and narrow across. A look-alike place inside the window gives the same.
 No ROS.
@@ -113,7 +116,9 @@ class CorrelativeMatcher:
 
     # scoring -------------------------------------------------------------------------------
     @staticmethod
-    def _interpolated(search: GlobalSearch, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    def _lookup(search: GlobalSearch, points: np.ndarray, poses: np.ndarray):
+        """The points (N, 2, base frame) at each pose (P, 3): their map coordinates (wx, wy)
+        and the bilinearly interpolated field there, each (P, N)."""
         info = search.info
         poses = np.atleast_2d(poses)
         c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
@@ -124,7 +129,12 @@ class CorrelativeMatcher:
         fr = (wy - info.origin_y) / info.resolution - 0.5
         vals = ndimage.map_coordinates(search.likelihood, [fr.ravel(), fc.ravel()], order=1,
                                        mode="constant", cval=0.0)
-        return vals.reshape(wx.shape).mean(axis=1)
+        return wx, wy, vals.reshape(wx.shape)
+
+    @classmethod
+    def _interpolated(cls, search: GlobalSearch, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Mean interpolated field at the points, per pose."""
+        return cls._lookup(search, points, poses)[2].mean(axis=1)
 
     def _penalty(self, poses: np.ndarray, prior) -> np.ndarray:
         if not self.use_penalty:
@@ -176,6 +186,24 @@ class CorrelativeMatcher:
         cov[2, 2] = (wa * da * da).sum() / wa.sum() if wa.sum() > 0 else self.angle_offset ** 2
         return _floored(cov, res, self.angle_resolution)
 
+    def _heading_variance(self, response, pose, coarse_variance: float) -> float:
+        """open_karto's heading variance (ComputeAngularCovariance of its fine pass): headings
+        within ± half a coarse step of ``pose`` at ``fine_angle`` steps, at its position; the
+        response-weighted second moment about its heading of those within 0.1 of the best,
+        floored at ``fine_angle``². Kept only where the coarse sweep was single-peaked (its
+        variance within one coarse step²): a 57° view that leaves the heading flat over the
+        coarse sweep keeps the coarse variance."""
+        if coarse_variance > self.angle_resolution ** 2:
+            return coarse_variance
+        n = max(int(round(0.5 * self.angle_resolution / self.fine_angle)), 1)
+        da = np.arange(-n, n + 1) * self.fine_angle
+        sweep = np.column_stack([np.full(da.size, pose[0]), np.full(da.size, pose[1]), pose[2] + da])
+        s = response(sweep)
+        w = np.where(s >= s.max() - _COV_DROP, s, 0.0)
+        if not w.sum() > 0:
+            return coarse_variance
+        return max(float((w * da * da).sum() / w.sum()), self.fine_angle ** 2)
+
     @staticmethod
     def known_mask(search: GlobalSearch, rays) -> np.ndarray:
         """Cells of the submap its scans observed: crossed by or ending a ray ((origins (R, 2),
@@ -192,15 +220,10 @@ class CorrelativeMatcher:
         return ndimage.binary_dilation(known, iterations=1)
 
     def _masked_interpolated(self, search, known, points, poses):
+        """As :meth:`_interpolated`, the mean over the points on ``known`` cells only (divided
+        by at least half the points)."""
         info = search.info
-        poses = np.atleast_2d(poses)
-        c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
-        wx = poses[:, 0:1] + c * points[:, 0] - s * points[:, 1]
-        wy = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
-        fc = (wx - info.origin_x) / info.resolution - 0.5
-        fr = (wy - info.origin_y) / info.resolution - 0.5
-        vals = ndimage.map_coordinates(search.likelihood, [fr.ravel(), fc.ravel()], order=1,
-                                       mode="constant", cval=0.0).reshape(wx.shape)
+        wx, wy, vals = self._lookup(search, points, poses)
         col, row = info.world_to_cell(wx, wy)
         ok = info.in_bounds(col, row)
         k = np.zeros(wx.shape)
@@ -284,6 +307,8 @@ class CorrelativeMatcher:
         da = poses[:, y, x, 2] - coarse[2]
         cov[2, 2] = (wa * da * da).sum() / wa.sum()
         cov = _floored(cov, self.resolution, self.angle_resolution)
+        cov[2, 2] = self._heading_variance(lambda p: self._masked_interpolated(search, known, pts, p),
+                                           pose, cov[2, 2])
         response = float(self._masked_interpolated(search, known, pts, pose[None])[0])
         self.last_search = search
         return Match(pose, response, cov, float(score.ravel()[i]))
