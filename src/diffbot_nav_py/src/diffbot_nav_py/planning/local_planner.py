@@ -42,6 +42,7 @@ class LocalPlanner:
         self.xy_latch = False
         self.rotating_to_goal = False
         self.reached_goal = False
+        self._blocked_cache = None       # (key, global costmap data, blocked): global_blocked's last
 
     def set_plan(self, plan: np.ndarray) -> None:
         """A new global plan (N, 3) in the global frame: resets the goal latch (as upstream).
@@ -89,6 +90,22 @@ class LocalPlanner:
         if global_costmap is None or not self.config.wavefront_global_obstacles:
             return None
         info = costmap.info
+        blocked = self._global_blocked_base(info, global_costmap, global_to_local).copy()
+        if pose is not None and len(self.planner.footprint) >= 3:
+            cols, rows = self.planner.footprint_cells(info, pose)
+            blocked[rows, cols] = False
+        return blocked
+
+    def _global_blocked_base(self, info, global_costmap: Costmap2D, global_to_local) -> np.ndarray:
+        """global_blocked before the footprint is opened (read-only). It depends only on the
+        local grid's placement, the transform and the global costmap, which change more slowly
+        than the control cycle (the robot crosses a local cell, amcl corrects, the global costmap
+        updates at 2 Hz): the last result is kept while all three stay the same."""
+        key = (info, tuple(float(v) for v in global_to_local), global_costmap.info)
+        cached = self._blocked_cache
+        if (cached is not None and cached[0] == key and cached[1].shape == global_costmap.data.shape
+                and np.array_equal(cached[1], global_costmap.data)):
+            return cached[2]
         cx, cy = info.cell_to_world(np.arange(info.width), np.arange(info.height))
         tx, ty, tyaw = global_to_local           # local = T(global)  ->  global = T^-1(local)
         c, s = math.cos(tyaw), math.sin(tyaw)
@@ -99,9 +116,8 @@ class LocalPlanner:
         gy = (-s * ax)[None, :] + (c * ay)[:, None]
         cost = global_costmap.cost_at(gx, gy, outside=0)
         blocked = (cost == LETHAL_OBSTACLE) | (cost == INSCRIBED_INFLATED_OBSTACLE)
-        if pose is not None and len(self.planner.footprint) >= 3:
-            cols, rows = self.planner.footprint_cells(info, pose)
-            blocked[rows, cols] = False
+        blocked.setflags(write=False)
+        self._blocked_cache = (key, global_costmap.data.copy(), blocked)
         return blocked
 
     def compute_velocity_commands(self, costmap: Costmap2D, pose, vel, global_to_local,
