@@ -170,3 +170,24 @@ def test_trace_rays_equals_the_stepwise_traversal(seed):
     for g, w in zip(got, want):
         assert_array_equal(g, w)
     assert got[0].size > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_trace_rays_ties_on_cell_corners_as_the_stepwise_traversal(seed):
+    """Rays between cell corners and half cells (exact diagonals, axis-aligned rays, crossings of a
+    column and a row line at the same time): trace_rays merges the two kinds of crossing by time,
+    and a tie must go to the row step as in the loop."""
+    rng = np.random.default_rng(100 + seed)
+    res = (0.05, 0.1, 1.0)[seed % 3]
+    info = GridInfo(res, 30 + seed, 25, origin_x=-0.4 * seed * res, origin_y=0.25 * res)
+    n = 600
+    q = res * 0.5 * rng.integers(-6, 70, (4, n))
+    x0, y0 = info.origin_x + q[0], info.origin_y + q[1]
+    x1, y1 = info.origin_x + q[2], info.origin_y + q[3]
+    k, d = rng.integers(0, 30, n), rng.choice([-1, 0, 1], (2, n))
+    x1[::2], y1[::2] = (x0 + d[0] * k * res)[::2], (y0 + d[1] * k * res)[::2]
+    got = trace_rays(info, x0, y0, x1, y1)
+    want = stepwise_trace_rays(info, x0, y0, x1, y1)
+    for g, w in zip(got, want):
+        assert_array_equal(g, w)
+    assert got[0].size > 0

@@ -254,12 +254,11 @@ def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, 
     """
     x0, (col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r), end_c, end_r, remaining = \
         segment_setup(info, x0, y0, x1, y1)
-    # one numpy step per boundary over all rays (masked, no per-step subsetting); the cells are
-    # kept in (step, ray) tables and read out ray by ray at the end, in chunks of rays that keep
-    # the tables small
+    # the traversal of each chunk of rays as a merge of its column and row crossings
+    # (_dda_cells); chunks of rays keep its (ray, step) tables small
     n = x0.size
     steps = int(remaining.max(initial=0))
-    chunk = max(1, (1 << 22) // max(steps, 1))      # rays per chunk: tables of <= 4M cells
+    chunk = max(1, (1 << 16) // max(steps, 1))      # rays per chunk: tables of <= 64k cells
     out = []
     for a in range(0, n, chunk):
         s = slice(a, min(a + chunk, n))
@@ -273,6 +272,57 @@ def trace_rays(info: GridInfo, x0, y0, x1, y1) -> Tuple[np.ndarray, np.ndarray, 
 
 def _dda_cells(info, col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r,
                end_c, end_r, remaining, first_ray):
+    """trace_rays' traversal for one chunk of rays: (cols, rows, ray_index) in ray order.
+
+    The step loop (:func:`_dda_cells_loop`) takes, at each step, a column step when the next
+    column crossing comes first (``t_max_c < t_max_r``), else a row step, and adds
+    ``t_delta`` to the crossing it took. Its choices are the merge of each ray's column
+    crossings and row crossings in time order, ties to the row: here the crossings are made as
+    running sums (``np.add.accumulate`` adds in sequence, as the loop's ``+=``) and merged by one
+    stable sort per ray, so the cells are the loop's, without a numpy pass per step. A ray stops,
+    as there, after ``remaining`` steps or on reaching its end cell, which is not included.
+    """
+    n = col.size
+    steps = int(remaining.max(initial=0))
+    if n == 0 or steps == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty.copy(), empty.copy()
+    if (np.isnan(t_max_c).any() or np.isnan(t_max_r).any() or np.isnan(t_delta_c).any()
+            or np.isnan(t_delta_r).any()):
+        # NaN compares false in the loop (a row step) but sorts last: the loop decides
+        return _dda_cells_loop(info, col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c,
+                               t_delta_r, end_c, end_r, remaining, first_ray)
+    # crossing times: [row crossings..., column crossings...] per ray; a stable sort puts a row
+    # crossing before a column crossing at the same time (the loop's tie rule)
+    times = np.empty((n, 2 * steps))
+    times[:, 0] = t_max_r
+    times[:, 1:steps] = t_delta_r[:, None]
+    times[:, steps] = t_max_c
+    times[:, steps + 1:] = t_delta_c[:, None]
+    np.add.accumulate(times[:, :steps], axis=1, out=times[:, :steps])
+    np.add.accumulate(times[:, steps:], axis=1, out=times[:, steps:])
+    order = np.argsort(times, axis=1, kind="stable")[:, :steps]
+    along_c = order >= steps                      # the first `steps` choices: column steps
+    n_c = np.cumsum(along_c, axis=1)
+    n_r = np.arange(1, steps + 1)[None, :] - n_c
+    cols = np.empty((n, steps + 1), dtype=np.int64)   # the cell before each step, and after the last
+    rows = np.empty((n, steps + 1), dtype=np.int64)
+    cols[:, 0], rows[:, 0] = col, row
+    cols[:, 1:] = col[:, None] + step_c[:, None] * n_c
+    rows[:, 1:] = row[:, None] + step_r[:, None] * n_r
+    # steps taken: up to `remaining`, or to the first step that reaches the end cell
+    at_end = (cols[:, 1:] == end_c[:, None]) & (rows[:, 1:] == end_r[:, None])
+    reach = np.where(at_end.any(axis=1), np.argmax(at_end, axis=1) + 1, steps)
+    taken = np.minimum(remaining, reach)
+    seen = np.arange(steps)[None, :] < taken[:, None]   # (ray, step): ray by ray, steps in order
+    cols, rows = cols[:, :steps][seen], rows[:, :steps][seen]
+    rays = np.nonzero(seen)[0] + first_ray
+    inb = info.in_bounds(cols, rows)
+    return cols[inb], rows[inb], rays[inb]
+
+
+def _dda_cells_loop(info, col, row, step_c, step_r, t_max_c, t_max_r, t_delta_c, t_delta_r,
+                    end_c, end_r, remaining, first_ray):
     """trace_rays' traversal for one chunk of rays: (cols, rows, ray_index) in ray order."""
     col, row, t_max_c, t_max_r, remaining = col.copy(), row.copy(), t_max_c.copy(), t_max_r.copy(), remaining.copy()
     active = remaining > 0
