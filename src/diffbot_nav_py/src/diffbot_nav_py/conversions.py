@@ -1,6 +1,8 @@
 """Conversions between ROS messages and the numpy objects of diffbot_nav_py (map side)."""
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from geometry_msgs.msg import Pose
 from nav_msgs.msg import MapMetaData, OccupancyGrid
@@ -22,6 +24,26 @@ def grid_info_to_metadata(info: GridInfo, map_load_time=None) -> MapMetaData:
     meta.origin.position.x, meta.origin.position.y = float(info.origin_x), float(info.origin_y)
     meta.origin.orientation = yaw_to_quaternion(info.origin_yaw)
     return meta
+
+
+class OccupancyGridArray(OccupancyGrid):
+    """nav_msgs/OccupancyGrid whose ``data`` may be an int8 numpy array, serialised as its bytes.
+
+    genpy serialises ``data`` by packing a list of Python ints one by one (and the list has to be
+    made first); the wire bytes here are the same (header, info, length, the int8 values), so
+    subscribers see an ordinary OccupancyGrid. Any other ``data`` (a list) goes through genpy.
+    """
+
+    def serialize(self, buff) -> None:
+        data = self.data
+        if not isinstance(data, np.ndarray):
+            super().serialize(buff)
+            return
+        values = np.ascontiguousarray(data, dtype=np.int8).ravel()
+        self.header.serialize(buff)
+        self.info.serialize(buff)
+        buff.write(struct.pack("<I", values.size))
+        buff.write(values.tobytes())
 
 
 def metadata_to_grid_info(meta: MapMetaData) -> GridInfo:

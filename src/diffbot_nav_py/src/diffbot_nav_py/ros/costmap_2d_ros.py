@@ -6,6 +6,8 @@ layers' observation sources (LaserScan, PointCloud, PointCloud2), updates at
 ``update_frequency`` from tf ``global_frame <- robot_base_frame`` and publishes ``costmap``
 (OccupancyGrid, upstream's value translation) and ``footprint`` (PolygonStamped) at
 ``publish_frequency``. Also subscribes ``footprint`` (geometry_msgs/Polygon), like upstream.
+A topic nobody subscribes is not built; the latched ``costmap`` is published at once to a
+subscriber that connects (so it gets the current grid, as from the latch).
 """
 from __future__ import annotations
 
@@ -23,9 +25,20 @@ from sensor_msgs.msg import LaserScan, PointCloud, PointCloud2
 from diffbot_base.geometry import strip_frame
 from diffbot_base.ros.tf import TF_ERRORS, transform_to_matrix, transform_to_pose2d
 
-from ..conversions import grid_info_to_metadata, msg_to_occupancy_map
+from ..conversions import OccupancyGridArray, grid_info_to_metadata, msg_to_occupancy_map
 from ..costmap.costmap2d import to_occupancy_values
 from ..costmap.layered import LayeredCostmap, build_costmap
+
+class _OnSubscribe(rospy.SubscribeListener):
+    """Calls ``callback`` when a subscriber connects to the topic."""
+
+    def __init__(self, callback) -> None:
+        super().__init__()
+        self.callback = callback
+
+    def peer_subscribe(self, topic_name, topic_publish, peer_publish) -> None:
+        self.callback()
+
 
 class Costmap2DROS:
     def __init__(self, name: str, tf_buffer: tf2_ros.Buffer) -> None:
@@ -43,7 +56,8 @@ class Costmap2DROS:
         self.lock = threading.RLock()
         self.stopped = False
         self.robot_pose: Optional[Tuple[float, float, float]] = None
-        self.costmap_pub = rospy.Publisher(ns + "/costmap", OccupancyGrid, queue_size=1, latch=True)
+        self.costmap_pub = rospy.Publisher(ns + "/costmap", OccupancyGrid, queue_size=1, latch=True,
+                                           subscriber_listener=_OnSubscribe(self.on_costmap_subscriber))
         self.footprint_pub = rospy.Publisher(ns + "/" + self.config.published_footprint_topic,
                                              PolygonStamped, queue_size=1)
         if self.config.footprint_topic != self.config.published_footprint_topic:
@@ -176,25 +190,44 @@ class Costmap2DROS:
             rospy.logwarn_throttle(5.0, "move_base: %s: %s", self.name, w)
 
     def publish(self, _event=None) -> None:
+        """costmap and footprint, each only when someone subscribes it (building the costmap's
+        message costs ~1 ms per 10^5 cells; the latched costmap goes to a late subscriber at once:
+        on_costmap_subscriber)."""
         if self.stopped:
+            return
+        want_grid = self.costmap_pub.get_num_connections() > 0
+        want_fp = self.footprint_pub.get_num_connections() > 0
+        if not (want_grid or want_fp):
             return
         now = rospy.Time.now()
         with self.lock:
             info = self.costmap.master.info
-            values = to_occupancy_values(self.costmap.master.data)
+            values = to_occupancy_values(self.costmap.master.data) if want_grid else None
             pose = self.robot_pose
-            fp = self.costmap.oriented_footprint(*pose) if pose is not None else None
-        msg = OccupancyGrid()
+            fp = self.costmap.oriented_footprint(*pose) if pose is not None and want_fp else None
+        msg = OccupancyGridArray()
         msg.header.stamp = now
         msg.header.frame_id = self.config.global_frame
-        msg.info = grid_info_to_metadata(info, now)
-        msg.data = values.ravel().tolist()
-        self.costmap_pub.publish(msg)
+        if values is not None:
+            msg.info = grid_info_to_metadata(info, now)
+            msg.data = values.ravel()
+            self.costmap_pub.publish(msg)
         if fp is not None:
             poly = PolygonStamped()
             poly.header = msg.header
             poly.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in fp]
             self.footprint_pub.publish(poly)
+
+    def on_costmap_subscriber(self) -> None:
+        """A subscriber connected to the latched costmap topic: publish the current grid (the
+        latch may hold an old one, or none, since nobody subscribed before)."""
+        if getattr(self, "publish_timer", None) is None or self.stopped:   # not set up yet / never
+            return
+        try:
+            self.publish()
+        except Exception as err:     # in rospy's connection thread: log, never raise
+            rospy.logwarn_throttle(5.0, "move_base: %s: publishing the costmap to a new subscriber "
+                                   "failed: %r", self.name, err)
 
     def reset(self) -> None:
         with self.lock:

@@ -307,13 +307,19 @@ class MoveBaseNode:
             rospy.logwarn_throttle(2.0, "move_base: %s", w)
         for e in out.errors:
             rospy.logerr("move_base: %s", e)
+        # the visualisation topics are built only for their subscribers (a Path of a few hundred
+        # poses is a few hundred Python objects)
         if out.new_plan is not None:
-            msg = self.path_msg(out.new_plan, self.global_costmap.config.global_frame)
-            self.plan_pub.publish(msg)
-            self.lp_global_pub.publish(msg)
-            if self.potential_pub is not None and self.navfn.last_potential is not None:
+            pubs = [p for p in (self.plan_pub, self.lp_global_pub) if p.get_num_connections() > 0]
+            if pubs:
+                msg = self.path_msg(out.new_plan, self.global_costmap.config.global_frame)
+                for pub in pubs:
+                    pub.publish(msg)
+            if (self.potential_pub is not None and self.navfn.last_potential is not None
+                    and self.potential_pub.get_num_connections() > 0):
                 self.publish_potential(self.navfn.last_potential)
-        if out.local_plan is not None and len(out.local_plan):
+        if (out.local_plan is not None and len(out.local_plan)
+                and self.lp_local_pub.get_num_connections() > 0):
             self.lp_local_pub.publish(self.path_msg(out.local_plan, self.local_costmap.config.global_frame))
         if out.recovery is not None:
             idx, total, name = out.recovery
