@@ -305,3 +305,39 @@ def test_a_ray_clears_a_mark_only_through_its_middle():
             layer.update_costs(cm, now=1.0)
             expect = cleared or value != LETHAL_OBSTACLE
             assert (layer.grid[target] == FREE_SPACE) == expect, (offset, value)
+
+
+def test_a_scan_is_projected_at_the_update_as_it_would_have_been_on_arrival(monkeypatch):
+    """add_scan keeps the scan and projects it when an update uses it: a scan replaced by the next
+    one before the update (observation_persistence 0) is never projected, and the update gives the
+    same grid as the projection made at once (add_observation of scan_points, as before)."""
+    from diffbot_nav_py.costmap import obstacle
+    from diffbot_nav_py.costmap.layers import scan_points
+    occupied = np.zeros((120, 120), dtype=bool)
+    occupied[70:74, 40:90] = True
+    info = GridInfo(0.05, 120, 120, -3.0, -3.0)
+    first, a0, inc = _kinect_scan(occupied, info, 0.0, 0.0, math.pi / 2)
+    second, _, _ = _kinect_scan(occupied, info, 0.1, 0.0, math.pi / 2 - 0.2)
+    calls = []
+    real = obstacle.scan_points
+    monkeypatch.setattr(obstacle, "scan_points", lambda *a: calls.append(a) or real(*a))
+    lazy = _layer(inf_is_valid=True)
+    _scan_into(lazy, first, 0.0, 0.0, math.pi / 2, 1.0)
+    kept = second.copy()
+    _scan_into(lazy, second, 0.1, 0.0, math.pi / 2 - 0.2, 1.1)
+    second[:] = 0.5                            # the caller reuses its array: the layer kept a copy
+    assert calls == []                         # nothing projected yet
+    cm = Costmap2D(info)
+    lazy.update_costs(cm, now=1.2)
+    assert len(calls) == 1                     # only the scan the update used
+    eager = _layer(inf_is_valid=True)
+    m = _pose(0.1, 0.0, math.pi / 2 - 0.2)
+    local = scan_points(kept, a0, inc, RANGE_MIN, RANGE_MAX, True)
+    world = np.column_stack([local, np.zeros(len(local))]) @ m[:3, :3].T + m[:3, 3]
+    eager.add_observation("scan", m[:3, 3], world, 1.1, 1.1, scan_fan(m, a0, a0 + inc * (kept.size - 1), inc))
+    cm2 = Costmap2D(info)
+    eager.update_costs(cm2, now=1.2)
+    assert (lazy.grid == LETHAL_OBSTACLE).sum() > 8
+    np.testing.assert_array_equal(lazy.grid, eager.grid)
+    np.testing.assert_array_equal(lazy.seen, eager.seen)
+    assert [o.stamp for o in lazy.buffers["scan"].observations] == [1.1]

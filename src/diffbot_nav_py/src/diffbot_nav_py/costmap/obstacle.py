@@ -97,27 +97,67 @@ class Observation:
     raytrace_range: float
     fan: Optional[Tuple[float, float]] = None
 
+class PendingObservation:
+    """An observation that is made (``make()``) only when the layer uses it: a LaserScan is
+    projected at the costmap update, not on arrival. The Kinect's scans come at 30 Hz and the
+    costmaps update at 5 and 2 Hz; with observation_persistence 0 only the latest is ever used."""
+
+    __slots__ = ("stamp", "make")
+
+    def __init__(self, stamp: float, make) -> None:
+        self.stamp = stamp
+        self.make = make
+
+
 class ObservationBuffer:
     """The observations of one source kept for observation_persistence seconds (0: the latest)."""
 
     def __init__(self, config: ObservationSourceConfig) -> None:
         self.config = config
-        self.observations: List[Observation] = []
+        self._items: List[object] = []     # Observation or PendingObservation
         self.last_updated: Optional[float] = None
 
-    def add(self, obs: Observation, now: float) -> None:
+    @property
+    def observations(self) -> List[Observation]:
+        """The kept observations (pending ones made now: :meth:`make_pending`)."""
+        self.make_pending()
+        return self._items
+
+    def make_pending(self) -> List[str]:
+        """Make the pending observations (once); one that cannot be made is dropped. Returns
+        what went wrong (one message per dropped observation)."""
+        errors = []
+        if any(isinstance(o, PendingObservation) for o in self._items):
+            made = []
+            for o in self._items:
+                if isinstance(o, PendingObservation):
+                    try:
+                        o = o.make()
+                    except (ValueError, TypeError, IndexError) as err:
+                        errors.append(f"{self.config.name}: observation dropped: {err}")
+                        continue
+                made.append(o)
+            self._items = made
+        return errors
+
+    @observations.setter
+    def observations(self, value: List[Observation]) -> None:
+        self._items = list(value)
+
+    def add(self, obs, now: float) -> None:
+        """Keep ``obs`` (an Observation or a PendingObservation)."""
         if self.config.observation_persistence <= 0.0:
-            self.observations = [obs]
+            self._items = [obs]
         else:
-            self.observations.append(obs)
+            self._items.append(obs)
         self.last_updated = now
         self.purge(now)
 
     def purge(self, now: float) -> None:
-        if self.config.observation_persistence > 0.0 and self.observations:
-            keep = [o for o in self.observations[:-1]
+        if self.config.observation_persistence > 0.0 and self._items:
+            keep = [o for o in self._items[:-1]
                     if now - o.stamp <= self.config.observation_persistence]
-            self.observations = keep + [self.observations[-1]]
+            self._items = keep + [self._items[-1]]
 
     def is_current(self, now: float) -> bool:
         if self.config.expected_update_rate == 0.0:
@@ -220,12 +260,18 @@ class ObstacleLayer:
         """Buffer points (N, 3) [m, global frame] seen from ``origin`` (x, y, z) by ``source``;
         ``fan`` limits what they clear to the sensor's view (:func:`scan_fan`)."""
         buf = self.buffers[source]
-        s = buf.config
+        buf.add(self._observation(buf.config, origin, points, stamp, fan), now)
+
+    @staticmethod
+    def _observation(s: ObservationSourceConfig, origin, points, stamp: float,
+                     fan: Optional[Tuple[float, float]]) -> Observation:
+        """The Observation of points (N, 3) seen from ``origin``: the non-finite ones and those
+        outside the source's height limits dropped."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         pts = pts[np.isfinite(pts).all(1)]
         pts = pts[(pts[:, 2] >= s.min_obstacle_height) & (pts[:, 2] <= s.max_obstacle_height)]
-        buf.add(Observation(np.asarray(origin, dtype=float), pts, stamp, s.obstacle_range,
-                            s.raytrace_range, fan), now)
+        return Observation(np.asarray(origin, dtype=float), pts, stamp, s.obstacle_range,
+                           s.raytrace_range, fan)
 
     def add_scan(self, source: str, ranges: Sequence[float], angle_min: float, angle_increment: float,
                  range_min: float, range_max: float, sensor_pose: np.ndarray, stamp: float, now: float,
@@ -245,11 +291,17 @@ class ObstacleLayer:
             self.warnings.append(f"{self.name}: {source}: {outside} of {r.size} beams lie outside the "
                                  f"scan's angle_min..angle_max ({angle_min:.3f}..{angle_max:.3f} rad): "
                                  "they mark but clear nothing")
-        local = scan_points(r, angle_min, angle_increment, range_min, range_max, s.inf_is_valid)
-        m = np.asarray(sensor_pose, dtype=float)
-        world = np.column_stack([local, np.zeros(len(local))]) @ m[:3, :3].T + m[:3, 3]
-        self.add_observation(source, m[:3, 3], world, stamp, now,
-                             scan_fan(m, angle_min, angle_max, angle_increment))
+        r = r.copy()                                     # the caller may reuse its arrays
+        m = np.array(sensor_pose, dtype=float)
+
+        def make() -> Observation:
+            local = scan_points(r, angle_min, angle_increment, range_min, range_max, s.inf_is_valid)
+            world = np.column_stack([local, np.zeros(len(local))]) @ m[:3, :3].T + m[:3, 3]
+            return self._observation(s, m[:3, 3], world, stamp,
+                                     scan_fan(m, angle_min, angle_max, angle_increment))
+
+        # projected when an update uses it (most scans are replaced by the next one before)
+        self.buffers[source].add(PendingObservation(stamp, make), now)
 
     def is_current(self, now: float) -> bool:
         return all(b.is_current(now) for b in self.buffers.values())
@@ -419,6 +471,7 @@ class ObstacleLayer:
         info = master.info
         for buf in self.buffers.values():
             buf.purge(now)
+            self.warnings.extend(buf.make_pending())     # scans are projected here, not on arrival
         cleared = np.zeros(self.grid.shape, dtype=bool) if self.config.shadow_depth > 0 else None
         for buf in self.buffers.values():       # clearing first, then marking, as upstream
             if buf.config.clearing:
