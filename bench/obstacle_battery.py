@@ -53,7 +53,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 import yaml
 
-from diffbot_base.geometry import transform_points, wrap_angle
+from diffbot_base.geometry import inverse, transform_points, wrap_angle
 from diffbot_nav_py.costmap.layered import build_costmap
 from diffbot_nav_py.mapio import load_map
 from diffbot_nav_py.planning.config import load_move_base
@@ -309,10 +309,7 @@ class Battery:
                                        np.column_stack([np.full(9, hx), u * hy]), np.column_stack([np.full(9, -hx), u * hy])])
                 pts = transform_points(edge, (ob.x, ob.y, ob.yaw))
                 pad = 0.0
-            local = transform_points(pts, (0.0, 0.0, 0.0))
-            c, sn = math.cos(s.yaw), math.sin(s.yaw)
-            dx, dy = local[:, 0] - s.x, local[:, 1] - s.y
-            rel = np.column_stack([c * dx + sn * dy, -sn * dx + c * dy])
+            rel = transform_points(pts, inverse((s.x, s.y, s.yaw)))     # in the robot's frame
             best = min(best, float(distance_to_polygon(rel, self.footprint).min()) - pad)
         return best
 
